@@ -1,0 +1,132 @@
+"""Physical parameters of the actuator (SPEC §2), shared by the rig, the controller and the
+pattern builder. Frozen dataclasses with the paper's values as defaults; NumPy only.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, fields
+from typing import Any
+
+from .errors import ParameterError
+
+__all__ = ["CylinderParams", "ValveParams", "check_finite", "check_positive"]
+
+
+def check_finite(obj: Any) -> None:
+    """Raise `ParameterError` naming the first field of dataclass ``obj`` that is NaN/inf."""
+    for f in fields(obj):
+        val = getattr(obj, f.name)
+        if isinstance(val, float | int) and not isinstance(val, bool) and not math.isfinite(val):
+            raise ParameterError(f"{type(obj).__name__}.{f.name}", f"must be finite, got {val}")
+
+
+def check_positive(obj: Any, *names: str) -> None:
+    """Raise `ParameterError` naming the first of ``names`` that is not > 0."""
+    for name in names:
+        val = getattr(obj, name)
+        if not val > 0:
+            raise ParameterError(f"{type(obj).__name__}.{name}", f"must be > 0, got {val}")
+
+
+@dataclass(frozen=True)
+class CylinderParams:
+    """Double-rod cylinder with a servo valve (the paper's test bench, SPEC §2).
+
+    Parameters
+    ----------
+    mass_kg : float
+        Moving mass M [kg].
+    area_m2 : float
+        Piston area A [m²] (equal on both sides).
+    volume_m3 : float
+        Total oil volume v of both chambers and lines [m³].
+    bulk_modulus_Pa : float
+        Oil bulk modulus β [Pa].
+    supply_pressure_Pa : float
+        Supply pressure ps [Pa].
+    return_pressure_Pa : float
+        Return pressure p0 [Pa].
+    valve_gain : float
+        Valve flow gain Ks [m⁴ V⁻¹ s⁻¹ N^-1/2].
+    leakage_m3_per_s_Pa : float
+        Internal leakage coefficient Cl [m³/(s·Pa)], QL = Cl·(pa − pb).
+    load_force_N : float
+        Constant external load FL [N].
+    """
+
+    mass_kg: float = 20.66
+    area_m2: float = 7.6576e-4
+    volume_m3: float = 9.5583e-4
+    bulk_modulus_Pa: float = 9e8
+    supply_pressure_Pa: float = 10e6
+    return_pressure_Pa: float = 0.0
+    valve_gain: float = 6.55e-8
+    leakage_m3_per_s_Pa: float = 0.0
+    load_force_N: float = 0.0
+
+    def __post_init__(self) -> None:
+        check_finite(self)
+        check_positive(self, "mass_kg", "area_m2", "volume_m3", "bulk_modulus_Pa",
+                       "supply_pressure_Pa", "valve_gain")
+        if self.leakage_m3_per_s_Pa < 0:
+            raise ParameterError("CylinderParams.leakage_m3_per_s_Pa", "must be ≥ 0")
+        if not self.return_pressure_Pa < self.supply_pressure_Pa:
+            raise ParameterError("CylinderParams.return_pressure_Pa",
+                                 "must be below supply_pressure_Pa")
+
+    @property
+    def singular_position_m(self) -> float:
+        """|y| at which a chamber volume vanishes, v/(2A) [m] (≈ 0.624 m)."""
+        return self.volume_m3 / (2.0 * self.area_m2)
+
+    def stiffness_factor(self, y_m: float) -> float:
+        """f(y) = β·v / ((v/2)² − (A·y)²) [Pa/m³] (SPEC §2, corrected Eq. 3)."""
+        h = 0.5 * self.volume_m3
+        ay = self.area_m2 * y_m
+        return self.bulk_modulus_Pa * self.volume_m3 / (h * h - ay * ay)
+
+    @property
+    def natural_frequency_rad_per_s(self) -> float:
+        """Hydraulic natural frequency at mid-stroke ωh = √(A²·f(0)/M) [rad/s] (≈ 327)."""
+        return math.sqrt(self.area_m2**2 * self.stiffness_factor(0.0) / self.mass_kg)
+
+    @property
+    def max_force_N(self) -> float:
+        """A·(ps − p0) [N], the largest hydraulic force."""
+        return self.area_m2 * (self.supply_pressure_Pa - self.return_pressure_Pa)
+
+    def to_dict(self) -> dict[str, float]:
+        """Field values, for metadata."""
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class ValveParams:
+    """Valve and electronic card: dead zone and command saturation (SPEC §2).
+
+    Parameters
+    ----------
+    ce_V : float
+        Lower dead-zone edge ce [V] (< 0).
+    cd_V : float
+        Upper dead-zone edge cd [V] (> 0).
+    u_max_V : float
+        Command saturation [V].
+    """
+
+    ce_V: float = -0.5
+    cd_V: float = 0.9
+    u_max_V: float = 10.0
+
+    def __post_init__(self) -> None:
+        check_finite(self)
+        if not self.ce_V <= 0:
+            raise ParameterError("ValveParams.ce_V", f"must be ≤ 0, got {self.ce_V}")
+        if not self.cd_V >= 0:
+            raise ParameterError("ValveParams.cd_V", f"must be ≥ 0, got {self.cd_V}")
+        check_positive(self, "u_max_V")
+
+    def to_dict(self) -> dict[str, float]:
+        """Field values, for metadata."""
+        return asdict(self)
