@@ -9,7 +9,7 @@ or on a whole time grid (``traj.sample(t)``). NumPy only.
 from __future__ import annotations
 
 import bisect
-from collections.abc import Sequence
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -91,8 +91,13 @@ class Trajectory:
         return max(abs(v) for v in self.y_knots_m)
 
     def __call__(self, t_s: float) -> tuple[float, float, float]:
-        """Evaluate at one instant: (yd [m], ẏd [m/s], ÿd [m/s²]). Pure Python, no arrays."""
+        """Evaluate at one instant: (yd [m], ẏd [m/s], ÿd [m/s²]). Pure Python, no arrays.
+
+        A non-finite time gives NaN values (the controller then reports a fault).
+        """
         tk, yk = self.t_knots_s, self.y_knots_m
+        if not math.isfinite(t_s):
+            return math.nan, math.nan, math.nan
         if t_s <= tk[0]:
             return yk[0], 0.0, 0.0
         if t_s >= tk[-1]:
@@ -149,6 +154,7 @@ def excitation_trajectory(
     rest_range_s: tuple[float, float] = (0.25, 1.2),
     min_move_s: float = 0.25,
     start_rest_s: float = 0.5,
+    fast_every: int = 4,
 ) -> Trajectory:
     """A seedable training excitation: smooth moves of varied amplitude and speed with rests.
 
@@ -156,7 +162,10 @@ def excitation_trajectory(
     log-uniformly from ``speed_range_m_per_s`` (so slow, Stribeck-region motion is as well
     represented as fast motion), then rests for a random time long enough for the seal to
     stick. Moves alternate direction often but not always, and small moves are included
-    so that presliding and breakaway appear in the log. It is not the paper trajectory.
+    so that presliding and breakaway appear in the log. Every ``fast_every``-th move is a
+    long stroke to the other side at 90–100 % of the top speed, so that every excitation
+    reaches the paper trajectory's speed (0.66 m/s) and friction range whatever the seed
+    (log-uniform draws alone rarely do). It is not the paper trajectory.
 
     Parameters
     ----------
@@ -174,6 +183,10 @@ def excitation_trajectory(
         Shortest move duration [s] (bounds the acceleration).
     start_rest_s : float
         Initial rest [s].
+    fast_every : int
+        Every ``fast_every``-th move (the 2nd, then every ``fast_every`` moves) is a fast
+        long stroke: to 60–100 % of ``max_position_m`` on the other side at 90–100 % of the
+        top of ``speed_range_m_per_s``. 0 disables these strokes.
     """
     from .errors import ParameterError
 
@@ -182,10 +195,16 @@ def excitation_trajectory(
     rng = np.random.default_rng(seed)
     t, y = [0.0, start_rest_s], [0.0, 0.0]
     lo, hi = np.log(speed_range_m_per_s[0]), np.log(speed_range_m_per_s[1])
+    n_moves = 0
     while True:
         y_now = y[-1]
+        fast = fast_every > 0 and n_moves % fast_every == 1 % fast_every
+        if fast:
+            # a long stroke to the other side at (nearly) the top speed
+            side = -1.0 if y_now > 0 else 1.0
+            target = side * rng.uniform(0.6, 1.0) * max_position_m
         # mostly long moves, sometimes short ones (presliding / breakaway / slow creep)
-        if rng.random() < 0.25:
+        elif rng.random() < 0.25:
             target = y_now + rng.uniform(-0.03, 0.03)
         else:
             target = rng.uniform(-max_position_m, max_position_m)
@@ -193,7 +212,11 @@ def excitation_trajectory(
         dy = abs(target - y_now)
         if dy < 1e-4:
             continue
-        v_peak = float(np.exp(rng.uniform(lo, hi)))
+        if fast:
+            v_peak = float(rng.uniform(0.9, 1.0) * speed_range_m_per_s[1])
+        else:
+            v_peak = float(np.exp(rng.uniform(lo, hi)))
+        n_moves += 1
         t_move = max(min_move_s, 2.1875 * dy / v_peak)
         t_move = min(t_move, 6.0)
         t_rest = float(rng.uniform(*rest_range_s))

@@ -26,6 +26,7 @@ LAW_PARAMS = (
     "u_max_V",
     "y_fault_m",
     "p_fault_Pa",
+    "v_fault_m_per_s",
 )
 
 FAULT_NONE = 0
@@ -64,11 +65,11 @@ def cascade_law(yd, vd, ad, y, v, p_delta, p_delta_d_prev, first_step, f_hat, pa
         to 0 V because an input was unusable. ``p_delta_d`` is then the previous value.
     """
     (mass, area, volume, beta, ps, ks, kp, kd, lam, ts,
-     y_clamp, eps_p, u_max, y_fault, p_fault) = params
+     y_clamp, eps_p, u_max, y_fault, p_fault, v_fault) = params
     if not (math.isfinite(y) and math.isfinite(v) and math.isfinite(p_delta)
             and math.isfinite(yd) and math.isfinite(vd) and math.isfinite(ad)):
         return 0.0, p_delta_d_prev, FAULT_MEASUREMENT
-    if abs(y) > y_fault or abs(p_delta) > p_fault:
+    if abs(y) > y_fault or abs(p_delta) > p_fault or abs(v) > v_fault:
         return 0.0, p_delta_d_prev, FAULT_MEASUREMENT
     if not math.isfinite(f_hat):
         return 0.0, p_delta_d_prev, FAULT_ESTIMATE
@@ -91,6 +92,10 @@ def cascade_law(yd, vd, ad, y, v, p_delta, p_delta_d_prev, first_step, f_hat, pa
     if drop < eps_p:
         drop = eps_p
     u = w / (ks * math.sqrt(drop))
+    if not (math.isfinite(u) and math.isfinite(p_delta_d)):
+        # finite but absurd inputs (e.g. a 1e300 desired acceleration) overflowed: NaN/inf
+        # would pass the saturation below unchanged, so treat them as a bad measurement
+        return 0.0, p_delta_d_prev, FAULT_MEASUREMENT
     if u > u_max:
         u = u_max
     elif u < -u_max:

@@ -1,0 +1,40 @@
+"""``frictionnet demo``: the whole pipeline on the built-in simulated rig."""
+
+from __future__ import annotations
+
+import argparse
+
+
+def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
+    """Register the sub-command."""
+    p = sub.add_parser(
+        "demo", help="simulate → prepare → train → export → evaluate, with a report",
+        description="Simulate a training log on the excitation trajectory (cascade controller), "
+                    "build the friction patterns, train the 2-4-1 network with the paper's "
+                    "stopping rule, export its weights and evaluate CC vs CCNN vs oracle on the "
+                    "paper trajectory; writes a Markdown report with figures.")
+    p.add_argument("--out", default="demo-output", help="output folder (new or empty)")
+    p.add_argument("--overwrite", action="store_true", help="replace a non-empty --out")
+    p.add_argument("--duration", type=float, default=40.0,
+                   help="training-log length [s] (40)")
+    p.add_argument("--seed", type=int, default=0, help="seed (0)")
+    p.add_argument("--max-iterations", type=int, default=10000,
+                   help="iteration limit of the stopping rule (10000)")
+    p.add_argument("--no-sweep", action="store_true", help="skip the robustness sweep")
+    return p
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the demo and print the headline numbers."""
+    from ..pipeline import run_demo
+
+    res = run_demo(args.out, training_duration_s=args.duration, seed=args.seed,
+                   max_iterations=args.max_iterations, sweep=not args.no_sweep,
+                   overwrite=args.overwrite)
+    s = res.summary
+    print(f"RMS tracking error: CC {1e3 * s['cc_rms_error_m']:.3f} mm, "
+          f"CCNN {1e3 * s['ccnn_rms_error_m']:.3f} mm, "
+          f"oracle {1e3 * s['oracle_rms_error_m']:.3f} mm"
+          f"  (CCNN/CC {s['ccnn_over_cc']:.3f}, CCNN/oracle {s['ccnn_over_oracle']:.3f})")
+    print(f"report: {res.report_path}")
+    return 0

@@ -1,0 +1,56 @@
+"""``frictionnet evaluate``: CC vs CCNN vs oracle on the paper trajectory."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+
+def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
+    """Register the sub-command."""
+    p = sub.add_parser(
+        "evaluate", help="CC vs CCNN vs oracle on the paper trajectory (simulated rig)",
+        description="Run the cascade controller without compensation (CC), with the network's "
+                    "friction estimate (CCNN) and with the simulator's true friction (oracle), "
+                    "same noise seed; metrics, Figs. 13-20 and a Markdown report.")
+    p.add_argument("--weights", required=True, metavar="W.npz", help="network weights file")
+    p.add_argument("--lambda", dest="lam", type=float, default=25.0, help="λ [1/s] (25)")
+    p.add_argument("--ts", type=float, default=1e-3, help="sample period [s] (0.001)")
+    p.add_argument("--kp", type=float, default=500.0, help="KP [1/s] (500)")
+    p.add_argument("--kd", type=float, default=11000.0, help="KD [N·s/m] (11000)")
+    p.add_argument("--amplitude", type=float, default=0.3, help="trajectory plateau Y [m] (0.3)")
+    p.add_argument("--seed", type=int, default=0, help="sensor-noise seed (0)")
+    p.add_argument("--friction", choices=("lugre", "stribeck"), default="lugre",
+                   help="rig friction model (lugre)")
+    p.add_argument("--json", metavar="METRICS.json", help="write the metrics as JSON")
+    p.add_argument("--plots", metavar="DIR", help="write the PNG figures here")
+    p.add_argument("--report", metavar="REPORT.md", help="write a Markdown report (with figures)")
+    p.add_argument("--sweep", action="store_true",
+                   help="robustness sweep: seeds, parameter mismatch, changed rig friction")
+    p.add_argument("--no-second", action="store_true",
+                   help="skip the paper's other experiment (λ=30, ts=0.5 ms) used for Fig. 20")
+    return p
+
+
+def run(args: argparse.Namespace) -> int:
+    """Evaluate and print the metrics table."""
+    from ..estimator import NetworkEstimator
+    from ..evaluation import ExperimentSettings, evaluate, metrics_table
+    from ..rig import LuGreFriction, StribeckFriction
+
+    estimator = NetworkEstimator.load(args.weights)
+    friction = LuGreFriction() if args.friction == "lugre" else StribeckFriction()
+    settings = ExperimentSettings(lambda_per_s=args.lam, ts_s=args.ts, kp_per_s=args.kp,
+                                  kd_N_s_per_m=args.kd, amplitude_m=args.amplitude,
+                                  seed=args.seed, friction=friction)
+    result = evaluate(estimator, settings, second=not args.no_second, plots_dir=args.plots,
+                      report_path=args.report, json_path=args.json, sweep=args.sweep,
+                      progress=True, notes=(f"Weights: `{Path(args.weights)}`",))
+    print(metrics_table(result.primary.metrics))
+    if result.second is not None:
+        s = result.second.settings
+        print(f"\nsecond experiment (λ = {s.lambda_per_s:g} 1/s, ts = {s.ts_s:g} s):")
+        print(metrics_table(result.second.metrics))
+    if result.report_path:
+        print(f"\nreport: {result.report_path}")
+    return 0

@@ -1,0 +1,101 @@
+"""``frictionnet prepare``: log → training patterns (CSV/Parquet + PATTERNS.json + figure)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+from ..errors import InputError
+
+__all__ = ["add_parser", "run"]
+
+
+def _pairs(values: list[str] | None, option: str) -> dict[str, str]:
+    out: dict[str, str] = {}
+    for item in values or []:
+        name, sep, value = item.partition("=")
+        if not sep or not name.strip() or not value.strip():
+            raise InputError(f"{option} {item!r}: expected NAME=VALUE")
+        out[name.strip()] = value.strip()
+    return out
+
+
+def add_parser(subparsers: Any) -> argparse.ArgumentParser:
+    """Register the ``prepare`` sub-command."""
+    p = subparsers.add_parser(
+        "prepare", help="log → training patterns (force, velocity, acceleration, friction)",
+        description="Read a log (CSV), filter and differentiate position without phase lag and "
+                    "write training patterns e1 = A·(pa − pb) (or the logged force), e2 = ẏ, "
+                    "FAc = e1 − M·ÿ, with PATTERNS.json settings and a figure "
+                    "(force, velocity, friction vs time). Row numbers in errors are file "
+                    "lines (header = line 1).")
+    p.add_argument("log", metavar="LOG.csv", help="the log (a LOG.json beside it is read)")
+    p.add_argument("--out", required=True, metavar="PATTERNS.csv",
+                   help="patterns file (.csv, or .parquet when pyarrow is installed)")
+    p.add_argument("--mass", type=float, metavar="KG",
+                   help="moving mass M [kg] (default: log metadata, else 20.66)")
+    p.add_argument("--area", type=float, metavar="M2",
+                   help="piston area A [m²] (default: log metadata, else 7.6576e-4)")
+    p.add_argument("--column", action="append", metavar="NAME=SOURCE",
+                   help="map canonical column NAME (t, y, pa, pb, force, true_friction, "
+                        "true_v) to the log's SOURCE column; repeatable")
+    p.add_argument("--unit", action="append", metavar="NAME=UNIT",
+                   help="unit of canonical column NAME in the log (m, mm, um; Pa, kPa, bar, "
+                        "MPa, psi; N, kN; s, ms; m/s, mm/s); repeatable")
+    p.add_argument("--method", default=None, metavar="NAME",
+                   help="differentiation: savgol (default) or butter-central")
+    p.add_argument("--window", type=int, help="savgol window [samples, odd] (default 41)")
+    p.add_argument("--polyorder", type=int, help="savgol polynomial order (default 3)")
+    p.add_argument("--cutoff-hz", type=float,
+                   help="butter-central cut-off frequency [Hz] (default 100)")
+    p.add_argument("--filter-order", type=int, help="butter-central Butterworth order (default 4)")
+    p.add_argument("--edge", type=int,
+                   help="butter-central samples dropped at each end (default 50)")
+    p.add_argument("--decimate", type=int, default=1, metavar="N",
+                   help="keep one sample in N after filtering (default 1)")
+    p.add_argument("--drop-invalid", action="store_true",
+                   help="drop rows with NaN/inf values (counted) instead of failing")
+    p.add_argument("--resample", action="store_true",
+                   help="interpolate irregular sampling onto a uniform grid instead of failing")
+    p.add_argument("--plot", metavar="PNG",
+                   help="figure path (default: PATTERNS.png beside the patterns)")
+    p.add_argument("--no-plot", action="store_true", help="do not write the figure")
+    return p
+
+
+def run(args: argparse.Namespace) -> int:
+    """Execute ``prepare``."""
+    from ..data import DEFAULT_METHOD, differentiator_names, prepare
+
+    method = args.method or DEFAULT_METHOD
+    if method not in differentiator_names():
+        raise InputError(f"--method {method!r}: unknown (known: "
+                         f"{', '.join(differentiator_names())})")
+    params: dict[str, Any] = {}
+    by_method = {"savgol": {"window": args.window, "polyorder": args.polyorder},
+                 "butter-central": {"cutoff_hz": args.cutoff_hz, "order": args.filter_order,
+                                    "edge": args.edge}}
+    for m, opts in by_method.items():
+        for key, val in opts.items():
+            if val is None:
+                continue
+            if m != method:
+                raise InputError(f"--{key.replace('_', '-')} applies to --method {m}, "
+                                 f"not {method}")
+            params[key] = val
+    out = Path(args.out)
+    log = Path(args.log)
+    if out.resolve() == log.resolve():
+        raise InputError(f"{out}: the output would overwrite the log")
+    plot = None if args.no_plot else Path(args.plot) if args.plot else out.with_suffix(".png")
+    patterns = prepare(log, out, columns=_pairs(args.column, "--column"),
+                       units=_pairs(args.unit, "--unit"), drop_invalid=args.drop_invalid,
+                       resample=args.resample, method=method, params=params,
+                       mass_kg=args.mass, area_m2=args.area, decimate=args.decimate,
+                       plot_path=plot)
+    md = patterns.metadata
+    print(f"{out}: {md['n_patterns']} patterns from {log} ({md['method']} {md['params']}, "
+          f"M = {md['mass_kg']:g} kg, A = {md['area_m2']:g} m², dropped "
+          f"{md['rows_dropped_invalid']} invalid + {md['rows_dropped_edges']} edge rows)")
+    return 0

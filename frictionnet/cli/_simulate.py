@@ -1,0 +1,86 @@
+"""``frictionnet simulate``: run the simulated rig in closed loop and write a log (SPEC §8)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
+    """Register the ``simulate`` sub-command."""
+    p = subparsers.add_parser(
+        "simulate", help="run the simulated rig in closed loop, write LOG.csv + LOG.json",
+        description="Run the cascade controller (CC, CCNN or the true-friction oracle) on the "
+                    "simulated hydraulic rig and write the log (CSV) and its metadata (JSON).")
+    p.add_argument("--out", required=True, metavar="LOG.csv", help="log to write (.csv)")
+    p.add_argument("--controller", choices=("cc", "ccnn", "oracle"), default="cc",
+                   help="cc: no friction compensation; ccnn: network feed-forward "
+                        "(needs --weights); oracle: the simulator's true friction (default cc)")
+    p.add_argument("--weights", metavar="W.npz", help="network weights for --controller ccnn")
+    p.add_argument("--trajectory", choices=("paper", "excitation"), default="paper",
+                   help="paper: Eq. 24-25, 8 s; excitation: seeded training excitation")
+    p.add_argument("--amplitude", type=float, default=None, metavar="M",
+                   help="paper plateau Y [m] (default 0.3); for excitation its largest "
+                        "|position| [m] (default 0.32)")
+    p.add_argument("--duration", type=float, default=40.0, metavar="S",
+                   help="excitation length [s] (default 40)")
+    p.add_argument("--lambda", dest="lam", type=float, default=25.0, metavar="L",
+                   help="Slotine-Li gain λ [1/s] (default 25)")
+    p.add_argument("--ts", type=float, default=1e-3, metavar="S",
+                   help="control / sample period [s] (default 0.001)")
+    p.add_argument("--seed", type=int, default=0, metavar="N",
+                   help="seed of the sensor noise and of the excitation (default 0)")
+    p.add_argument("--friction", choices=("lugre", "stribeck"), default="lugre",
+                   help="rig friction model (default lugre)")
+    p.add_argument("--substeps", type=int, default=None, metavar="N",
+                   help="RK4 sub-steps per control period (default: sub-step ≤ 0.1 ms)")
+    return p
+
+
+def run(args: argparse.Namespace) -> int:
+    """Simulate, write the log atomically and print a one-line summary."""
+    from ..control import CascadeController, CascadeGains, OracleEstimator
+    from ..errors import InputError
+    from ..rig import LuGreFriction, StribeckFriction, simulate
+    from ..trajectory import excitation_trajectory, paper_trajectory
+
+    out = Path(args.out)
+    if out.suffix.lower() != ".csv":
+        raise InputError(f"--out {out}: expected a .csv file name (metadata goes beside it "
+                         f"as .json)")
+    if args.controller == "ccnn" and not args.weights:
+        raise InputError("--controller ccnn needs --weights W.npz")
+    if args.weights and args.controller != "ccnn":
+        raise InputError(f"--weights is only used with --controller ccnn, "
+                         f"not {args.controller}")
+    if args.seed < 0:
+        raise InputError(f"--seed: must be ≥ 0, got {args.seed}")
+    if args.amplitude is not None and not args.amplitude > 0:
+        raise InputError(f"--amplitude: must be > 0, got {args.amplitude}")
+
+    if args.trajectory == "paper":
+        traj = paper_trajectory(0.3 if args.amplitude is None else args.amplitude)
+    else:
+        kw = {} if args.amplitude is None else {"max_position_m": args.amplitude}
+        traj = excitation_trajectory(args.duration, seed=args.seed, **kw)
+
+    estimator = None
+    if args.controller == "ccnn":
+        from ..estimator import NetworkEstimator
+
+        estimator = NetworkEstimator.load(args.weights)
+    elif args.controller == "oracle":
+        estimator = OracleEstimator()
+
+    gains = CascadeGains(lambda_per_s=args.lam, ts_s=args.ts)
+    controller = CascadeController(traj, gains=gains, estimator=estimator)
+    friction = LuGreFriction() if args.friction == "lugre" else StribeckFriction()
+    log = simulate(controller, traj, friction=friction, ts_s=args.ts, substeps=args.substeps,
+                   seed=args.seed)
+    log.write(out)
+    err = log.frame["true_y"].to_numpy() - log.frame["yd"].to_numpy()
+    rms_mm = log.tracking_error_rms_m() * 1e3
+    print(f"wrote {out} (+ {out.with_suffix('.json').name}): {len(err)} samples, "
+          f"{args.controller} on {traj.name}, rms tracking error {rms_mm:.4g} mm "
+          f"(max {abs(err).max() * 1e3:.4g} mm)")
+    return 0

@@ -1,0 +1,61 @@
+"""``frictionnet stability``: Eq. 20 check, λmin(N2) and residual-set radius (SPEC §3)."""
+
+from __future__ import annotations
+
+import argparse
+
+__all__ = ["add_parser", "run"]
+
+_OPTION_OF = {
+    "CascadeGains.kp_per_s": "--kp",
+    "CascadeGains.kd_N_s_per_m": "--kd",
+    "CascadeGains.lambda_per_s": "--lambda",
+    "CylinderParams.area_m2": "--area",
+    "friction_error_bound_N": "--friction-error",
+}
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
+    """Register the ``stability`` sub-command."""
+    p = subparsers.add_parser(
+        "stability",
+        help="Lyapunov stability check of the cascade controller (Eq. 14-22)",
+        description="Check the paper's stability condition KD*KP > 0.5*A^2 (Eq. 20), compute "
+                    "the matrix N2, its smallest eigenvalue and the radius of the residual set "
+                    "the tracking errors converge to for a bounded friction-estimate error.",
+    )
+    p.add_argument("--kp", type=float, default=500.0, metavar="KP",
+                   help="pressure-loop gain KP [1/s] (default: 500)")
+    p.add_argument("--kd", type=float, default=11000.0, metavar="KD",
+                   help="damping gain KD [N*s/m] (default: 11000)")
+    p.add_argument("--lambda", dest="lambda_", type=float, default=25.0, metavar="LAMBDA",
+                   help="sliding-surface bandwidth lambda [1/s] (default: 25)")
+    p.add_argument("--area", type=float, default=None, metavar="A",
+                   help="piston area A [m^2] (default: the paper's 7.6576e-4)")
+    p.add_argument("--friction-error", type=float, default=1000.0, metavar="N",
+                   help="bound of the friction-estimate error |FA - FA_hat| [N] (default: "
+                        "1000, which bounds plain CC on the default simulated rig)")
+    p.add_argument("--json", default=None, metavar="OUT",
+                   help="also write the report as JSON to OUT (atomically)")
+    return p
+
+
+def run(args: argparse.Namespace) -> int:
+    """Compute and print the stability report; write JSON if asked."""
+    from .._io import write_json
+    from ..control import CascadeGains, stability_report
+    from ..errors import InputError, ParameterError
+    from ..params import CylinderParams
+
+    try:
+        gains = CascadeGains(kp_per_s=args.kp, kd_N_s_per_m=args.kd, lambda_per_s=args.lambda_)
+        cylinder = CylinderParams() if args.area is None else CylinderParams(area_m2=args.area)
+        report = stability_report(gains, cylinder, args.friction_error)
+    except ParameterError as exc:
+        option = _OPTION_OF.get(exc.name, exc.name)
+        raise InputError(f"{option}: {str(exc).split(': ', 1)[-1]}") from None
+    print(report.format())
+    if args.json:
+        write_json(args.json, report.to_dict())
+        print(f"wrote {args.json}")
+    return 0

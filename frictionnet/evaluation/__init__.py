@@ -1,0 +1,26 @@
+"""Closed-loop evaluation on the simulated rig: the paper's experiments (Figs. 13–20), metrics,
+robustness sweep and a Markdown report.
+"""
+
+from ._evaluate import EvaluationResult, evaluate, second_experiment
+from ._experiment import CONTROLLERS, Comparison, ExperimentSettings, run_comparison, run_one
+from ._metrics import tracking_metrics
+from ._report import metrics_table, sweep_table, write_report
+from ._sweep import run_sweep, sweep_cases
+
+__all__ = [
+    "CONTROLLERS",
+    "Comparison",
+    "EvaluationResult",
+    "ExperimentSettings",
+    "evaluate",
+    "metrics_table",
+    "run_comparison",
+    "run_one",
+    "run_sweep",
+    "second_experiment",
+    "sweep_cases",
+    "sweep_table",
+    "tracking_metrics",
+    "write_report",
+]

@@ -1,0 +1,195 @@
+"""The paper's closed-loop experiments on the simulated rig: CC, CCNN and oracle runs on the
+paper trajectory with the same noise seed (SPEC §3–4).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+from ..control import CascadeController, CascadeGains, OracleEstimator
+from ..errors import ParameterError
+from ..params import CylinderParams, ValveParams
+from ..rig import LuGreFriction, SensorParams, SimulationLog, simulate
+from ..trajectory import Trajectory, paper_trajectory
+from ._metrics import tracking_metrics
+
+__all__ = ["ExperimentSettings", "Comparison", "run_comparison", "run_one", "CONTROLLERS"]
+
+#: The three controllers of every comparison: no compensation, network, true friction.
+CONTROLLERS = ("cc", "ccnn", "oracle")
+
+
+@dataclass(frozen=True)
+class ExperimentSettings:
+    """One closed-loop experiment on the simulated rig.
+
+    Parameters
+    ----------
+    lambda_per_s : float
+        Slotine–Li gain λ [1/s] (paper: 25, second experiment 30).
+    ts_s : float
+        Control (sample) period [s] (paper: 1e-3, second experiment 5e-4).
+    kp_per_s : float
+        Pressure-loop gain KP [1/s].
+    kd_N_s_per_m : float
+        Mechanical gain KD [N·s/m].
+    amplitude_m : float
+        Paper-trajectory plateau Y [m] (0.3 default, 0.1 the printed polynomial).
+    seed : int
+        Sensor-noise seed, shared by the CC, CCNN and oracle runs.
+    cylinder : CylinderParams
+        The rig's true parameters.
+    controller_cylinder : CylinderParams or None
+        The parameters the controller believes (``None``: the rig's; differ for a mismatch study).
+    valve : ValveParams
+        Valve dead zone and saturation.
+    friction : object
+        The rig's friction model (LuGre with the SPEC defaults).
+    sensors : SensorParams
+        Sensor noise and filters.
+    """
+
+    lambda_per_s: float = 25.0
+    ts_s: float = 1e-3
+    kp_per_s: float = 500.0
+    kd_N_s_per_m: float = 11000.0
+    amplitude_m: float = 0.3
+    seed: int = 0
+    cylinder: CylinderParams = field(default_factory=CylinderParams)
+    controller_cylinder: CylinderParams | None = None
+    valve: ValveParams = field(default_factory=ValveParams)
+    friction: Any = field(default_factory=LuGreFriction)
+    sensors: SensorParams = field(default_factory=SensorParams)
+
+    def __post_init__(self) -> None:
+        for name in ("lambda_per_s", "ts_s", "kp_per_s", "kd_N_s_per_m", "amplitude_m"):
+            value = getattr(self, name)
+            if not value > 0:
+                raise ParameterError(f"ExperimentSettings.{name}", f"must be > 0, got {value}")
+
+    @property
+    def trajectory(self) -> Trajectory:
+        """The paper trajectory with this amplitude."""
+        return paper_trajectory(self.amplitude_m)
+
+    @property
+    def gains(self) -> CascadeGains:
+        """The controller gains of this experiment."""
+        return CascadeGains(kp_per_s=self.kp_per_s, kd_N_s_per_m=self.kd_N_s_per_m,
+                            lambda_per_s=self.lambda_per_s, ts_s=self.ts_s)
+
+    def replace(self, **changes: Any) -> ExperimentSettings:
+        """A copy with some fields changed."""
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Settings for the JSON report."""
+        fr = self.friction
+        return {
+            "lambda_per_s": self.lambda_per_s,
+            "ts_s": self.ts_s,
+            "kp_per_s": self.kp_per_s,
+            "kd_N_s_per_m": self.kd_N_s_per_m,
+            "amplitude_m": self.amplitude_m,
+            "seed": self.seed,
+            "trajectory": self.trajectory.name,
+            "rig": self.cylinder.to_dict(),
+            "controller_rig": (self.controller_cylinder or self.cylinder).to_dict(),
+            "valve": self.valve.to_dict(),
+            "friction": {"model": type(fr).__name__, **dataclasses.asdict(fr)}
+            if dataclasses.is_dataclass(fr) else {"model": type(fr).__name__},
+            "sensors": dataclasses.asdict(self.sensors),
+        }
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """CC / CCNN / oracle runs of one experiment.
+
+    Attributes
+    ----------
+    settings : ExperimentSettings
+    logs : Mapping[str, SimulationLog]
+        One log per controller name in ``CONTROLLERS`` that was run.
+    metrics : Mapping[str, dict]
+        `tracking_metrics` of each log.
+    """
+
+    settings: ExperimentSettings
+    logs: Mapping[str, SimulationLog]
+    metrics: Mapping[str, dict]
+
+    def ratio(self, num: str = "ccnn", den: str = "cc", key: str = "rms_error_m") -> float:
+        """Ratio of one metric between two runs, e.g. CCNN RMS / CC RMS."""
+        return self.metrics[num][key] / self.metrics[den][key]
+
+    def to_dict(self) -> dict[str, Any]:
+        """The ``evaluate --json`` layout: one entry per run plus ``settings``."""
+        out: dict[str, Any] = {name: dict(m) for name, m in self.metrics.items()}
+        out["settings"] = self.settings.to_dict()
+        return out
+
+
+def _controller(kind: str, settings: ExperimentSettings, estimator: Any) -> CascadeController:
+    if kind == "cc":
+        est = None
+    elif kind == "ccnn":
+        est = estimator
+    elif kind == "oracle":
+        est = OracleEstimator()
+    else:
+        raise ParameterError("controller", f"expected one of {CONTROLLERS}, got {kind!r}")
+    return CascadeController(
+        settings.trajectory,
+        cylinder=settings.controller_cylinder or settings.cylinder,
+        valve=settings.valve,
+        gains=settings.gains,
+        estimator=est,
+    )
+
+
+def run_one(kind: str, settings: ExperimentSettings, estimator: Any = None) -> SimulationLog:
+    """Run one controller (``"cc"``, ``"ccnn"`` or ``"oracle"``) on the paper trajectory."""
+    controller = _controller(kind, settings, estimator)
+    return simulate(
+        controller,
+        settings.trajectory,
+        cylinder=settings.cylinder,
+        valve=settings.valve,
+        friction=settings.friction,
+        sensors=settings.sensors,
+        ts_s=settings.ts_s,
+        seed=settings.seed,
+    )
+
+
+def run_comparison(
+    estimator: Any,
+    settings: ExperimentSettings | None = None,
+    *,
+    controllers: tuple[str, ...] = CONTROLLERS,
+) -> Comparison:
+    """Run CC, CCNN (with ``estimator``) and the oracle with the same noise seed.
+
+    Parameters
+    ----------
+    estimator : FrictionEstimator or None
+        The friction estimate for CCNN (a `NetworkEstimator`, a baseline, ...). With ``None``
+        the ``"ccnn"`` run is skipped.
+    settings : ExperimentSettings, optional
+        Defaults to the paper's first experiment (λ = 25 1/s, ts = 1 ms).
+    controllers : tuple of str
+        Which runs to do.
+
+    Returns
+    -------
+    Comparison
+    """
+    settings = settings or ExperimentSettings()
+    kinds = tuple(k for k in controllers if not (k == "ccnn" and estimator is None))
+    logs = {k: run_one(k, settings, estimator) for k in kinds}
+    metrics = {k: tracking_metrics(log.frame, settings.trajectory) for k, log in logs.items()}
+    return Comparison(settings=settings, logs=logs, metrics=metrics)

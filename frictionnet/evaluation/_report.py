@@ -1,0 +1,123 @@
+"""Markdown report of an evaluation: settings, metrics tables, figures, sweep."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+from .._io import atomic_path
+from ._plots import FIGURE_TITLES
+
+__all__ = ["metrics_table", "sweep_table", "write_report"]
+
+_ROWS = (
+    ("RMS tracking error [mm]", "rms_error_m", 1e3),
+    ("max tracking error [mm]", "max_error_m", 1e3),
+    ("max error during motion [mm]", "max_error_motion_m", 1e3),
+    ("max steady-state error on a plateau [mm]", "max_steady_state_error_m", 1e3),
+    ("RMS command u [V]", "rms_command_v", 1.0),
+    ("control effort ∫u² dt [V²·s]", "control_effort_v2s", 1.0),
+    ("mean |du/dt| [V/s]", "mean_abs_command_rate_v_per_s", 1.0),
+    ("fault samples", "fault_samples", 1.0),
+)
+
+
+def metrics_table(metrics: Mapping[str, Mapping[str, Any]]) -> str:
+    """A Markdown table: one column per run (cc, ccnn, oracle), one row per metric."""
+    kinds = list(metrics)
+    lines = ["| metric | " + " | ".join(k.upper() for k in kinds) + " |",
+             "|---|" + "---:|" * len(kinds)]
+    for label, key, scale in _ROWS:
+        cells = []
+        for k in kinds:
+            v = metrics[k].get(key)
+            cells.append("–" if v is None else (f"{v * scale:.4g}" if key != "fault_samples"
+                                                  else f"{int(v)}"))
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    if "cc" in metrics:
+        ratios = []
+        for k in kinds:
+            ratios.append(f"{metrics[k]['rms_error_m'] / metrics['cc']['rms_error_m']:.3f}")
+        lines.append("| RMS error / CC RMS error | " + " | ".join(ratios) + " |")
+    return "\n".join(lines)
+
+
+def sweep_table(rows: Sequence[Mapping[str, Any]]) -> str:
+    """A Markdown table of the robustness sweep (RMS errors in mm and ratios)."""
+    lines = ["| group | case | CC [mm] | CCNN [mm] | oracle [mm] | CCNN/CC | CCNN/oracle |",
+             "|---|---|---:|---:|---:|---:|---:|"]
+    for r in rows:
+        lines.append(
+            f"| {r['group']} | {r['case']} | {1e3 * r['cc_rms_error_m']:.3f} | "
+            f"{1e3 * r.get('ccnn_rms_error_m', float('nan')):.3f} | "
+            f"{1e3 * r['oracle_rms_error_m']:.3f} | {r.get('ccnn_over_cc', float('nan')):.3f} | "
+            f"{r.get('ccnn_over_oracle', float('nan')):.3f} |")
+    return "\n".join(lines)
+
+
+def _settings_table(settings: Mapping[str, Any]) -> str:
+    keys = ("lambda_per_s", "ts_s", "kp_per_s", "kd_N_s_per_m", "amplitude_m", "seed",
+            "trajectory")
+    lines = ["| setting | value |", "|---|---|"]
+    lines += [f"| {k} | {settings[k]} |" for k in keys if k in settings]
+    fr = settings.get("friction", {})
+    lines.append(f"| rig friction | {fr.get('model', '?')} |")
+    return "\n".join(lines)
+
+
+def write_report(
+    path: str | Path,
+    *,
+    title: str,
+    primary: Any,
+    figures: Mapping[str, Path],
+    second: Any = None,
+    sweep_rows: Sequence[Mapping[str, Any]] | None = None,
+    stability: Mapping[str, Any] | None = None,
+    notes: Sequence[str] = (),
+) -> Path:
+    """Write the evaluation report as Markdown with the figures embedded (relative links).
+
+    Parameters
+    ----------
+    path : path-like
+        The ``.md`` file.
+    title : str
+        Heading.
+    primary : Comparison
+        The main comparison (λ and ts as evaluated).
+    figures : mapping
+        Figure name → PNG path (from the plot functions).
+    second : Comparison, optional
+        The other experiment (λ = 30, ts = 0.5 ms, or λ = 25 when that was the primary).
+    sweep_rows : list of dict, optional
+        From `run_sweep`.
+    stability : mapping, optional
+        A stability report's ``to_dict()``.
+    notes : sequence of str
+        Extra lines (training summary, weights file, ...).
+    """
+    path = Path(path)
+    rel = lambda p: os.path.relpath(Path(p), path.parent)  # noqa: E731
+    out = [f"# {title}", ""]
+    out += list(notes) + ([""] if notes else [])
+    out += ["## Settings", "", _settings_table(primary.to_dict()["settings"]), ""]
+    out += ["## Tracking on the paper trajectory", "", metrics_table(primary.metrics), ""]
+    if second is not None:
+        s = second.settings
+        out += [f"### Second experiment: λ = {s.lambda_per_s:g} 1/s, ts = {1e3 * s.ts_s:g} ms",
+                "", metrics_table(second.metrics), ""]
+    if stability:
+        out += ["## Stability (Eq. 20)", ""]
+        out += [f"- {k}: {v}" for k, v in stability.items() if not isinstance(v, list | dict)]
+        out.append("")
+    out += ["## Figures", ""]
+    for name, p in figures.items():
+        out += [f"### {FIGURE_TITLES.get(name, name)}", "", f"![{name}]({rel(p)})", ""]
+    if sweep_rows:
+        out += ["## Robustness sweep", "", sweep_table(sweep_rows), ""]
+    with atomic_path(path) as tmp:
+        tmp.write_text("\n".join(out) + "\n")
+    return path

@@ -1,0 +1,428 @@
+"""Lightning pieces: data module (time-block split), module (chunked manual SGD), stopping rule.
+
+How one Lightning step relates to the paper's iterations
+--------------------------------------------------------
+The paper's iteration is one pass over all patterns followed by one weight update. Running
+each of those through Lightning's per-step machinery (hooks, logging, progress bar) costs more
+than the update itself for this 17-weight network, so one Lightning ``training_step`` runs a
+*chunk* of ``iterations_per_step`` paper iterations with manual optimisation: every iteration
+is a full forward/backward pass over the (local) training patterns and one ``step()`` of
+the ``torch.optim.SGD`` returned by ``configure_optimizers``. The inner loop calls the torch
+optimizer directly (``self.optimizers(use_pl_optimizer=False)``): Lightning's optimizer
+wrapper runs its hooks on every call (~100 µs, as long as the iteration itself), so with it
+10000 iterations took ~1 s longer. Consequence: ``trainer.global_step`` stays 0; the
+iteration count is kept by the module (logged as ``iteration``, used as the TensorBoard step
+axis) and by `PaperStoppingRule`. The stopping rule is checked after every iteration inside the chunk and the
+chunk ends early when it fires; the callback then stops the trainer. Gradients are the exact
+closed-form backpropagation of the mean squared error (tested against autograd); under DDP
+they are summed across processes with one all-reduce per update.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import lightning as L
+import numpy as np
+import pandas as pd
+import torch
+
+from ..errors import InputError, ParameterError
+from ._model import FrictionNet, Normaliser, _augment, _loss_and_grad
+
+__all__ = ["FrictionDataModule", "FrictionLightningModule", "PaperStoppingRule"]
+
+STOP_TARGET = "target_error"
+STOP_MAX_ITERATIONS = "max_iterations"
+
+
+class _Repeat(torch.utils.data.Dataset):
+    """A dataset whose every item is the same tuple of tensors (one full batch)."""
+
+    def __init__(self, tensors: Sequence[torch.Tensor], length: int) -> None:
+        self.tensors = tuple(tensors)
+        self.length = int(length)
+
+    def __len__(self) -> int:
+        return self.length
+
+    def __getitem__(self, index: int) -> tuple[torch.Tensor, ...]:
+        return self.tensors
+
+
+def _dtype(name: str | torch.dtype) -> torch.dtype:
+    if isinstance(name, torch.dtype):
+        return name
+    try:
+        return {"float32": torch.float32, "float64": torch.float64}[name]
+    except KeyError:
+        raise ParameterError("dtype", f"expected 'float32' or 'float64', got {name!r}") from None
+
+
+class FrictionDataModule(L.LightningDataModule):
+    """Training patterns → normalised, features-major tensors, with a held-out time block.
+
+    Parameters
+    ----------
+    patterns : DataFrame
+        Columns ``force`` [N], ``velocity`` [m/s], ``friction`` [N] (the target FAc), optionally
+        ``t`` [s] (rows are sorted by it) and ``true_friction`` [N].
+    validation_fraction : float
+        Fraction of the rows, taken as the LAST block in time (not at random: neighbouring
+        samples are strongly correlated), held out for validation; 0 < f < 1.
+    batch_size : int or None
+        None (default) = full batch, the paper's rule; otherwise mini-batches of this size,
+        reshuffled each pass (one paper iteration is still one pass over all patterns).
+    steps_per_epoch : int
+        Lightning steps per epoch; validation and checkpointing happen at epoch ends.
+    output_margin : float
+        Output-scale head-room, see `Normaliser.fit`.
+    dtype : str
+        ``"float32"`` (default, faster) or ``"float64"``.
+
+    Notes
+    -----
+    The normalisation is fitted on the training block only. Under DDP each process takes an
+    interleaved share (rows rank, rank + world, ...) of the training block.
+    """
+
+    def __init__(self, patterns: pd.DataFrame, *, validation_fraction: float = 0.2,
+                 batch_size: int | None = None, steps_per_epoch: int = 10,
+                 output_margin: float = 1.25, dtype: str = "float32") -> None:
+        super().__init__()
+        if not 0.0 < validation_fraction < 1.0:
+            raise ParameterError("validation_fraction", f"must be in (0, 1), "
+                                 f"got {validation_fraction}")
+        if batch_size is not None and batch_size < 1:
+            raise ParameterError("batch_size", f"must be ≥ 1 or None, got {batch_size}")
+        if steps_per_epoch < 1:
+            raise ParameterError("steps_per_epoch", f"must be ≥ 1, got {steps_per_epoch}")
+        for col in ("force", "velocity", "friction"):
+            if col not in patterns.columns:
+                raise InputError(f"patterns: missing column '{col}'")
+        df = patterns.sort_values("t", kind="stable") if "t" in patterns.columns else patterns
+        df = df.reset_index(drop=True)
+        n_val = int(round(len(df) * validation_fraction))
+        if len(df) - n_val < 8 or n_val < 2:
+            raise InputError(f"patterns: {len(df)} rows are too few to train and validate")
+        self.validation_fraction = float(validation_fraction)
+        self.batch_size = batch_size
+        self.steps_per_epoch = int(steps_per_epoch)
+        self.dtype = _dtype(dtype)
+        self.train_frame = df.iloc[: len(df) - n_val]
+        self.val_frame = df.iloc[len(df) - n_val:]
+        tr = self.train_frame
+        self.normaliser = Normaliser.fit(tr["force"].to_numpy(), tr["velocity"].to_numpy(),
+                                         tr["friction"].to_numpy(), output_margin=output_margin)
+        self.n_train_total = len(self.train_frame)
+        self._train: tuple[torch.Tensor, torch.Tensor] | None = None
+        self._val: tuple[torch.Tensor, torch.Tensor] | None = None
+
+    def normalise(self, frame: pd.DataFrame) -> tuple[torch.Tensor, torch.Tensor]:
+        """(3×n inputs with a ones row, n targets) normalised, as training tensors."""
+        nz = self.normaliser
+        x = np.stack([(frame["force"].to_numpy(float) - nz.input_offset[0]) / nz.input_scale[0],
+                      (frame["velocity"].to_numpy(float) - nz.input_offset[1])
+                      / nz.input_scale[1]])
+        y = (frame["friction"].to_numpy(float) - nz.output_offset) / nz.output_scale
+        return _augment(x, self.dtype), torch.as_tensor(y, dtype=self.dtype).contiguous()
+
+    def setup(self, stage: str | None = None) -> None:
+        """Build the (local) training tensors and the validation tensors."""
+        rank, world = 0, 1
+        trainer = getattr(self, "trainer", None)
+        if trainer is not None:
+            rank, world = trainer.global_rank, trainer.world_size
+        local = self.train_frame.iloc[rank::world] if world > 1 else self.train_frame
+        self._train = self.normalise(local)
+        self._val = self.normalise(self.val_frame)
+
+    def train_dataloader(self) -> torch.utils.data.DataLoader:
+        """``steps_per_epoch`` items, each the full local training block."""
+        if self._train is None:
+            self.setup("fit")
+        return torch.utils.data.DataLoader(_Repeat(self._train, self.steps_per_epoch),
+                                           batch_size=None, shuffle=False)
+
+    def val_dataloader(self) -> torch.utils.data.DataLoader:
+        """One item: the whole held-out time block."""
+        if self._val is None:
+            self.setup("fit")
+        return torch.utils.data.DataLoader(_Repeat(self._val, 1), batch_size=None,
+                                           shuffle=False)
+
+
+class PaperStoppingRule(L.Callback):
+    """The paper's stopping rule: target total output error, or an iteration limit.
+
+    The total output error is Σ|o − y| / N on the normalised output over all training
+    patterns (over all processes under DDP). Training stops after the first iteration whose
+    error is below ``target_error`` (reason ``"target_error"``) or after ``max_iterations``
+    iterations (reason ``"max_iterations"``).
+
+    Parameters
+    ----------
+    target_error : float
+        Threshold on the total output error (paper: 0.01).
+    max_iterations : int
+        Iteration limit (paper: 10000).
+
+    Attributes
+    ----------
+    iterations : int
+        Iterations done.
+    reason : str or None
+        ``"target_error"``, ``"max_iterations"`` or None while running.
+    history : list of float
+        Total output error of every iteration.
+    """
+
+    def __init__(self, target_error: float = 0.01, max_iterations: int = 10000) -> None:
+        if not target_error >= 0:
+            raise ParameterError("target_error", f"must be ≥ 0, got {target_error}")
+        if int(max_iterations) < 1:
+            raise ParameterError("max_iterations", f"must be ≥ 1, got {max_iterations}")
+        self.target_error = float(target_error)
+        self.max_iterations = int(max_iterations)
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the progress of a previous fit."""
+        self.iterations = 0
+        self.reason: str | None = None
+        self.history: list[float] = []
+
+    @property
+    def stopped(self) -> bool:
+        """True once the rule has fired."""
+        return self.reason is not None
+
+    def record(self, error: float) -> bool:
+        """Record the error of one finished iteration; return True if training must stop."""
+        self.iterations += 1
+        self.history.append(error)
+        if error < self.target_error:
+            self.reason = STOP_TARGET
+        elif self.iterations >= self.max_iterations:
+            self.reason = STOP_MAX_ITERATIONS
+        return self.reason is not None
+
+    def setup(self, trainer: L.Trainer, pl_module: L.LightningModule, stage: str) -> None:
+        """Attach the rule to the module, which calls `record` after every iteration."""
+        self.reset()
+        pl_module.stopping_rule = self
+
+    def on_train_batch_end(self, trainer: L.Trainer, pl_module: L.LightningModule,
+                           outputs: Any, batch: Any, batch_idx: int) -> None:
+        """Stop the trainer once the rule has fired inside the step's chunk."""
+        if self.stopped:
+            trainer.should_stop = True
+
+    def state_dict(self) -> dict[str, Any]:
+        """Progress, stored in checkpoints."""
+        return {"iterations": self.iterations, "reason": self.reason,
+                "target_error": self.target_error, "max_iterations": self.max_iterations}
+
+    def load_state_dict(self, state_dict: dict[str, Any]) -> None:
+        """Restore progress from a checkpoint."""
+        self.iterations = int(state_dict["iterations"])
+        self.reason = state_dict["reason"]
+
+
+class FrictionLightningModule(L.LightningModule):
+    """Trains `FrictionNet` by backpropagation with momentum (SGD + momentum).
+
+    Parameters
+    ----------
+    lr : float
+        Learning rate of the mean-squared-error gradient on the normalised output.
+    momentum : float
+        Momentum factor (0 ≤ momentum < 1).
+    iterations_per_step : int
+        Paper iterations run inside one Lightning step (see the module notes).
+    dtype : str
+        ``"float32"`` or ``"float64"``.
+    seed : int
+        Seed of the mini-batch shuffling generator.
+    log_figures : bool
+        Log an estimated-vs-computed friction figure at the final validation.
+
+    Notes
+    -----
+    Logged: ``train/loss`` (MSE, normalised), ``train/total_output_error`` (Σ|err|/N,
+    normalised), ``train/lr``; at validation ``val/total_output_error``, ``val/rms_error_N``
+    (against the target FAc) and ``val/rms_true_error_N`` (against ``true_friction`` when the
+    patterns have it); a figure ``val/friction`` at the final validation.
+    """
+
+    def __init__(self, *, lr: float = 0.5, momentum: float = 0.9,
+                 iterations_per_step: int = 100, dtype: str = "float32", seed: int = 0,
+                 log_figures: bool = True) -> None:
+        super().__init__()
+        if not lr > 0:
+            raise ParameterError("lr", f"must be > 0, got {lr}")
+        if not 0.0 <= momentum < 1.0:
+            raise ParameterError("momentum", f"must be in [0, 1), got {momentum}")
+        if iterations_per_step < 1:
+            raise ParameterError("iterations_per_step", f"must be ≥ 1, got {iterations_per_step}")
+        self.save_hyperparameters()
+        self.automatic_optimization = False
+        self.net = FrictionNet(dtype=_dtype(dtype))
+        self.stopping_rule: PaperStoppingRule | None = None
+        self.val_history: list[tuple[int, float]] = []
+        self.last_val: dict[str, float] = {}
+        self._figure_logged = False
+        self._gbuf: torch.Tensor | None = None
+        self._n_total: int | None = None
+        self._gen: torch.Generator | None = None
+        self.iteration = 0
+
+    # ------------------------------------------------------------------ setup
+    def setup(self, stage: str) -> None:
+        """Copy the data module's normalisation into the network buffers."""
+        dm = getattr(self.trainer, "datamodule", None) if self._trainer is not None else None
+        if dm is not None and getattr(dm, "normaliser", None) is not None:
+            self.net.set_normaliser(dm.normaliser)
+
+    def configure_optimizers(self) -> torch.optim.Optimizer:
+        """SGD with momentum."""
+        return torch.optim.SGD(self.net.parameters(), lr=self.hparams.lr,
+                               momentum=self.hparams.momentum)
+
+    def _dist(self) -> Any:
+        dist = torch.distributed
+        if dist.is_available() and dist.is_initialized() and dist.get_world_size() > 1:
+            return dist
+        return None
+
+    def _prepare(self, n_local: int) -> None:
+        dtype = self.net.hidden.dtype
+        # One flat buffer: 12 hidden grads, 5 output grads, |err| sum, err² sum, count.
+        self._gbuf = torch.zeros(20, dtype=dtype)
+        self._attach_grads()
+        n = torch.tensor([float(n_local)], dtype=torch.float64)
+        dist = self._dist()
+        if dist is not None:
+            dist.all_reduce(n)
+        self._n_total = int(n.item())
+        self._gen = torch.Generator().manual_seed(int(self.hparams.seed) + self.global_rank)
+
+    def _attach_grads(self) -> None:
+        # Lightning may reset .grad to None between epochs; point it back at the buffer.
+        self.net.hidden.grad = self._gbuf[:12].view(4, 3)
+        self.net.output.grad = self._gbuf[12:17]
+
+    # ------------------------------------------------------------------ training
+    def _full_batch_iteration(self, opt: Any, xa: torch.Tensor, y: torch.Tensor,
+                              dist: Any) -> tuple[float, float]:
+        buf = self._gbuf
+        a, s = _loss_and_grad(self.net.hidden, self.net.output, xa, y, 2.0 / self._n_total,
+                              self.net.hidden.grad, self.net.output.grad)
+        if dist is not None:
+            buf[17] = a
+            buf[18] = s
+            dist.all_reduce(buf)
+            a_sum, s_sum = buf[17].item(), buf[18].item()
+        else:
+            a_sum, s_sum = a.item(), s.item()
+        opt.step()
+        self.iteration += 1
+        return a_sum / self._n_total, s_sum / self._n_total
+
+    def _mini_batch_iteration(self, opt: Any, xa: torch.Tensor, y: torch.Tensor,
+                              dist: Any) -> tuple[float, float]:
+        buf = self._gbuf
+        n = y.shape[0]
+        world = dist.get_world_size() if dist is not None else 1
+        n_batches = max(1, math.ceil(self._n_total / world / self.trainer.datamodule.batch_size))
+        a_sum = s_sum = 0.0
+        for idx in torch.tensor_split(torch.randperm(n, generator=self._gen), n_batches):
+            a, s = _loss_and_grad(self.net.hidden, self.net.output, xa[:, idx], y[idx],
+                                  2.0 / (max(len(idx), 1) * world), self.net.hidden.grad,
+                                  self.net.output.grad)
+            if dist is not None:
+                buf[17] = a
+                buf[18] = s
+                dist.all_reduce(buf)
+                buf[:17] /= world
+                a, s = buf[17], buf[18]
+            a_sum += a.item()
+            s_sum += s.item()
+            opt.step()
+        self.iteration += 1
+        return a_sum / self._n_total, s_sum / self._n_total
+
+    def training_step(self, batch: tuple[torch.Tensor, torch.Tensor], batch_idx: int) -> None:
+        """Run up to ``iterations_per_step`` paper iterations on the full (local) batch."""
+        xa, y = batch
+        if self._gbuf is None:
+            self._prepare(y.shape[0])
+        elif self.net.output.grad is None or self.net.hidden.grad is None:
+            self._attach_grads()
+        opt = self.optimizers(use_pl_optimizer=False)       # torch SGD, see the module notes
+        dist = self._dist()
+        mini = getattr(self.trainer.datamodule, "batch_size", None) is not None
+        step = self._mini_batch_iteration if mini else self._full_batch_iteration
+        rule = self.stopping_rule
+        err_sum = mse_sum = 0.0
+        k = 0
+        for k in range(1, self.hparams.iterations_per_step + 1):  # noqa: B007
+            err, mse = step(opt, xa, y, dist)
+            err_sum += err
+            mse_sum += mse
+            if rule is not None and rule.record(err):
+                break
+        self._log_scalars({"train/total_output_error": err_sum / k, "train/loss": mse_sum / k,
+                           "train/lr": float(opt.param_groups[0]["lr"])})
+        self.log("error", err, prog_bar=True, logger=False, on_step=True, batch_size=1)
+        self.log("iteration", float(self.iteration), prog_bar=True, logger=False,
+                 on_step=True, batch_size=1)
+
+    def _log_scalars(self, metrics: dict[str, float]) -> None:
+        # Straight to the logger with the paper iteration as the step axis (Lightning's own
+        # step-based logging would count chunks, and epoch logging epochs).
+        if self.logger is not None and self.global_rank == 0:
+            self.logger.log_metrics(metrics, step=int(self.iteration))
+
+    # ------------------------------------------------------------------ validation
+    def validation_step(self, batch: tuple[torch.Tensor, torch.Tensor], batch_idx: int) -> None:
+        """Held-out error on the validation time block (normalised and in newtons)."""
+        xa, y = batch
+        with torch.no_grad():
+            o = self.net.normalised_forward(xa[:2].T)
+        d = (o - y).double()
+        scale = float(self.net.output_scale)
+        metrics = {"val/total_output_error": float(d.abs().mean()),
+                   "val/rms_error_N": float(d.pow(2).mean().sqrt()) * scale}
+        dm = getattr(self.trainer, "datamodule", None)
+        frame = getattr(dm, "val_frame", None)
+        if frame is not None and "true_friction" in frame.columns and len(frame) == len(y):
+            est = float(self.net.output_offset) + scale * o.double().numpy()
+            true = frame["true_friction"].to_numpy(float)
+            metrics["val/rms_true_error_N"] = float(np.sqrt(np.mean((est - true) ** 2)))
+        # for ModelCheckpoint's monitor; identical on every process (each evaluates the whole
+        # block), so no sync is needed
+        self.log_dict(metrics, on_step=False, on_epoch=True, batch_size=1, logger=False)
+        self._log_scalars(metrics)
+        self.last_val = metrics
+        self.val_history.append((self.iteration, metrics["val/total_output_error"]))
+        final = (self.trainer.should_stop or (self.stopping_rule is not None
+                                              and self.stopping_rule.stopped)
+                 or self.current_epoch + 1 >= (self.trainer.max_epochs or 0))
+        if final and self.hparams.log_figures and not self._figure_logged \
+                and frame is not None and self.global_rank == 0:
+            self._log_figure(frame, o.double().numpy())
+
+    def _log_figure(self, frame: pd.DataFrame, out_n: np.ndarray) -> None:
+        experiment = getattr(self.logger, "experiment", None) if self.logger else None
+        if experiment is None or not hasattr(experiment, "add_figure"):
+            return
+        from ._plots import friction_figure
+
+        est = float(self.net.output_offset) + float(self.net.output_scale) * out_n
+        fig = friction_figure(frame, est)
+        experiment.add_figure("val/friction", fig, global_step=self.iteration, close=True)
+        self._figure_logged = True
+

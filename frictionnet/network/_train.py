@@ -1,0 +1,319 @@
+"""`train_network`: the project's Lightning training path, from patterns to ``weights.npz``."""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import os
+import warnings
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from .._io import read_json, sidecar_json, write_json
+from .._version import __version__
+from ..errors import InputError, ParameterError
+from ..estimator import NetworkEstimator
+
+__all__ = ["TrainResult", "train_network"]
+
+_PATTERN_COLUMNS = ("force", "velocity", "friction")
+
+
+@dataclass(frozen=True)
+class TrainResult:
+    """What `train_network` produced.
+
+    Attributes
+    ----------
+    estimator : NetworkEstimator
+        The trained network (float64 weights) with its metadata.
+    stop_reason : str
+        ``"target_error"`` or ``"max_iterations"``.
+    iterations : int
+        Paper iterations done (passes over all training patterns).
+    final_train_error : float
+        Total output error Σ|err|/N (normalised) of the final weights on the training block.
+    final_validation_error : float
+        The same on the held-out time block.
+    validation_rms_N : float
+        RMS error [N] against the friction target FAc on the held-out block.
+    validation_rms_true_N : float or None
+        RMS error [N] against ``true_friction`` on the held-out block, if the patterns have it.
+    run_dir, weights_path, tensorboard_dir, checkpoint_path, curve_png, friction_png : Path
+        Outputs (``checkpoint_path``/PNGs may be None when not written).
+    """
+
+    estimator: NetworkEstimator
+    stop_reason: str
+    iterations: int
+    final_train_error: float
+    final_validation_error: float
+    validation_rms_N: float
+    validation_rms_true_N: float | None
+    run_dir: Path
+    weights_path: Path | None
+    tensorboard_dir: Path | None
+    checkpoint_path: Path | None
+    curve_png: Path | None
+    friction_png: Path | None
+
+
+def _read_patterns(path: str | os.PathLike[str]) -> tuple[pd.DataFrame, dict[str, Any]]:
+    """Read a patterns CSV/Parquet (+ PATTERNS.json if present) and check the columns."""
+    p = Path(path)
+    if not p.is_file():
+        raise InputError(f"{p}: file not found")
+    try:
+        if p.suffix.lower() in (".parquet", ".pq"):
+            df = pd.read_parquet(p)
+        else:
+            df = pd.read_csv(p)
+    except (ValueError, OSError, UnicodeDecodeError, pd.errors.ParserError) as exc:
+        raise InputError(f"{p}: cannot read patterns ({str(exc).splitlines()[0]})") from None
+    for col in _PATTERN_COLUMNS:
+        if col not in df.columns:
+            raise InputError(f"{p}: missing column '{col}' (need {', '.join(_PATTERN_COLUMNS)})")
+    for col in (*_PATTERN_COLUMNS, *(c for c in ("t", "true_friction") if c in df.columns)):
+        values = pd.to_numeric(df[col], errors="coerce").to_numpy(float)
+        bad = np.flatnonzero(~np.isfinite(values))
+        if bad.size:
+            raise InputError(f"{p}: row {int(bad[0]) + 2}, column '{col}': "
+                             f"expected a finite number, got {df[col].iloc[bad[0]]!r}")
+        df[col] = values
+    meta_path = sidecar_json(p)
+    metadata = read_json(meta_path) if meta_path.is_file() and meta_path != p else {}
+    return df, metadata if isinstance(metadata, dict) else {}
+
+
+def _find_key(obj: Any, names: tuple[str, ...]) -> float | None:
+    """First numeric value under any of ``names`` in a nested dict (depth-first)."""
+    if isinstance(obj, dict):
+        for name in names:
+            val = obj.get(name)
+            if isinstance(val, int | float) and not isinstance(val, bool):
+                return float(val)
+        for val in obj.values():
+            found = _find_key(val, names)
+            if found is not None:
+                return found
+    return None
+
+
+@contextlib.contextmanager
+def _torch_threads(n: int | None) -> Iterator[None]:
+    import torch
+
+    old = torch.get_num_threads()
+    if n is not None:
+        torch.set_num_threads(int(n))
+    try:
+        yield
+    finally:
+        torch.set_num_threads(old)
+
+
+def _errors(net: Any, dm: Any, frame: pd.DataFrame) -> tuple[float, float, float | None]:
+    """(Σ|err|/N normalised, RMS [N] vs target, RMS [N] vs true_friction) of ``frame``."""
+    import torch
+
+    xa, y = dm.normalise(frame)
+    with torch.no_grad():
+        o = net.normalised_forward(xa[:2].T).double().numpy()
+    yn = y.double().numpy()
+    scale = float(net.output_scale)
+    est = float(net.output_offset) + scale * o
+    rms_true = None
+    if "true_friction" in frame.columns:
+        rms_true = float(np.sqrt(np.mean((est - frame["true_friction"].to_numpy(float)) ** 2)))
+    return (float(np.mean(np.abs(o - yn))), float(np.sqrt(np.mean((o - yn) ** 2))) * scale,
+            rms_true)
+
+
+def train_network(patterns: pd.DataFrame | str | os.PathLike[str], *,
+                  out_dir: str | os.PathLike[str],
+                  max_iterations: int = 10000, target_error: float = 0.01,
+                  lr: float = 0.5, momentum: float = 0.9, batch_size: int | None = None,
+                  seed: int = 0, validation_fraction: float = 0.2, devices: int = 1,
+                  strategy: str = "auto", iterations_per_step: int = 100,
+                  validate_every_iterations: int = 1000, threads: int | None = 1,
+                  dtype: str = "float32", output_margin: float = 1.25,
+                  progress_bar: bool = True, write_outputs: bool = True,
+                  log_figures: bool = True,
+                  patterns_metadata: dict[str, Any] | None = None) -> TrainResult:
+    """Train the 2-4-1 friction network with Lightning and write ``out_dir/weights.npz``.
+
+    Parameters
+    ----------
+    patterns : DataFrame or path
+        Training patterns (columns ``force`` [N], ``velocity`` [m/s], ``friction`` [N],
+        optionally ``t`` [s], ``true_friction`` [N]), or a patterns CSV/Parquet file (its
+        ``PATTERNS.json`` is read for the rig mass and area).
+    out_dir : path
+        Run folder: ``weights.npz``, ``tensorboard/``, ``checkpoints/``, ``training_curve.png``,
+        ``friction_validation.png``, ``train_summary.json``.
+    max_iterations : int
+        Iteration limit of the paper's stopping rule (10000).
+    target_error : float
+        Target total output error Σ|err|/N on the normalised output (0.01).
+    lr, momentum : float
+        SGD learning rate and momentum (gradient of the MSE on the normalised output). The
+        paper does not give its values; 0.5 and 0.9 train the default simulated log in a few
+        hundred full-batch iterations.
+    batch_size : int or None
+        None = full batch (the paper's iteration); otherwise mini-batches per pass.
+    seed : int
+        Seed for `lightning.seed_everything` (weight initialisation, shuffling).
+    validation_fraction : float
+        Held-out fraction, the last block in time.
+    devices : int
+        CPU processes; with ``strategy="ddp"`` (gloo) data-parallel training.
+    strategy : str
+        Lightning strategy: ``"auto"`` or ``"ddp"`` (spawn strategies are refused: their
+        workers do not return the stopping rule's state).
+    iterations_per_step : int
+        Paper iterations inside one Lightning step (see `frictionnet.network._lightning`).
+    validate_every_iterations : int
+        Validation (held-out error, checkpoint) interval in iterations.
+    threads : int or None
+        torch intra-op threads during training (1 is fastest for this tiny network on 8000
+        patterns: measured 2.1 s vs 3.7+ s with 2 threads); None leaves torch's setting.
+    dtype : str
+        Training precision, ``"float32"`` (default) or ``"float64"``; exported weights are
+        float64 either way.
+    output_margin : float
+        Output-scale head-room over the training friction half-range (see `Normaliser.fit`).
+    progress_bar : bool
+        Show Lightning's TQDM progress bar.
+    write_outputs : bool
+        Write weights, plots and summary (False: TensorBoard/checkpoints only).
+    log_figures : bool
+        Log the estimated-vs-computed friction figure to TensorBoard.
+    patterns_metadata : dict, optional
+        Metadata of in-memory patterns (rig mass/area are looked up in it).
+
+    Returns
+    -------
+    TrainResult
+    """
+    import lightning as L
+    import torch
+    from lightning.pytorch.callbacks import ModelCheckpoint, TQDMProgressBar
+    from lightning.pytorch.loggers import TensorBoardLogger
+
+    from ._lightning import FrictionDataModule, FrictionLightningModule, PaperStoppingRule
+
+    if isinstance(patterns, pd.DataFrame):
+        frame, meta, source = patterns, dict(patterns_metadata or {}), "<DataFrame>"
+    else:
+        frame, meta = _read_patterns(patterns)
+        source = str(Path(patterns))
+    if devices < 1:
+        raise ParameterError("devices", f"must be ≥ 1, got {devices}")
+    if "spawn" in str(strategy):
+        # spawned workers do not hand the stopping rule's state back to this process
+        raise ParameterError("strategy", f"{strategy!r} is not supported; use 'ddp' "
+                             "(one process per device, gloo on CPU)")
+    if validate_every_iterations < 1:
+        raise ParameterError("validate_every_iterations", "must be ≥ 1")
+    run_dir = Path(out_dir)
+    run_dir.mkdir(parents=True, exist_ok=True)
+
+    k = max(1, min(int(iterations_per_step), int(max_iterations)))
+    steps_per_epoch = max(1, math.ceil(min(validate_every_iterations, max_iterations) / k))
+    max_epochs = math.ceil(max_iterations / (k * steps_per_epoch))
+
+    dm = FrictionDataModule(frame, validation_fraction=validation_fraction,
+                            batch_size=batch_size, steps_per_epoch=steps_per_epoch,
+                            output_margin=output_margin, dtype=dtype)
+    rule = PaperStoppingRule(target_error=target_error, max_iterations=max_iterations)
+    det_before = torch.are_deterministic_algorithms_enabled()
+    with _torch_threads(threads), warnings.catch_warnings():
+        warnings.filterwarnings("ignore", ".*does not have many workers.*")
+        warnings.filterwarnings("ignore", ".*smaller than the logging interval.*")
+        warnings.filterwarnings("ignore", ".*`isinstance.*treespec.*")
+        L.seed_everything(seed, workers=True, verbose=False)
+        module = FrictionLightningModule(lr=lr, momentum=momentum, iterations_per_step=k,
+                                         dtype=dtype, seed=seed, log_figures=log_figures)
+        logger = TensorBoardLogger(save_dir=str(run_dir), name="tensorboard")
+        ckpt = ModelCheckpoint(dirpath=str(run_dir / "checkpoints"), filename="best-iter{iteration:.0f}",
+                               monitor="val/total_output_error", mode="min", save_top_k=1,
+                               save_last=True, auto_insert_metric_name=False)
+        callbacks: list[Any] = [rule, ckpt]
+        if progress_bar:
+            callbacks.append(TQDMProgressBar(refresh_rate=1))
+        trainer = L.Trainer(accelerator="cpu", devices=devices, strategy=strategy,
+                            max_epochs=max_epochs, logger=logger, callbacks=callbacks,
+                            deterministic=True, enable_progress_bar=progress_bar,
+                            enable_model_summary=False, num_sanity_val_steps=0,
+                            log_every_n_steps=1, use_distributed_sampler=False,
+                            default_root_dir=str(run_dir))
+        try:
+            trainer.fit(module, datamodule=dm)
+        finally:
+            torch.use_deterministic_algorithms(det_before)
+
+    net = module.net
+    train_err, _, _ = _errors(net, dm, dm.train_frame)
+    val_err, val_rms, val_rms_true = _errors(net, dm, dm.val_frame)
+    reason = rule.reason or "interrupted"
+    mass = _find_key(meta, ("mass_kg", "mass"))
+    area = _find_key(meta, ("area_m2", "area"))
+    nz = dm.normaliser
+    metadata: dict[str, Any] = {
+        "format": "frictionnet-weights",
+        "software_version": __version__,
+        "training_data": source,
+        "n_train_patterns": int(len(dm.train_frame)),
+        "n_validation_patterns": int(len(dm.val_frame)),
+        "validation": f"last {validation_fraction:.0%} of the patterns in time",
+        "stop_reason": reason,
+        "iterations": int(rule.iterations),
+        "target_error": float(target_error),
+        "max_iterations": int(max_iterations),
+        "final_train_error": train_err,
+        "final_validation_error": val_err,
+        "validation_rms_N": val_rms,
+        "validation_rms_true_N": val_rms_true,
+        "rig": {"mass_kg": mass, "area_m2": area},
+        "seed": int(seed),
+        "lr": float(lr),
+        "momentum": float(momentum),
+        "batch_size": "full" if batch_size is None else int(batch_size),
+        "dtype": dtype,
+        "devices": int(devices),
+        "strategy": str(strategy),
+        "normalisation": {"inputs": "mid-range offset, half-range scale (training block)",
+                          "output": f"mid-range offset, {output_margin} × half-range scale",
+                          "input_offset": list(nz.input_offset),
+                          "input_scale": list(nz.input_scale),
+                          "output_offset": nz.output_offset, "output_scale": nz.output_scale},
+    }
+    estimator = net.to_estimator(metadata)
+    weights_path = curve_png = friction_png = None
+    tb_dir = Path(logger.log_dir) if trainer.is_global_zero else None
+    ckpt_path = Path(ckpt.best_model_path or ckpt.last_model_path) \
+        if (ckpt.best_model_path or ckpt.last_model_path) else None
+    if write_outputs and trainer.is_global_zero:
+        from ._plots import curve_figure, friction_figure, save_figure
+
+        weights_path = estimator.save(run_dir / "weights.npz")
+        curve_png = save_figure(curve_figure(rule.history, module.val_history, target_error),
+                                run_dir / "training_curve.png")
+        est_val = estimator.estimate_array(dm.val_frame["force"].to_numpy(float),
+                                           dm.val_frame["velocity"].to_numpy(float))
+        friction_png = save_figure(friction_figure(dm.val_frame, est_val),
+                                   run_dir / "friction_validation.png")
+        write_json(run_dir / "train_summary.json",
+                   {**metadata, "weights": str(weights_path), "tensorboard": str(tb_dir),
+                    "checkpoint": str(ckpt_path) if ckpt_path else None})
+    return TrainResult(estimator=estimator, stop_reason=reason, iterations=int(rule.iterations),
+                       final_train_error=train_err, final_validation_error=val_err,
+                       validation_rms_N=val_rms, validation_rms_true_N=val_rms_true,
+                       run_dir=run_dir, weights_path=weights_path, tensorboard_dir=tb_dir,
+                       checkpoint_path=ckpt_path, curve_png=curve_png,
+                       friction_png=friction_png)

@@ -1,0 +1,178 @@
+"""The whole pipeline in one call (``frictionnet demo``): simulate a training log on the
+excitation trajectory → prepare patterns → train the network → export the weights →
+evaluate CC vs CCNN vs oracle on the paper trajectory, with a report and figures.
+"""
+
+from __future__ import annotations
+
+import shutil
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from .errors import InputError
+
+__all__ = ["DemoResult", "run_demo"]
+
+
+@dataclass(frozen=True)
+class DemoResult:
+    """Paths and headline numbers of one demo run.
+
+    Attributes
+    ----------
+    out_dir : Path
+        The output folder.
+    report_path, metrics_path, weights_path : Path
+        The Markdown report, the metrics JSON and the trained weights.
+    summary : dict
+        Headline figures: RMS tracking errors [m] of CC, CCNN and oracle, their ratios,
+        training stop reason and iterations, friction errors of the network and the
+        Stribeck baseline against the simulator's true friction on held-out data, and the
+        time of every stage [s].
+    """
+
+    out_dir: Path
+    report_path: Path
+    metrics_path: Path
+    weights_path: Path
+    summary: dict[str, Any] = field(default_factory=dict)
+
+
+def _fresh_folder(out: Path, overwrite: bool) -> None:
+    if out.exists() and any(out.iterdir()):
+        if not overwrite:
+            raise InputError(f"{out}: output folder exists and is not empty "
+                             "(choose another --out or pass --overwrite)")
+        shutil.rmtree(out)
+    out.mkdir(parents=True, exist_ok=True)
+
+
+def run_demo(
+    out_dir: str | Path = "demo-output",
+    *,
+    training_duration_s: float = 40.0,
+    seed: int = 0,
+    max_iterations: int = 10000,
+    target_error: float = 0.01,
+    sweep: bool = True,
+    overwrite: bool = False,
+    progress: bool = True,
+    echo: Callable[[str], None] | None = None,
+) -> DemoResult:
+    """Run simulate → prepare → train → export → evaluate into a fresh folder.
+
+    Parameters
+    ----------
+    out_dir : path-like
+        Output folder; must be new or empty unless ``overwrite``.
+    training_duration_s : float
+        Length of the simulated training log on the excitation trajectory [s].
+    seed : int
+        Seed of the excitation trajectory, sensor noise and network initialisation.
+    max_iterations, target_error : int, float
+        The paper's stopping rule.
+    sweep : bool
+        Also run the robustness sweep.
+    overwrite : bool
+        Replace a non-empty ``out_dir``.
+    progress : bool
+        Progress bars (training, sweep).
+    echo : callable, optional
+        Receives one line per stage (default: print to stderr).
+
+    Returns
+    -------
+    DemoResult
+    """
+    from . import data
+    from .baselines import StribeckBaseline
+    from .control import CascadeController, stability_report
+    from .evaluation import ExperimentSettings, evaluate
+    from .export import export_weights
+    from .network import train_network
+    from .rig import simulate
+    from .trajectory import excitation_trajectory
+
+    say = echo or (lambda s: print(s, file=sys.stderr, flush=True))
+    out = Path(out_dir)
+    _fresh_folder(out, overwrite)
+    times: dict[str, float] = {}
+
+    def stage(n: int, name: str) -> float:
+        say(f"[{n}/5] {name} ...")
+        return time.perf_counter()
+
+    t0 = stage(1, f"simulate a {training_duration_s:g} s training log (excitation, CC)")
+    traj = excitation_trajectory(training_duration_s, seed=seed)
+    log = simulate(CascadeController(traj), traj, seed=seed)
+    log_path = log.write(out / "training_log.csv")
+    times["simulate_s"] = time.perf_counter() - t0
+
+    t0 = stage(2, "prepare training patterns (Eq. 13)")
+    patterns = data.prepare(log_path, out / "patterns.csv", plot_path=out / "patterns.png")
+    times["prepare_s"] = time.perf_counter() - t0
+
+    t0 = stage(3, "train the 2-4-1 network (Lightning, paper stopping rule)")
+    result = train_network(out / "patterns.csv", out_dir=out / "run", seed=seed,
+                           max_iterations=max_iterations, target_error=target_error,
+                           progress_bar=progress)
+    times["train_s"] = time.perf_counter() - t0
+    estimator = result.estimator
+
+    # the Stribeck baseline on the same training block, scored on the same held-out block
+    frame = patterns.frame
+    n_train = int(round(0.8 * len(frame)))
+    baseline = StribeckBaseline().fit(frame.iloc[:n_train])
+    held = frame.iloc[n_train:]
+    baseline_rms_true = None
+    if "true_friction" in held:
+        err = baseline.estimate_array(held["force"].to_numpy(), held["velocity"].to_numpy())
+        baseline_rms_true = float(((err - held["true_friction"].to_numpy()) ** 2).mean() ** 0.5)
+
+    t0 = stage(4, "export the weights (npz, json, C header, Table 1 layout)")
+    export_dir = out / "export"
+    for fmt, name in (("npz", "weights.npz"), ("json", "weights.json"),
+                      ("c", "frictionnet_weights.h"), ("table", "table1.txt")):
+        export_weights(estimator, fmt, export_dir / name)
+    times["export_s"] = time.perf_counter() - t0
+
+    t0 = stage(5, "evaluate CC vs CCNN vs oracle on the paper trajectory"
+                  + (" + robustness sweep" if sweep else ""))
+    settings = ExperimentSettings(seed=seed)
+    stab = stability_report(settings.gains, friction_error_bound_N=1000.0).to_dict()
+    notes = (
+        f"Training log: `{log_path.name}` ({training_duration_s:g} s excitation, CC, seed {seed}); "
+        f"{len(patterns)} patterns.",
+        f"Network: stopped by `{result.stop_reason}` after {result.iterations} iterations; "
+        f"held-out error vs true friction {result.validation_rms_true_N:.1f} N RMS "
+        f"(Stribeck baseline: {baseline_rms_true:.1f} N RMS)."
+        if result.validation_rms_true_N is not None and baseline_rms_true is not None else "",
+    )
+    ev = evaluate(estimator, settings, plots_dir=out / "figures", report_path=out / "report.md",
+                  json_path=out / "metrics.json", sweep=sweep, progress=progress,
+                  notes=tuple(n for n in notes if n), stability=stab)
+    times["evaluate_s"] = time.perf_counter() - t0
+    m = ev.primary.metrics
+    summary = {
+        "cc_rms_error_m": m["cc"]["rms_error_m"],
+        "ccnn_rms_error_m": m["ccnn"]["rms_error_m"],
+        "oracle_rms_error_m": m["oracle"]["rms_error_m"],
+        "ccnn_over_cc": ev.primary.ratio("ccnn", "cc"),
+        "ccnn_over_oracle": ev.primary.ratio("ccnn", "oracle"),
+        "stop_reason": result.stop_reason,
+        "iterations": result.iterations,
+        "network_heldout_rms_true_N": result.validation_rms_true_N,
+        "baseline_heldout_rms_true_N": baseline_rms_true,
+        "n_patterns": len(patterns),
+        **{k: round(v, 2) for k, v in times.items()},
+    }
+    if ev.second is not None:
+        summary["ccnn_lambda30_rms_error_m"] = ev.second.metrics["ccnn"]["rms_error_m"]
+    say(f"done in {sum(times.values()):.0f} s: report {out / 'report.md'}")
+    return DemoResult(out_dir=out, report_path=out / "report.md",
+                      metrics_path=out / "metrics.json", weights_path=result.weights_path,
+                      summary=summary)

@@ -1,0 +1,43 @@
+"""The simulated hydraulic rig (SPEC §2): plant, friction, sensors and a closed-loop runner.
+
+Public API
+----------
+simulate
+    Run a controller in closed loop on the simulated rig; returns a `SimulationLog`.
+SimulationLog, read_log_file
+    A run's samples (DataFrame) and metadata; written as ``LOG.csv`` + ``LOG.json``.
+LuGreFriction, StribeckFriction, FrictionModel
+    The rig's friction models and the small interface a user-written model follows (a
+    numba-compiled ``rhs(v, z, f_applied, params)`` plus ``params_array()``/``to_dict()``;
+    see `frictionnet.rig._friction` for a worked example).
+SensorParams
+    Sensor noise, quantisation and filters.
+LOG_COLUMNS
+    Log column names and their SI units.
+
+Examples
+--------
+>>> from frictionnet.control import CascadeController
+>>> from frictionnet.trajectory import paper_trajectory
+>>> traj = paper_trajectory()
+>>> log = simulate(CascadeController(traj), traj, seed=1)        # doctest: +SKIP
+>>> log.write("run.csv")                                          # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+from ._friction import FrictionModel, LuGreFriction, StribeckFriction
+from ._log import LOG_COLUMNS, SimulationLog, read_log_file
+from ._runner import simulate
+from ._sensors import SensorParams
+
+__all__ = [
+    "simulate",
+    "SimulationLog",
+    "read_log_file",
+    "LuGreFriction",
+    "StribeckFriction",
+    "FrictionModel",
+    "SensorParams",
+    "LOG_COLUMNS",
+]

@@ -1,0 +1,46 @@
+"""Performance figure of the simulated rig for ``frictionnet bench`` (not a timed test)."""
+
+from __future__ import annotations
+
+import statistics
+import time
+
+
+def bench_simulation(*, repeats: int = 5) -> dict[str, float]:
+    """Simulated seconds per wall-clock second of the 8 s paper run with the cascade controller.
+
+    ts = 1 ms, 10 RK4 sub-steps of 0.1 ms, LuGre friction, default sensors, one thread.
+    Each figure is the median of ``repeats`` runs after a warm-up run (compile / cache load
+    excluded; that first call is reported separately).
+
+    Returns
+    -------
+    dict
+        ``sim_realtime_factor`` (compiled closed-loop kernel), ``sim_generic_realtime_factor``
+        (Python loop calling `CascadeController.step`, compiled plant), ``sim_run_s`` (one
+        compiled 8 s run [s]) and ``sim_first_call_s`` (first compiled run in this process,
+        compile or disk-cache load included [s]).
+    """
+    from ..control import CascadeController
+    from ..trajectory import paper_trajectory
+    from ._runner import simulate
+
+    traj = paper_trajectory()
+    controller = CascadeController(traj)
+
+    def timed(fast: bool) -> float:
+        t0 = time.perf_counter()
+        simulate(controller, traj, fast=fast, seed=0)
+        return time.perf_counter() - t0
+
+    first = timed(True)
+    fast = statistics.median(timed(True) for _ in range(repeats))
+    timed(False)
+    generic = statistics.median(timed(False) for _ in range(max(1, repeats // 2)))
+    duration = traj.duration_s
+    return {
+        "sim_realtime_factor": duration / fast,
+        "sim_generic_realtime_factor": duration / generic,
+        "sim_run_s": fast,
+        "sim_first_call_s": first,
+    }

@@ -1,0 +1,132 @@
+"""Simulation logs (SPEC §8): a DataFrame of samples plus a metadata dict, written as
+``LOG.csv`` + ``LOG.json`` and read back exactly.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from .._io import _json_default, atomic_path, read_json, sidecar_json
+from ..errors import InputError
+
+__all__ = ["SimulationLog", "read_log_file", "LOG_COLUMNS", "LOG_FORMAT", "LOG_FORMAT_VERSION"]
+
+LOG_FORMAT = "frictionnet-log"
+LOG_FORMAT_VERSION = 1
+
+#: Column name -> SI unit, in file order.
+LOG_COLUMNS: dict[str, str] = {
+    "t": "s",
+    "y": "m",
+    "pa": "Pa",
+    "pb": "Pa",
+    "u": "V",
+    "uc": "V",
+    "yd": "m",
+    "fault": "1",
+    "true_y": "m",
+    "true_v": "m/s",
+    "true_a": "m/s^2",
+    "true_pa": "Pa",
+    "true_pb": "Pa",
+    "true_friction": "N",
+}
+
+
+def _plain(obj: Any) -> Any:
+    """JSON-native copy (tuples become lists, NumPy scalars Python numbers)."""
+    return json.loads(json.dumps(obj, default=_json_default, allow_nan=False))
+
+
+@dataclass(frozen=True, eq=False)
+class SimulationLog:
+    """One closed-loop run of the simulated rig.
+
+    Attributes
+    ----------
+    frame : pandas.DataFrame
+        One row per control period; columns `LOG_COLUMNS` (measured ``y``, ``pa``, ``pb`` are
+        raw noisy sensor values; ``true_*`` the simulator's truth at the same instants).
+    metadata : dict
+        JSON-native settings: sample period, rig, valve, friction, sensors, controller,
+        trajectory, seed, software version (layout in SPEC §8 / the shared contract).
+    """
+
+    frame: pd.DataFrame
+    metadata: dict[str, Any]
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "metadata", _plain(self.metadata))
+
+    @property
+    def sample_period_s(self) -> float:
+        """Control / sample period ts [s]."""
+        return float(self.metadata["sample_period_s"])
+
+    def tracking_error_rms_m(self) -> float:
+        """RMS of true position − desired position over the run [m]."""
+        err = self.frame["true_y"].to_numpy() - self.frame["yd"].to_numpy()
+        return float(np.sqrt(np.mean(err * err)))
+
+    def write(self, csv_path: str | Path) -> Path:
+        """Write ``csv_path`` and its JSON sidecar, both atomically (nothing left on failure).
+
+        Returns
+        -------
+        Path
+            The CSV path.
+        """
+        csv_path = Path(csv_path)
+        json_path = sidecar_json(csv_path)
+        if json_path == csv_path:
+            raise InputError(f"{csv_path}: the log needs a .csv name (its metadata goes to .json)")
+        text = json.dumps(self.metadata, indent=2, allow_nan=False) + "\n"
+        with atomic_path(csv_path) as tmp_csv, atomic_path(json_path) as tmp_json:
+            self.frame.to_csv(tmp_csv, index=False)
+            tmp_json.write_text(text)
+        return csv_path
+
+
+def read_log_file(path: str | Path) -> SimulationLog:
+    """Read a log written by `SimulationLog.write` (CSV + JSON sidecar), exactly.
+
+    Parameters
+    ----------
+    path : path-like
+        The CSV file; its metadata is read from the ``.json`` beside it.
+
+    Raises
+    ------
+    InputError
+        Missing or unreadable file, wrong format, or a missing / non-numeric column (the
+        message names the file and the column).
+    """
+    path = Path(path)
+    meta = read_json(sidecar_json(path))
+    if not isinstance(meta, dict) or meta.get("format") != LOG_FORMAT:
+        raise InputError(f"{sidecar_json(path)}: not a {LOG_FORMAT} metadata file")
+    if meta.get("format_version") != LOG_FORMAT_VERSION:
+        raise InputError(f"{sidecar_json(path)}: format_version {meta.get('format_version')!r}"
+                         f" not supported (expected {LOG_FORMAT_VERSION})")
+    try:
+        frame = pd.read_csv(path)
+    except FileNotFoundError:
+        raise InputError(f"{path}: file not found") from None
+    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
+        raise InputError(f"{path}: not a readable CSV log ({exc})".splitlines()[0]) from None
+    columns = meta.get("columns") or LOG_COLUMNS
+    for name in columns:
+        if name not in frame.columns:
+            raise InputError(f"{path}: column {name!r} missing")
+        if not pd.api.types.is_numeric_dtype(frame[name]):
+            bad = pd.to_numeric(frame[name], errors="coerce").isna().to_numpy().argmax()
+            raise InputError(f"{path}: row {bad + 2}, column {name!r}: not a number")
+    if "fault" in frame.columns:
+        frame["fault"] = frame["fault"].astype(np.int64)
+    return SimulationLog(frame=frame, metadata=meta)

@@ -1,0 +1,146 @@
+"""The rig's plant (SPEC §2): mechanics, chamber pressures and valve flow, fixed-step RK4.
+
+State ``x = (y [m], ẏ [m/s], pa [Pa], pb [Pa], z)`` with z the friction model's internal
+state. Two hydraulic models share this layout:
+
+* ``"two-chamber"`` (default): ṗa = β/va·(Qa − A·ẏ − QL), ṗb = β/vb·(−Qb + A·ẏ + QL) with
+  the valve flows of SPEC §2 (``√2·Ks·ue·√Δp``);
+* ``"load-pressure"``: the paper's Eq. 1–4, ṗΔ = f(y)·(−A·ẏ + Ks·g(u, pΔ)·ue − QL) with
+  g = √(ps − p0 − sign(ue)·pΔ), carried as pa = (ps + p0 + pΔ)/2, pb = (ps + p0 − pΔ)/2 so
+  that pa + pb stays ps + p0. Used to check the controller against Eq. 10–11.
+
+Both agree exactly when pa + pb = ps + p0. The square root of a pressure drop Δp is signed
+(−√|Δp| for a negative drop: the flow reverses) and replaced by its secant
+``Δp/√d0`` for |Δp| < d0 = `SQRT_LINEAR_BELOW_PA`: the true √ has an infinite slope at 0,
+which would make the pressure equations infinitely stiff when a chamber approaches supply
+or return pressure. d0 = 1e4 Pa (0.1 % of ps) keeps RK4 at 0.1 ms stable at full opening.
+
+All functions are numba-compiled; the friction right-hand side is passed in as a function
+(see `frictionnet.rig._friction`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from ..params import CylinderParams
+
+__all__ = ["SQRT_LINEAR_BELOW_PA", "HYDRAULICS", "plant_params"]
+
+#: Below this pressure drop [Pa] the valve's √Δp is replaced by the linear secant Δp/√d0.
+SQRT_LINEAR_BELOW_PA = 1e4
+
+#: Hydraulic model name -> code used by the compiled functions.
+HYDRAULICS = {"two-chamber": 0, "load-pressure": 1}
+
+_SQRT2 = math.sqrt(2.0)
+
+
+def plant_params(cylinder: CylinderParams, hydraulics: str) -> np.ndarray:
+    """Pack the plant parameters for the compiled functions (float64 array)."""
+    c = cylinder
+    return np.array([c.mass_kg, c.area_m2, c.volume_m3, c.bulk_modulus_Pa,
+                     c.supply_pressure_Pa, c.return_pressure_Pa, c.valve_gain,
+                     c.leakage_m3_per_s_Pa, c.load_force_N, float(HYDRAULICS[hydraulics]),
+                     SQRT_LINEAR_BELOW_PA], dtype=np.float64)
+
+
+@numba.njit(cache=True)
+def _signed_sqrt(d, d0):
+    """sign(d)·√|d|, linear (d/√d0) for |d| < d0."""
+    if d >= d0:
+        return math.sqrt(d)
+    if d <= -d0:
+        return -math.sqrt(-d)
+    return d / math.sqrt(d0)
+
+
+@numba.njit
+def _rhs(y, v, pa, pb, z, ue, pp, fric, fp):
+    """Time derivatives of the state; also returns the friction force FA [N]."""
+    mass, area, volume, beta = pp[0], pp[1], pp[2], pp[3]
+    ps, p0, ks, cl, load, d0 = pp[4], pp[5], pp[6], pp[7], pp[8], pp[10]
+    f_applied = area * (pa - pb) - load
+    fa, dz = fric(v, z, f_applied, fp)
+    acc = (f_applied - fa) / mass
+    ql = cl * (pa - pb)
+    if pp[9] < 0.5:  # two chambers
+        va = 0.5 * volume + area * y
+        vb = 0.5 * volume - area * y
+        k = _SQRT2 * ks * ue
+        if ue >= 0.0:
+            qa = k * _signed_sqrt(ps - pa, d0)
+            qb = k * _signed_sqrt(pb - p0, d0)
+        else:
+            qa = k * _signed_sqrt(pa - p0, d0)
+            qb = k * _signed_sqrt(ps - pb, d0)
+        dpa = beta / va * (qa - area * v - ql)
+        dpb = beta / vb * (-qb + area * v + ql)
+    else:  # the paper's load-pressure model
+        pd = pa - pb
+        half = 0.5 * volume
+        ay = area * y
+        f_y = beta * volume / (half * half - ay * ay)
+        if ue >= 0.0:
+            g = _signed_sqrt(ps - p0 - pd, d0)
+        else:
+            g = _signed_sqrt(ps - p0 + pd, d0)
+        dpd = f_y * (-area * v + ks * g * ue - ql)
+        dpa = 0.5 * dpd
+        dpb = -0.5 * dpd
+    return v, acc, dpa, dpb, dz, fa
+
+
+@numba.njit
+def _advance(x, ue, dt, n_sub, pp, fric, fp):
+    """Advance the state array ``x`` in place by ``n_sub`` RK4 steps of ``dt`` at opening ue."""
+    y, v, pa, pb, z = x[0], x[1], x[2], x[3], x[4]
+    h = 0.5 * dt
+    for _ in range(n_sub):
+        k1y, k1v, k1a, k1b, k1z, _f = _rhs(y, v, pa, pb, z, ue, pp, fric, fp)
+        k2y, k2v, k2a, k2b, k2z, _f = _rhs(y + h * k1y, v + h * k1v, pa + h * k1a,
+                                           pb + h * k1b, z + h * k1z, ue, pp, fric, fp)
+        k3y, k3v, k3a, k3b, k3z, _f = _rhs(y + h * k2y, v + h * k2v, pa + h * k2a,
+                                           pb + h * k2b, z + h * k2z, ue, pp, fric, fp)
+        k4y, k4v, k4a, k4b, k4z, _f = _rhs(y + dt * k3y, v + dt * k3v, pa + dt * k3a,
+                                           pb + dt * k3b, z + dt * k3z, ue, pp, fric, fp)
+        c = dt / 6.0
+        y += c * (k1y + 2.0 * (k2y + k3y) + k4y)
+        v += c * (k1v + 2.0 * (k2v + k3v) + k4v)
+        pa += c * (k1a + 2.0 * (k2a + k3a) + k4a)
+        pb += c * (k1b + 2.0 * (k2b + k3b) + k4b)
+        z += c * (k1z + 2.0 * (k2z + k3z) + k4z)
+    x[0] = y
+    x[1] = v
+    x[2] = pa
+    x[3] = pb
+    x[4] = z
+
+
+@numba.njit
+def _truth(x, pp, fric, fp):
+    """(acceleration [m/s²], friction [N]) of state ``x`` (independent of the valve)."""
+    _v, acc, _a, _b, _z, fa = _rhs(x[0], x[1], x[2], x[3], x[4], 0.0, pp, fric, fp)
+    return acc, fa
+
+
+@numba.njit
+def _plant_period(x, ue, dt, n_sub, pp, fric, fp, y_limit):
+    """Generic runner's per-period call: advance, then return (ok, acc, friction) of the
+    new state; ``ok`` is False when the state is not finite or |y| ≥ y_limit.
+    """
+    if n_sub > 0:
+        _advance(x, ue, dt, n_sub, pp, fric, fp)
+    ok = True
+    for i in range(5):
+        if not math.isfinite(x[i]):
+            ok = False
+    if ok and abs(x[0]) >= y_limit:
+        ok = False
+    if not ok:
+        return False, 0.0, 0.0
+    acc, fa = _truth(x, pp, fric, fp)
+    return True, acc, fa

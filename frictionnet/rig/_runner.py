@@ -1,0 +1,332 @@
+"""Closed-loop runner of the simulated rig: `simulate`."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from .._version import __version__
+from ..control._law import LAW_PARAMS, valve_deadzone
+from ..errors import InputError, ParameterError
+from ..params import CylinderParams, ValveParams
+from ..trajectory import Trajectory
+from ._friction import FrictionModel, LuGreFriction
+from ._log import LOG_COLUMNS, LOG_FORMAT, LOG_FORMAT_VERSION, SimulationLog
+from ._plant import HYDRAULICS, SQRT_LINEAR_BELOW_PA, plant_params
+from ._sensors import SENSOR_STATE_SIZE, SensorParams, _quantise, _sensor_step
+
+__all__ = ["simulate", "MAX_SUBSTEP_S", "STROKE_FRACTION"]
+
+#: Default sub-steps are chosen so that the RK4 step is at most this long [s].
+MAX_SUBSTEP_S = 1e-4
+#: Initial position and trajectory must stay within this fraction of v/(2A).
+STROKE_FRACTION = 0.9
+#: The run stops with an error when the true |y| reaches this fraction of v/(2A).
+_CRASH_FRACTION = 0.97
+
+_DEFAULT_CYLINDER = CylinderParams()
+_DEFAULT_VALVE = ValveParams()
+_DEFAULT_SENSORS = SensorParams()
+_DEFAULT_FRICTION = LuGreFriction()
+
+
+def simulate(
+    controller: Any,
+    trajectory: Trajectory,
+    *,
+    cylinder: CylinderParams = _DEFAULT_CYLINDER,
+    valve: ValveParams = _DEFAULT_VALVE,
+    friction: FrictionModel = _DEFAULT_FRICTION,
+    sensors: SensorParams = _DEFAULT_SENSORS,
+    ts_s: float = 1e-3,
+    substeps: int | None = None,
+    seed: int = 0,
+    y0_m: float | None = None,
+    hydraulics: str = "two-chamber",
+    duration_s: float | None = None,
+    fast: bool | None = None,
+) -> SimulationLog:
+    """Run the simulated rig in closed loop with a controller and log every control period.
+
+    Each period of ``ts_s`` the rig samples its true state (adding sensor noise, see
+    `SensorParams`), gives the controller its position, velocity and filtered load pressure,
+    holds the returned command uc (zero-order hold) through the valve card (saturation
+    ±u_max, dead zone) and integrates the plant with ``substeps`` fixed RK4 steps.
+
+    Parameters
+    ----------
+    controller : object
+        Anything with ``reset()`` and ``step(t_s, y_m, v_m_per_s, p_delta_Pa)`` returning a
+        `ControlOutput` (fields ``u_V``, ``uc_V``, ``fault``) or a float (taken as uc [V]).
+        If the controller, or its ``estimator``, has ``observe_truth(friction_N)`` it is
+        called every period with the true friction force just before ``step``.
+    trajectory : Trajectory
+        Desired trajectory: sets the duration, the initial position and the ``yd`` column.
+    cylinder : CylinderParams
+        The rig's true cylinder and valve-flow parameters.
+    valve : ValveParams
+        The rig's valve dead zone (ce, cd) and saturation.
+    friction : FrictionModel
+        The rig's friction (`LuGreFriction` by default, `StribeckFriction`, or your own).
+    sensors : SensorParams
+        Sensor noise, quantisation and filters.
+    ts_s : float
+        Control / sample period [s].
+    substeps : int, optional
+        RK4 steps per control period; default ⌈ts/0.1 ms⌉ (10 at ts = 1 ms).
+    seed : int
+        Seed of the sensor noise (``numpy.random.default_rng``).
+    y0_m : float, optional
+        Initial position [m]; default the trajectory's start. The piston starts at rest with
+        pa + pb = ps + p0 and pΔ balancing the load force.
+    hydraulics : {"two-chamber", "load-pressure"}
+        Chamber model (see `frictionnet.rig._plant`).
+    duration_s : float, optional
+        Length of the run [s]; default the trajectory's duration. The log holds
+        round(duration/ts) + 1 samples, t = 0 … duration.
+    fast : bool, optional
+        None (default): use the compiled closed-loop kernel when the controller is a
+        `CascadeController` without estimator, with a network estimator (``flat_weights``)
+        or with an `OracleEstimator`, else the Python loop. False forces the Python loop;
+        True requires the kernel.
+
+    Returns
+    -------
+    SimulationLog
+
+    Raises
+    ------
+    ParameterError
+        A bad setting; the message names it.
+    InputError
+        The piston left the stroke or the state diverged (unstable gains or parameters).
+    """
+    _check_types(cylinder=cylinder, valve=valve, sensors=sensors)
+    friction = _check_friction(friction)
+    ts_s = _positive_float("ts_s", ts_s)
+    n_sub = _substeps(substeps, ts_s)
+    if hydraulics not in HYDRAULICS:
+        raise ParameterError("hydraulics", f"expected one of {sorted(HYDRAULICS)}, "
+                                           f"got {hydraulics!r}")
+    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
+        raise ParameterError("seed", f"must be a non-negative integer, got {seed!r}")
+    if not callable(getattr(controller, "step", None)):
+        raise ParameterError("controller", "must have step(t_s, y_m, v_m_per_s, p_delta_Pa)")
+    stroke = STROKE_FRACTION * cylinder.singular_position_m
+    yd0 = float(trajectory(0.0)[0])
+    y0 = yd0 if y0_m is None else _finite_float("y0_m", y0_m)
+    if not abs(y0) < stroke:
+        raise ParameterError("y0_m", f"initial position {y0} m outside the usable stroke "
+                                     f"±{stroke:.4g} m ({STROKE_FRACTION}·v/(2A))")
+    duration = trajectory.duration_s if duration_s is None else _positive_float(
+        "duration_s", duration_s)
+    n = int(round(duration / ts_s)) + 1
+    t = np.arange(n) * ts_s
+    yd, vd, ad = trajectory.sample(t)
+    if not np.all(np.isfinite(yd)):
+        raise ParameterError("trajectory", "desired position is not finite")
+    if np.max(np.abs(yd)) >= stroke:
+        raise ParameterError("trajectory", f"reaches |y| = {np.max(np.abs(yd)):.4g} m, outside"
+                                           f" the usable stroke ±{stroke:.4g} m")
+    _check_controller(controller, trajectory, ts_s)
+
+    pp = plant_params(cylinder, hydraulics)
+    fp = np.ascontiguousarray(friction.params_array(), dtype=np.float64)
+    p_mid = 0.5 * (cylinder.supply_pressure_Pa + cylinder.return_pressure_Pa)
+    dp0 = cylinder.load_force_N / cylinder.area_m2
+    x = np.array([y0, 0.0, p_mid + 0.5 * dp0, p_mid - 0.5 * dp0, 0.0])
+    noise = sensors._noise(n, int(seed))
+    sp = sensors._config(ts_s)
+    y_limit = _CRASH_FRACTION * cylinder.singular_position_m
+    plant = (n_sub, ts_s / n_sub, pp, friction.rhs, fp, y_limit)
+
+    kind = _fast_path_kind(controller) if fast is not False else None
+    if fast and kind is None:
+        raise ParameterError("fast", "the compiled kernel needs a CascadeController without "
+                                     "estimator, with flat_weights or with OracleEstimator")
+    if kind is not None:
+        out, bad = _run_compiled(controller, kind, x, noise, sp, plant, valve, ts_s, n)
+    else:
+        out, bad = _run_python(controller, x, noise, sp, plant, valve, ts_s, n)
+    if bad >= 0:
+        raise InputError(f"simulation: the piston left the stroke (|y| ≥ {y_limit:.3g} m) or "
+                         f"the state diverged at t = {bad * ts_s:.4g} s; check the controller "
+                         f"gains and the rig parameters")
+
+    data = {"t": t}
+    cols = ("y", "pa", "pb", "u", "uc", "fault", "true_y", "true_v", "true_a", "true_pa",
+            "true_pb", "true_friction")
+    for j, name in enumerate(cols):
+        data[name] = out[:, j]
+    data["yd"] = yd
+    frame = pd.DataFrame({name: data[name] for name in LOG_COLUMNS})
+    frame["fault"] = frame["fault"].astype(np.int64)
+    meta_fn = getattr(controller, "metadata", None)
+    controller_meta = meta_fn() if callable(meta_fn) else {"type": type(controller).__name__}
+    metadata = {
+        "format": LOG_FORMAT,
+        "format_version": LOG_FORMAT_VERSION,
+        "software_version": __version__,
+        "sample_period_s": ts_s,
+        "columns": dict(LOG_COLUMNS),
+        "rig": {**cylinder.to_dict(), "hydraulics": hydraulics, "integrator": "rk4",
+                "substeps": n_sub, "substep_s": ts_s / n_sub,
+                "sqrt_linear_below_Pa": SQRT_LINEAR_BELOW_PA, "y0_m": y0,
+                "runner": "compiled" if kind is not None else "python"},
+        "valve": valve.to_dict(),
+        "friction": friction.to_dict(),
+        "sensors": sensors.to_dict(),
+        "controller": controller_meta,
+        "trajectory": {"name": getattr(trajectory, "name", type(trajectory).__name__),
+                       "t_knots_s": list(trajectory.t_knots_s),
+                       "y_knots_m": list(trajectory.y_knots_m),
+                       "duration_s": duration},
+        "seed": int(seed),
+        "n_samples": n,
+    }
+    return SimulationLog(frame=frame, metadata=metadata)
+
+
+# -- the two runners ----------------------------------------------------------------------
+
+def _run_compiled(controller: Any, kind: int, x: np.ndarray, noise: np.ndarray,
+                  sp: np.ndarray, plant: tuple, valve: ValveParams, ts_s: float,
+                  n: int) -> tuple[np.ndarray, int]:
+    from ._kernel import OUT_COLUMNS, kernel
+
+    n_sub, dt, pp, fric, fp, y_limit = plant
+    traj = controller.trajectory
+    ref = np.ascontiguousarray(np.column_stack(traj.sample(np.arange(n) * ts_s)))
+    w = np.zeros(23)
+    if kind == 1:
+        w = np.ascontiguousarray(controller.estimator.flat_weights, dtype=np.float64)
+    law = tuple(float(p) for p in controller.law_params)
+    dzp = np.array(controller.deadzone_params, dtype=np.float64)
+    vp = np.array([valve.ce_V, valve.cd_V, valve.u_max_V], dtype=np.float64)
+    st = np.zeros(SENSOR_STATE_SIZE)
+    out = np.full((n, len(OUT_COLUMNS)), np.nan)
+    bad = kernel()(n, n_sub, dt, pp, fric, fp, x, noise, sp, st, ref, law, dzp, vp, kind, w,
+                   y_limit, out)
+    return out, int(bad)
+
+
+def _run_python(controller: Any, x: np.ndarray, noise: np.ndarray, sp: np.ndarray,
+                plant: tuple, valve: ValveParams, ts_s: float,
+                n: int) -> tuple[np.ndarray, int]:
+    from ._plant import _plant_period
+
+    n_sub, dt, pp, fric, fp, y_limit = plant
+    observe = getattr(controller, "observe_truth", None)
+    if not callable(observe):
+        observe = getattr(getattr(controller, "estimator", None), "observe_truth", None)
+    reset = getattr(controller, "reset", None)
+    if callable(reset):
+        reset()
+    step = controller.step
+    v_ce, v_cd, v_umax = float(valve.ce_V), float(valve.cd_V), float(valve.u_max_V)
+    qy, qp = float(sp[7]), float(sp[8])
+    sp_list = [float(v) for v in sp]
+    st = [0.0] * SENSOR_STATE_SIZE
+    noise_rows = noise.tolist()
+    out = np.full((n, 12), np.nan)
+    ok, acc, fa = _plant_period(x, 0.0, dt, 0, pp, fric, fp, y_limit)
+    for k in range(n):
+        y, v, pa, pb = float(x[0]), float(x[1]), float(x[2]), float(x[3])
+        ny, npa, npb = noise_rows[k]
+        ym = _quantise(y + ny, qy)
+        pam = _quantise(pa + npa, qp)
+        pbm = _quantise(pb + npb, qp)
+        yc, vc, p_delta = _sensor_step(k == 0, ym, pam, pbm, sp_list, st)
+        if observe is not None:
+            observe(fa)
+        res = step(k * ts_s, yc, vc, p_delta)
+        if isinstance(res, float | int | np.floating | np.integer):
+            u = uc = float(res)
+            fault = 0
+        else:
+            u, uc, fault = float(res.u_V), float(res.uc_V), int(res.fault)
+        ucs = min(max(uc, -v_umax), v_umax)
+        ue = valve_deadzone(ucs, v_ce, v_cd)
+        out[k] = (ym, pam, pbm, u, uc, 1.0 if fault else 0.0, y, v, acc, pa, pb, fa)
+        if k + 1 < n:
+            ok, acc, fa = _plant_period(x, ue, dt, n_sub, pp, fric, fp, y_limit)
+            if not ok:
+                return out, k + 1
+    return out, -1
+
+
+def _fast_path_kind(controller: Any) -> int | None:
+    """Kernel estimator mode (0 none, 1 network, 2 oracle) or None for the Python loop."""
+    from ..control import CascadeController, OracleEstimator
+
+    if type(controller) is not CascadeController:
+        return None
+    est = controller.estimator
+    if est is None:
+        return 0
+    if type(est) is OracleEstimator:
+        return 2
+    w = getattr(est, "flat_weights", None)
+    if w is not None and len(w) == 23 and all(math.isfinite(float(v)) for v in w):
+        return 1
+    return None
+
+
+# -- validation ---------------------------------------------------------------------------
+
+def _finite_float(name: str, value: Any) -> float:
+    try:
+        out = float(value)
+    except (TypeError, ValueError):
+        raise ParameterError(name, f"must be a number, got {value!r}") from None
+    if not math.isfinite(out):
+        raise ParameterError(name, f"must be finite, got {value!r}")
+    return out
+
+
+def _positive_float(name: str, value: Any) -> float:
+    out = _finite_float(name, value)
+    if not out > 0:
+        raise ParameterError(name, f"must be > 0, got {value!r}")
+    return out
+
+
+def _substeps(substeps: int | None, ts_s: float) -> int:
+    if substeps is None:
+        return max(1, math.ceil(ts_s / MAX_SUBSTEP_S - 1e-9))
+    if isinstance(substeps, bool) or not isinstance(substeps, int | np.integer) or substeps < 1:
+        raise ParameterError("substeps", f"must be an integer ≥ 1, got {substeps!r}")
+    return int(substeps)
+
+
+def _check_types(**objs: Any) -> None:
+    expected = {"cylinder": CylinderParams, "valve": ValveParams, "sensors": SensorParams}
+    for name, obj in objs.items():
+        if not isinstance(obj, expected[name]):
+            raise ParameterError(name, f"expected {expected[name].__name__}, "
+                                       f"got {type(obj).__name__}")
+
+
+def _check_friction(friction: Any) -> Any:
+    if not (callable(getattr(friction, "params_array", None))
+            and getattr(friction, "rhs", None) is not None):
+        raise ParameterError("friction", "needs rhs (a numba function) and params_array()")
+    p = np.asarray(friction.params_array(), dtype=float)
+    if p.ndim != 1 or not np.all(np.isfinite(p)):
+        raise ParameterError("friction", "params_array() must be a finite 1-D array")
+    return friction
+
+
+def _check_controller(controller: Any, trajectory: Trajectory, ts_s: float) -> None:
+    law = getattr(controller, "law_params", None)
+    if law is not None:
+        ts_ctrl = float(law[LAW_PARAMS.index("ts_s")])
+        if abs(ts_ctrl - ts_s) > 1e-12 * ts_s:
+            raise ParameterError("ts_s", f"{ts_s} s differs from the controller's control "
+                                         f"period {ts_ctrl} s (CascadeGains.ts_s)")
+    traj = getattr(controller, "trajectory", None)
+    if traj is not None and traj != trajectory:
+        raise ParameterError("trajectory", "differs from the controller's trajectory")

@@ -1,0 +1,193 @@
+"""Torch network, closed-form gradient, data split, stopping rule, Lightning training path."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+
+torch = pytest.importorskip("torch")
+
+from frictionnet.estimator import NetworkEstimator  # noqa: E402
+from frictionnet.network import (  # noqa: E402
+    FrictionDataModule,
+    FrictionNet,
+    Normaliser,
+    PaperStoppingRule,
+    train_network,
+)
+from frictionnet.network._bench import _synthetic_patterns  # noqa: E402
+from frictionnet.network._model import _augment, _loss_and_grad  # noqa: E402
+
+
+def _net64(seed: int = 3) -> FrictionNet:
+    torch.manual_seed(seed)
+    net = FrictionNet(Normaliser((100.0, 0.02), (4000.0, 0.6), -3.0, 450.0),
+                      dtype=torch.float64)
+    with torch.no_grad():
+        net.hidden.normal_()
+        net.output.normal_()
+    return net
+
+
+def test_torch_and_numpy_estimator_agree_float64():
+    net = _net64()
+    est = net.to_estimator({"x": 1})
+    rng = np.random.default_rng(5)
+    f, v = rng.uniform(-7000, 7000, 1000), rng.uniform(-0.7, 0.7, 1000)
+    with torch.no_grad():
+        t_out = net(torch.as_tensor(np.stack([f, v], axis=1))).numpy()
+    np.testing.assert_allclose(est.estimate_array(f, v), t_out, rtol=0, atol=1e-12)
+    scal = np.array([est.estimate(a, b) for a, b in zip(f[:100], v[:100], strict=True)])
+    np.testing.assert_allclose(scal, t_out[:100], rtol=0, atol=1e-12)
+    back = FrictionNet.from_estimator(est)
+    with torch.no_grad():
+        np.testing.assert_array_equal(back(torch.as_tensor(np.stack([f, v], 1))).numpy(), t_out)
+    assert est.metadata == {"x": 1}
+
+
+def test_buffers_are_registered_and_saved():
+    net = _net64()
+    sd = net.state_dict()
+    assert set(sd) == {"hidden", "output", "input_offset", "input_scale", "output_offset",
+                       "output_scale"}
+    assert float(sd["output_scale"]) == 450.0 and sd["input_scale"].tolist() == [4000.0, 0.6]
+    assert sum(p.numel() for p in net.parameters()) == 17
+
+
+def test_closed_form_gradient_matches_autograd():
+    net = _net64(seed=7)
+    rng = np.random.default_rng(1)
+    n = 257
+    xn = rng.uniform(-1, 1, (2, n))
+    y = torch.as_tensor(rng.uniform(-0.8, 0.8, n))
+    out = net.normalised_forward(torch.as_tensor(xn.T))
+    loss = torch.nn.functional.mse_loss(out, y)
+    loss.backward()
+    gh, go = torch.zeros(4, 3, dtype=torch.float64), torch.zeros(5, dtype=torch.float64)
+    a, s = _loss_and_grad(net.hidden.detach(), net.output.detach(),
+                          _augment(xn, torch.float64), y, 2.0 / n, gh, go)
+    torch.testing.assert_close(gh, net.hidden.grad, rtol=1e-12, atol=1e-14)
+    torch.testing.assert_close(go, net.output.grad, rtol=1e-12, atol=1e-14)
+    assert float(s) / n == pytest.approx(float(loss.detach()), rel=1e-12)
+    assert float(a) / n == pytest.approx(float((out - y).detach().abs().mean()), rel=1e-12)
+
+
+def test_normaliser_output_can_represent_friction():
+    rng = np.random.default_rng(0)
+    fr = rng.uniform(-300, 500, 1000)
+    nz = Normaliser.fit(rng.uniform(-2000, 6000, 1000), rng.uniform(-0.2, 0.6, 1000), fr)
+    yn = (fr - nz.output_offset) / nz.output_scale
+    assert np.max(np.abs(yn)) == pytest.approx(0.8, abs=1e-12)   # 1/1.25 head-room
+    assert nz.output_offset == pytest.approx(0.5 * (fr.max() + fr.min()))
+    assert nz.input_scale[1] == pytest.approx(0.5 * (0.6 + 0.2), abs=2e-3)
+
+
+def test_datamodule_holds_out_last_time_block():
+    df = _synthetic_patterns(1000)
+    shuffled = df.sample(frac=1.0, random_state=1)
+    dm = FrictionDataModule(shuffled, validation_fraction=0.2)
+    assert len(dm.val_frame) == 200 and len(dm.train_frame) == 800
+    assert dm.val_frame["t"].min() > dm.train_frame["t"].max()
+    np.testing.assert_array_equal(dm.val_frame["t"].to_numpy(), df["t"].to_numpy()[800:])
+    # normalisation fitted on the training block only
+    tr = df.iloc[:800]
+    assert dm.normaliser.output_offset == pytest.approx(
+        0.5 * (tr["friction"].max() + tr["friction"].min()))
+    dm.setup("fit")
+    xa, y = dm._train
+    assert xa.shape == (3, 800) and y.shape == (800,) and bool(torch.all(xa[2] == 1))
+    assert float(xa[:2].abs().max()) == pytest.approx(1.0, abs=1e-6)
+
+
+def test_stopping_rule_record():
+    rule = PaperStoppingRule(target_error=0.1, max_iterations=3)
+    assert not rule.record(0.5) and not rule.record(0.2)
+    assert rule.record(0.3) and rule.reason == "max_iterations" and rule.iterations == 3
+    rule.reset()
+    assert rule.record(0.05) and rule.reason == "target_error" and rule.history == [0.05]
+
+
+def test_stops_by_target_on_easy_problem(tmp_path):
+    df = _synthetic_patterns(2000)
+    res = train_network(df, out_dir=tmp_path, max_iterations=3000, target_error=0.05,
+                        progress_bar=False, iterations_per_step=50)
+    assert res.stop_reason == "target_error"
+    assert 1 < res.iterations < 3000
+    assert res.final_train_error < 0.06
+    meta = NetworkEstimator.load(res.weights_path).metadata
+    assert meta["stop_reason"] == "target_error" and meta["iterations"] == res.iterations
+    assert meta["lr"] == 0.5 and meta["momentum"] == 0.9 and meta["seed"] == 0
+
+
+def test_stops_by_iteration_limit_on_hard_problem(tmp_path):
+    rng = np.random.default_rng(0)
+    df = pd.DataFrame({"t": np.arange(1000) * 1e-3, "force": rng.normal(size=1000),
+                       "velocity": rng.normal(size=1000), "friction": rng.normal(size=1000)})
+    res = train_network(df, out_dir=tmp_path, max_iterations=137, target_error=1e-4,
+                        progress_bar=False, iterations_per_step=50)
+    assert res.stop_reason == "max_iterations" and res.iterations == 137
+    meta = NetworkEstimator.load(res.weights_path).metadata
+    assert meta["stop_reason"] == "max_iterations" and meta["iterations"] == 137
+    assert meta["final_train_error"] > 0.1          # white noise cannot be learned
+
+
+def test_training_reduces_error_and_is_deterministic(tmp_path):
+    df = _synthetic_patterns(2000)
+    kw = dict(max_iterations=300, target_error=0.0, progress_bar=False, write_outputs=False,
+              log_figures=False)
+    a = train_network(df, out_dir=tmp_path / "a", **kw)
+    b = train_network(df, out_dir=tmp_path / "b", **kw)
+    assert a.estimator.flat_weights == b.estimator.flat_weights      # seeded + deterministic
+    untrained = np.mean(np.abs(df["friction"] - df["friction"].mean())) / \
+        a.estimator.output_scale
+    assert a.final_train_error < 0.3 * untrained
+    mini = train_network(df, out_dir=tmp_path / "m", batch_size=256, max_iterations=40,
+                         target_error=0.0, progress_bar=False, write_outputs=False,
+                         log_figures=False)
+    assert mini.iterations == 40 and mini.final_train_error < 0.5 * untrained
+
+
+def test_chunked_lightning_matches_plain_loop(tmp_path):
+    """One Lightning step = K iterations; the weights equal K separate SGD updates."""
+    df = _synthetic_patterns(1000)
+    res = train_network(df, out_dir=tmp_path, max_iterations=25, target_error=0.0, lr=0.3,
+                        momentum=0.8, iterations_per_step=10, dtype="float64",
+                        progress_bar=False, write_outputs=False, log_figures=False)
+    import lightning as L
+
+    dm = FrictionDataModule(df, dtype="float64")
+    xa, y = dm.normalise(dm.train_frame)
+    L.seed_everything(0, verbose=False)
+    net = FrictionNet(dm.normaliser, dtype=torch.float64)
+    opt = torch.optim.SGD(net.parameters(), lr=0.3, momentum=0.8)
+    for _ in range(25):
+        opt.zero_grad()
+        torch.nn.functional.mse_loss(net.normalised_forward(xa[:2].T), y).backward()
+        opt.step()
+    np.testing.assert_allclose(res.estimator.hidden, net.hidden.detach().numpy(), atol=1e-12)
+    np.testing.assert_allclose(res.estimator.output, net.output.detach().numpy(), atol=1e-12)
+
+
+def test_outputs_written(tmp_path):
+    df = _synthetic_patterns(1500)
+    res = train_network(df, out_dir=tmp_path, max_iterations=200, target_error=0.0,
+                        progress_bar=False, validate_every_iterations=100)
+    assert res.weights_path == tmp_path / "weights.npz" and res.weights_path.is_file()
+    assert res.curve_png.stat().st_size > 1000 and res.friction_png.stat().st_size > 1000
+    assert res.checkpoint_path is not None and res.checkpoint_path.is_file()
+    events = list(res.tensorboard_dir.glob("events.out.tfevents.*"))
+    assert events
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    acc = EventAccumulator(str(res.tensorboard_dir), size_guidance={"images": 0}).Reload()
+    tags = acc.Tags()
+    assert {"train/total_output_error", "train/loss", "train/lr",
+            "val/total_output_error"} <= set(tags["scalars"])
+    assert "val/friction" in tags["images"]
+    steps = [e.step for e in acc.Scalars("val/total_output_error")]
+    assert steps == [100, 200]               # the step axis counts paper iterations
+    summary = json.loads((tmp_path / "train_summary.json").read_text())
+    assert summary["iterations"] == 200 and summary["stop_reason"] == "max_iterations"
