@@ -96,8 +96,13 @@ def to_table(estimator: NetworkEstimator, *, digits: int = 4) -> str:
         lines.append(f"wh_{j} = [" + " ".join(fmt(v) for v in row) + " ]")
     lines.append("wo   = [" + " ".join(fmt(v) for v in estimator.output) + " ]")
     io, sc = estimator.input_offset, estimator.input_scale
-    lines.append(f"e1n = (force_N - {io[0]:.6g}) / {sc[0]:.6g};  "
-                 f"e2n = (velocity_m_per_s - {io[1]:.6g}) / {sc[1]:.6g}")
+
+    def minus(x: float) -> str:
+        return f"- {x:.6g}" if x >= 0 else f"+ {-x:.6g}"
+
+    lines.append(f"e1n = (force_N {minus(io[0])}) / {sc[0]:.6g};  "
+                 f"e2n = (velocity_m_per_s {minus(io[1])}) / {sc[1]:.6g}")
+    lines.append("out_n = tanh(sum_j wo_j * tanh(wh_j1*e1n + wh_j2*e2n + wh_j3) + wo_5)")
     lines.append(f"F_hat_N = {estimator.output_offset:.6g} + {estimator.output_scale:.6g} "
                  "* out_n")
     return "\n".join(lines) + "\n"

@@ -120,6 +120,11 @@ def test_stops_by_target_on_easy_problem(tmp_path):
     meta = NetworkEstimator.load(res.weights_path).metadata
     assert meta["stop_reason"] == "target_error" and meta["iterations"] == res.iterations
     assert meta["lr"] == 0.5 and meta["momentum"] == 0.9 and meta["seed"] == 0
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    acc = EventAccumulator(str(res.tensorboard_dir), size_guidance={"images": 0}).Reload()
+    assert "val/friction" in acc.Tags()["images"]      # final validation ran after the stop
+    assert acc.Scalars("val/total_output_error")[-1].step == res.iterations
 
 
 def test_stops_by_iteration_limit_on_hard_problem(tmp_path):
@@ -178,6 +183,12 @@ def test_outputs_written(tmp_path):
     assert res.weights_path == tmp_path / "weights.npz" and res.weights_path.is_file()
     assert res.curve_png.stat().st_size > 1000 and res.friction_png.stat().st_size > 1000
     assert res.checkpoint_path is not None and res.checkpoint_path.is_file()
+    best = res.checkpoint_path.name                          # ModelCheckpoint sees the steps
+    assert best in ("best-iter100.ckpt", "best-iter200.ckpt")
+    ckpt = torch.load(res.checkpoint_path, weights_only=True)
+    assert ckpt["global_step"] == int(best[9:12])             # one optimizer step per iteration
+    assert torch.load(tmp_path / "checkpoints" / "last.ckpt",
+                      weights_only=True)["global_step"] == 200
     events = list(res.tensorboard_dir.glob("events.out.tfevents.*"))
     assert events
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator

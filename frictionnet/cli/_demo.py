@@ -18,8 +18,12 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p.add_argument("--duration", type=float, default=40.0,
                    help="training-log length [s] (40)")
     p.add_argument("--seed", type=int, default=0, help="seed (0)")
-    p.add_argument("--max-iterations", type=int, default=10000,
-                   help="iteration limit of the stopping rule (10000)")
+    p.add_argument("--max-iterations", type=int, default=20000,
+                   help="iteration limit of the stopping rule (20000)")
+    p.add_argument("--target-error", type=float, default=0.002,
+                   help="target total output error of the stopping rule (0.002)")
+    p.add_argument("--restarts", type=int, default=4,
+                   help="independent trainings, the best held-out one is kept (4)")
     p.add_argument("--no-sweep", action="store_true", help="skip the robustness sweep")
     return p
 
@@ -29,7 +33,8 @@ def run(args: argparse.Namespace) -> int:
     from ..pipeline import run_demo
 
     res = run_demo(args.out, training_duration_s=args.duration, seed=args.seed,
-                   max_iterations=args.max_iterations, sweep=not args.no_sweep,
+                   max_iterations=args.max_iterations, target_error=args.target_error,
+                   restarts=args.restarts, sweep=not args.no_sweep,
                    overwrite=args.overwrite)
     s = res.summary
     print(f"RMS tracking error: CC {1e3 * s['cc_rms_error_m']:.3f} mm, "

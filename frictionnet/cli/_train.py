@@ -44,6 +44,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     p.add_argument("--devices", type=int, default=1, help="CPU processes (default 1)")
     p.add_argument("--strategy", default="auto",
                    help="Lightning strategy: auto or ddp (default auto)")
+    p.add_argument("--restarts", type=int, default=1,
+                   help="independent trainings from seeds SEED, SEED+1, ...; the lowest "
+                        "held-out error is kept (default 1)")
     p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     return p
 
@@ -54,13 +57,16 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"--max-iterations: must be ≥ 1, got {args.max_iterations}")
     if not args.target_error >= 0:
         raise InputError(f"--target-error: must be ≥ 0, got {args.target_error}")
+    if args.restarts < 1:
+        raise InputError(f"--restarts: must be ≥ 1, got {args.restarts}")
     from ..network import train_network
 
     res = train_network(args.patterns, out_dir=args.out, max_iterations=args.max_iterations,
                         target_error=args.target_error, lr=args.lr, momentum=args.momentum,
                         batch_size=args.batch_size, seed=args.seed,
                         validation_fraction=args.validation_fraction, devices=args.devices,
-                        strategy=args.strategy, progress_bar=not args.no_progress)
+                        strategy=args.strategy, progress_bar=not args.no_progress,
+                        restarts=args.restarts)
     if res.weights_path is not None:       # rank 0 only under DDP
         true = ("" if res.validation_rms_true_N is None
                 else f", RMS vs true friction {res.validation_rms_true_N:.2f} N")
@@ -68,6 +74,9 @@ def run(args: argparse.Namespace) -> int:
               f"total output error train {res.final_train_error:.4f}, "
               f"held-out {res.final_validation_error:.4f} "
               f"(RMS {res.validation_rms_N:.2f} N{true})")
+        if args.restarts > 1:
+            print(f"kept restart {res.estimator.metadata['selected_restart']} of "
+                  f"{args.restarts} (lowest held-out error)")
         print(f"wrote {res.weights_path}")
         print(f"TensorBoard: tensorboard --logdir {res.run_dir / 'tensorboard'}")
     return 0

@@ -10,9 +10,11 @@ is a full forward/backward pass over the (local) training patterns and one ``ste
 the ``torch.optim.SGD`` returned by ``configure_optimizers``. The inner loop calls the torch
 optimizer directly (``self.optimizers(use_pl_optimizer=False)``): Lightning's optimizer
 wrapper runs its hooks on every call (~100 µs, as long as the iteration itself), so with it
-10000 iterations took ~1 s longer. Consequence: ``trainer.global_step`` stays 0; the
-iteration count is kept by the module (logged as ``iteration``, used as the TensorBoard step
-axis) and by `PaperStoppingRule`. The stopping rule is checked after every iteration inside the chunk and the
+10000 iterations took ~1 s longer. After each chunk the module advances Lightning's
+optimizer-step counter by the number of steps taken, so ``trainer.global_step`` still counts
+optimizer steps (= paper iterations in full-batch mode) for checkpointing. The iteration count
+is kept by the module (logged as ``iteration``, used as the TensorBoard step axis) and by
+`PaperStoppingRule`. The stopping rule is checked after every iteration inside the chunk and the
 chunk ends early when it fires; the callback then stops the trainer. Gradients are the exact
 closed-form backpropagation of the mean squared error (tested against autograd); under DDP
 they are summed across processes with one all-reduce per update.
@@ -85,7 +87,9 @@ class FrictionDataModule(L.LightningDataModule):
     Notes
     -----
     The normalisation is fitted on the training block only. Under DDP each process takes an
-    interleaved share (rows rank, rank + world, ...) of the training block.
+    interleaved share (rows rank, rank + world, ...) of the training block; full-batch
+    gradients are then summed exactly, and with mini-batches every process draws
+    ``batch_size`` rows of its share per step (effective batch ``world × batch_size``).
     """
 
     def __init__(self, patterns: pd.DataFrame, *, validation_fraction: float = 0.2,
@@ -278,6 +282,7 @@ class FrictionLightningModule(L.LightningModule):
         self._n_total: int | None = None
         self._gen: torch.Generator | None = None
         self.iteration = 0
+        self._opt_steps = 0
 
     # ------------------------------------------------------------------ setup
     def setup(self, stage: str) -> None:
@@ -299,7 +304,8 @@ class FrictionLightningModule(L.LightningModule):
 
     def _prepare(self, n_local: int) -> None:
         dtype = self.net.hidden.dtype
-        # One flat buffer: 12 hidden grads, 5 output grads, |err| sum, err² sum, count.
+        # One flat buffer (one all-reduce under DDP): 12 hidden grads, 5 output grads,
+        # Σ|err|, Σerr², spare.
         self._gbuf = torch.zeros(20, dtype=dtype)
         self._attach_grads()
         n = torch.tensor([float(n_local)], dtype=torch.float64)
@@ -329,6 +335,7 @@ class FrictionLightningModule(L.LightningModule):
             a_sum, s_sum = a.item(), s.item()
         opt.step()
         self.iteration += 1
+        self._opt_steps += 1
         return a_sum / self._n_total, s_sum / self._n_total
 
     def _mini_batch_iteration(self, opt: Any, xa: torch.Tensor, y: torch.Tensor,
@@ -345,12 +352,12 @@ class FrictionLightningModule(L.LightningModule):
             if dist is not None:
                 buf[17] = a
                 buf[18] = s
-                dist.all_reduce(buf)
-                buf[:17] /= world
+                dist.all_reduce(buf)      # local grads were scaled by 1/world: sum = mean
                 a, s = buf[17], buf[18]
             a_sum += a.item()
             s_sum += s.item()
             opt.step()
+            self._opt_steps += 1
         self.iteration += 1
         return a_sum / self._n_total, s_sum / self._n_total
 
@@ -368,17 +375,30 @@ class FrictionLightningModule(L.LightningModule):
         rule = self.stopping_rule
         err_sum = mse_sum = 0.0
         k = 0
+        steps_before = self._opt_steps
         for k in range(1, self.hparams.iterations_per_step + 1):  # noqa: B007
             err, mse = step(opt, xa, y, dist)
             err_sum += err
             mse_sum += mse
             if rule is not None and rule.record(err):
                 break
+        self._advance_global_step(self._opt_steps - steps_before)
         self._log_scalars({"train/total_output_error": err_sum / k, "train/loss": mse_sum / k,
                            "train/lr": float(opt.param_groups[0]["lr"])})
         self.log("error", err, prog_bar=True, logger=False, on_step=True, batch_size=1)
-        self.log("iteration", float(self.iteration), prog_bar=True, logger=False,
+        self.log("iteration", self.iteration, prog_bar=True, logger=False,
                  on_step=True, batch_size=1)
+
+    def _advance_global_step(self, n: int) -> None:
+        # The torch optimizer was stepped directly; tell Lightning's progress tracker (what
+        # its LightningOptimizer wrapper does per call) so global_step counts those steps.
+        try:
+            progress = self.trainer.fit_loop.epoch_loop.manual_optimization.optim_step_progress
+        except AttributeError:      # pragma: no cover - a Lightning without this tracker
+            return
+        for _ in range(n):
+            progress.increment_ready()
+            progress.increment_completed()
 
     def _log_scalars(self, metrics: dict[str, float]) -> None:
         # Straight to the logger with the paper iteration as the step axis (Lightning's own

@@ -191,9 +191,10 @@ def _loss_and_grad(hidden: torch.Tensor, output: torch.Tensor, xa: torch.Tensor,
     d = o - y
     abs_sum = d.abs().sum()
     sq_sum = d.dot(d)
-    g = d.mul_(1.0 - o * o).mul_(scale)              # dL/dz_out, n  (d is reused)
+    g = torch.addcmul(d, d, o.mul_(o), value=-1.0).mul_(scale)   # dL/dz_out = s·d·(1 − o²)
     torch.mv(h, g, out=grad_output[:4])
     grad_output[4] = g.sum()
-    dh = h.mul_(h).neg_().add_(1.0).mul_(torch.outer(output[:4], g))   # (1 − H²)·(w ⊗ g)
+    wg = torch.outer(output[:4], g)                  # 4×n
+    dh = torch.addcmul(wg, wg, h.mul_(h), value=-1.0)    # (1 − H²)·(w ⊗ g)
     torch.mm(dh, xa.T, out=grad_hidden)
     return abs_sum, sq_sum

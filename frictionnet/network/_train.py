@@ -45,7 +45,9 @@ class TrainResult:
     validation_rms_true_N : float or None
         RMS error [N] against ``true_friction`` on the held-out block, if the patterns have it.
     run_dir, weights_path, tensorboard_dir, checkpoint_path, curve_png, friction_png : Path
-        Outputs (``checkpoint_path``/PNGs may be None when not written).
+        Outputs; ``checkpoint_path`` is the best held-out checkpoint (``checkpoints/last.ckpt``
+        holds the final state). Paths are None when not written (``write_outputs=False``,
+        or a DDP process other than rank 0).
     """
 
     estimator: NetworkEstimator
@@ -134,6 +136,22 @@ def _errors(net: Any, dm: Any, frame: pd.DataFrame) -> tuple[float, float, float
             rms_true)
 
 
+def _progress_bar_class() -> type:
+    from lightning.pytorch.callbacks import TQDMProgressBar
+
+    class _IterationBar(TQDMProgressBar):
+        """Lightning's TQDM bar (one tick per chunk of iterations) showing the iteration."""
+
+        def get_metrics(self, trainer: Any, pl_module: Any) -> dict[str, Any]:
+            items = super().get_metrics(trainer, pl_module)
+            items.pop("v_num", None)
+            if "iteration" in items:
+                items["iteration"] = int(float(items["iteration"]))
+            return items
+
+    return _IterationBar
+
+
 def train_network(patterns: pd.DataFrame | str | os.PathLike[str], *,
                   out_dir: str | os.PathLike[str],
                   max_iterations: int = 10000, target_error: float = 0.01,
@@ -144,7 +162,8 @@ def train_network(patterns: pd.DataFrame | str | os.PathLike[str], *,
                   dtype: str = "float32", output_margin: float = 1.25,
                   progress_bar: bool = True, write_outputs: bool = True,
                   log_figures: bool = True,
-                  patterns_metadata: dict[str, Any] | None = None) -> TrainResult:
+                  patterns_metadata: dict[str, Any] | None = None,
+                  restarts: int = 1) -> TrainResult:
     """Train the 2-4-1 friction network with Lightning and write ``out_dir/weights.npz``.
 
     Parameters
@@ -154,7 +173,8 @@ def train_network(patterns: pd.DataFrame | str | os.PathLike[str], *,
         optionally ``t`` [s], ``true_friction`` [N]), or a patterns CSV/Parquet file (its
         ``PATTERNS.json`` is read for the rig mass and area).
     out_dir : path
-        Run folder: ``weights.npz``, ``tensorboard/``, ``checkpoints/``, ``training_curve.png``,
+        Run folder: ``weights.npz``, ``tensorboard/``, ``checkpoints/`` (``best-iterN.ckpt``
+        by held-out error, ``last.ckpt`` final), ``training_curve.png``,
         ``friction_validation.png``, ``train_summary.json``.
     max_iterations : int
         Iteration limit of the paper's stopping rule (10000).
@@ -180,8 +200,10 @@ def train_network(patterns: pd.DataFrame | str | os.PathLike[str], *,
     validate_every_iterations : int
         Validation (held-out error, checkpoint) interval in iterations.
     threads : int or None
-        torch intra-op threads during training (1 is fastest for this tiny network on 8000
-        patterns: measured 2.1 s vs 3.7+ s with 2 threads); None leaves torch's setting.
+        torch intra-op threads during training; None leaves torch's setting. 1 is the
+        default: on 8000 patterns (4×8000 tensors) a second thread gained nothing on the
+        2-core test machine (10000 iterations 2.1–2.3 s either way when idle, up to 10× slower
+        with 2 threads when the other core was busy; the plain-torch loop 5.0 s vs 5.7 s).
     dtype : str
         Training precision, ``"float32"`` (default) or ``"float64"``; exported weights are
         float64 either way.
@@ -195,17 +217,39 @@ def train_network(patterns: pd.DataFrame | str | os.PathLike[str], *,
         Log the estimated-vs-computed friction figure to TensorBoard.
     patterns_metadata : dict, optional
         Metadata of in-memory patterns (rig mass/area are looked up in it).
+    restarts : int
+        Independent trainings from seeds ``seed, seed + 1, …``; the one with the lowest
+        held-out error is kept (a 4-neuron tanh network has distinct local minima, some of
+        which miss the stick region). Each restart's run lives in ``out_dir/restart-K/``;
+        the kept one's weights, plots and summary are copied to ``out_dir`` and the weights
+        metadata lists every restart.
 
     Returns
     -------
     TrainResult
     """
+    if restarts != 1:
+        return _train_restarts(patterns, out_dir=out_dir, restarts=restarts, seed=seed,
+                               write_outputs=write_outputs,
+                               options=dict(max_iterations=max_iterations,
+                                            target_error=target_error, lr=lr,
+                                            momentum=momentum, batch_size=batch_size,
+                                            validation_fraction=validation_fraction,
+                                            devices=devices, strategy=strategy,
+                                            iterations_per_step=iterations_per_step,
+                                            validate_every_iterations=validate_every_iterations,
+                                            threads=threads, dtype=dtype,
+                                            output_margin=output_margin,
+                                            progress_bar=progress_bar, log_figures=log_figures,
+                                            patterns_metadata=patterns_metadata))
     import lightning as L
     import torch
-    from lightning.pytorch.callbacks import ModelCheckpoint, TQDMProgressBar
+    from lightning.pytorch.callbacks import ModelCheckpoint
     from lightning.pytorch.loggers import TensorBoardLogger
 
     from ._lightning import FrictionDataModule, FrictionLightningModule, PaperStoppingRule
+
+    _IterationProgressBar = _progress_bar_class()
 
     if isinstance(patterns, pd.DataFrame):
         frame, meta, source = patterns, dict(patterns_metadata or {}), "<DataFrame>"
@@ -240,12 +284,13 @@ def train_network(patterns: pd.DataFrame | str | os.PathLike[str], *,
         module = FrictionLightningModule(lr=lr, momentum=momentum, iterations_per_step=k,
                                          dtype=dtype, seed=seed, log_figures=log_figures)
         logger = TensorBoardLogger(save_dir=str(run_dir), name="tensorboard")
-        ckpt = ModelCheckpoint(dirpath=str(run_dir / "checkpoints"), filename="best-iter{iteration:.0f}",
+        ckpt = ModelCheckpoint(dirpath=str(run_dir / "checkpoints"),
+                               filename="best-iter{iteration:.0f}",
                                monitor="val/total_output_error", mode="min", save_top_k=1,
-                               save_last=True, auto_insert_metric_name=False)
+                               save_last=False, auto_insert_metric_name=False)
         callbacks: list[Any] = [rule, ckpt]
         if progress_bar:
-            callbacks.append(TQDMProgressBar(refresh_rate=1))
+            callbacks.append(_IterationProgressBar(refresh_rate=1))
         trainer = L.Trainer(accelerator="cpu", devices=devices, strategy=strategy,
                             max_epochs=max_epochs, logger=logger, callbacks=callbacks,
                             deterministic=True, enable_progress_bar=progress_bar,
@@ -254,6 +299,8 @@ def train_network(patterns: pd.DataFrame | str | os.PathLike[str], *,
                             default_root_dir=str(run_dir))
         try:
             trainer.fit(module, datamodule=dm)
+            # the final state (ModelCheckpoint keeps the best held-out one)
+            trainer.save_checkpoint(run_dir / "checkpoints" / "last.ckpt", weights_only=False)
         finally:
             torch.use_deterministic_algorithms(det_before)
 
@@ -296,8 +343,7 @@ def train_network(patterns: pd.DataFrame | str | os.PathLike[str], *,
     estimator = net.to_estimator(metadata)
     weights_path = curve_png = friction_png = None
     tb_dir = Path(logger.log_dir) if trainer.is_global_zero else None
-    ckpt_path = Path(ckpt.best_model_path or ckpt.last_model_path) \
-        if (ckpt.best_model_path or ckpt.last_model_path) else None
+    ckpt_path = Path(ckpt.best_model_path) if ckpt.best_model_path else None
     if write_outputs and trainer.is_global_zero:
         from ._plots import curve_figure, friction_figure, save_figure
 
@@ -317,3 +363,37 @@ def train_network(patterns: pd.DataFrame | str | os.PathLike[str], *,
                        run_dir=run_dir, weights_path=weights_path, tensorboard_dir=tb_dir,
                        checkpoint_path=ckpt_path, curve_png=curve_png,
                        friction_png=friction_png)
+
+
+def _train_restarts(patterns: Any, *, out_dir: str | os.PathLike[str], restarts: int, seed: int,
+                    write_outputs: bool, options: dict[str, Any]) -> TrainResult:
+    """`train_network` with several seeds; keep the lowest held-out error (see ``restarts``)."""
+    import dataclasses
+    import shutil
+
+    if restarts < 1:
+        raise ParameterError("restarts", f"must be ≥ 1, got {restarts}")
+    run_dir = Path(out_dir)
+    results = [train_network(patterns, out_dir=run_dir / f"restart-{k}", seed=seed + k,
+                             write_outputs=write_outputs, restarts=1, **options)
+               for k in range(restarts)]
+    best_k = min(range(restarts), key=lambda k: results[k].final_validation_error)
+    best = results[best_k]
+    table = [{"seed": seed + k, "stop_reason": r.stop_reason, "iterations": r.iterations,
+              "final_train_error": r.final_train_error,
+              "final_validation_error": r.final_validation_error,
+              "validation_rms_true_N": r.validation_rms_true_N} for k, r in enumerate(results)]
+    metadata = {**best.estimator.metadata, "restarts": table, "selected_restart": best_k,
+                "selection": "lowest held-out total output error"}
+    estimator = dataclasses.replace(best.estimator, metadata=metadata)
+    paths: dict[str, Any] = {}
+    if write_outputs and best.weights_path is not None:
+        paths["weights_path"] = estimator.save(run_dir / "weights.npz")
+        for name in ("curve_png", "friction_png"):
+            src = getattr(best, name)
+            if src is not None:
+                paths[name] = Path(shutil.copy2(src, run_dir / Path(src).name))
+        write_json(run_dir / "train_summary.json",
+                   {**metadata, "weights": str(paths["weights_path"]),
+                    "restart_dirs": [str(r.run_dir) for r in results]})
+    return dataclasses.replace(best, estimator=estimator, run_dir=run_dir, **paths)

@@ -37,7 +37,7 @@ EST_NONE, EST_NETWORK, EST_ORACLE = 0, 1, 2
 
 # columns of the kernel's output array
 OUT_COLUMNS = ("y", "pa", "pb", "u", "uc", "fault", "true_y", "true_v", "true_a",
-               "true_pa", "true_pb", "true_friction")
+               "true_pa", "true_pb", "true_friction", "friction_estimate")
 
 _jit = numba.njit(cache=True)
 _cascade_law = _jit(cascade_law)
@@ -114,6 +114,7 @@ def _closed_loop(n, n_sub, dt, pp, fric, fp, x, noise, sp, st, ref, law, dzp, va
         row[9] = pa
         row[10] = pb
         row[11] = fa
+        row[12] = f_hat
         if k + 1 < n:
             _advance(x, ue, dt, n_sub, pp, fric, fp)
             bad = abs(x[0]) >= y_limit

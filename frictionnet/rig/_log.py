@@ -30,6 +30,7 @@ LOG_COLUMNS: dict[str, str] = {
     "uc": "V",
     "yd": "m",
     "fault": "1",
+    "friction_estimate": "N",
     "true_y": "m",
     "true_v": "m/s",
     "true_a": "m/s^2",

@@ -157,9 +157,9 @@ def simulate(
                          f"gains and the rig parameters")
 
     data = {"t": t}
-    cols = ("y", "pa", "pb", "u", "uc", "fault", "true_y", "true_v", "true_a", "true_pa",
-            "true_pb", "true_friction")
-    for j, name in enumerate(cols):
+    from ._kernel import OUT_COLUMNS
+
+    for j, name in enumerate(OUT_COLUMNS):
         data[name] = out[:, j]
     data["yd"] = yd
     frame = pd.DataFrame({name: data[name] for name in LOG_COLUMNS})
@@ -231,7 +231,7 @@ def _run_python(controller: Any, x: np.ndarray, noise: np.ndarray, sp: np.ndarra
     sp_list = [float(v) for v in sp]
     st = [0.0] * SENSOR_STATE_SIZE
     noise_rows = noise.tolist()
-    out = np.full((n, 12), np.nan)
+    out = np.full((n, 13), np.nan)
     ok, acc, fa = _plant_period(x, 0.0, dt, 0, pp, fric, fp, y_limit)
     for k in range(n):
         y, v, pa, pb = float(x[0]), float(x[1]), float(x[2]), float(x[3])
@@ -245,12 +245,13 @@ def _run_python(controller: Any, x: np.ndarray, noise: np.ndarray, sp: np.ndarra
         res = step(k * ts_s, yc, vc, p_delta)
         if isinstance(res, float | int | np.floating | np.integer):
             u = uc = float(res)
-            fault = 0
+            fault, f_hat = 0, math.nan
         else:
             u, uc, fault = float(res.u_V), float(res.uc_V), int(res.fault)
+            f_hat = float(getattr(res, "friction_estimate_N", math.nan))
         ucs = min(max(uc, -v_umax), v_umax)
         ue = valve_deadzone(ucs, v_ce, v_cd)
-        out[k] = (ym, pam, pbm, u, uc, 1.0 if fault else 0.0, y, v, acc, pa, pb, fa)
+        out[k] = (ym, pam, pbm, u, uc, 1.0 if fault else 0.0, y, v, acc, pa, pb, fa, f_hat)
         if k + 1 < n:
             ok, acc, fa = _plant_period(x, ue, dt, n_sub, pp, fric, fp, y_limit)
             if not ok:
