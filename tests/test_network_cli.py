@@ -55,7 +55,7 @@ def test_cli_train_batch_size_option(tmp_path, patterns_csv):
 @pytest.mark.parametrize("edit, fragment", [
     (lambda df: df.drop(columns="friction"), "missing column 'friction'"),
     (lambda df: df.assign(velocity=df["velocity"].where(df.index != 6, np.nan)),
-     "row 8, column 'velocity'"),
+     "line 8: column 'velocity'"),
 ])
 def test_cli_train_bad_patterns(tmp_path, capsys, edit, fragment):
     p = tmp_path / "bad.csv"

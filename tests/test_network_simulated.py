@@ -30,11 +30,12 @@ def _rms(a, b) -> float:
 
 def test_network_vs_stribeck_on_held_out_block(trained, capsys):
     from frictionnet.baselines import StribeckBaseline
+    from frictionnet.data import read_patterns
     from frictionnet.network import FrictionDataModule
-    from frictionnet.network._train import _read_patterns
 
     tmp, res = trained
-    frame, meta = _read_patterns(tmp / "patterns.csv")
+    read = read_patterns(tmp / "patterns.csv")
+    frame, meta = read.frame, read.metadata
     dm = FrictionDataModule(frame)                      # the same time split train_network used
     train, held = dm.train_frame, dm.val_frame
     assert held["t"].min() > train["t"].max()

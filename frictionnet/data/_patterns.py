@@ -248,8 +248,17 @@ def make_patterns(log: LogData, *, method: str = DEFAULT_METHOD,
     return Patterns(frame=patterns, metadata=metadata)
 
 
-def read_patterns(path: str | os.PathLike[str]) -> Patterns:
+def read_patterns(path: str | os.PathLike[str], *,
+                  required: tuple[str, ...] = PATTERN_COLUMNS[1:]) -> Patterns:
     """Read a patterns file (CSV or Parquet) and its ``PATTERNS.json`` (if present).
+
+    Parameters
+    ----------
+    path : path-like
+        The patterns file.
+    required : tuple of str
+        Columns that must be present (default: all of `PATTERN_COLUMNS` but ``t``; training
+        needs only ``force``, ``velocity`` and ``friction``).
 
     Raises
     ------
@@ -270,7 +279,7 @@ def read_patterns(path: str | os.PathLike[str]) -> Patterns:
             raise InputError(f"{p}: empty file (expected a patterns CSV)") from None
         except pd.errors.ParserError as exc:
             raise InputError(f"{p}: {str(exc).strip().splitlines()[-1]}") from None
-    missing = [c for c in PATTERN_COLUMNS[1:] if c not in frame.columns]
+    missing = [c for c in required if c not in frame.columns]
     if missing:
         raise InputError(f"{p}: missing column {missing[0]!r} (a patterns file has "
                          f"{', '.join(PATTERN_COLUMNS)})")

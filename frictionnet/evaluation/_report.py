@@ -19,7 +19,7 @@ _ROWS = (
     ("max steady-state error on a plateau [mm]", "max_steady_state_error_m", 1e3),
     ("RMS command u [V]", "rms_command_v", 1.0),
     ("control effort ∫u² dt [V²·s]", "control_effort_v2s", 1.0),
-    ("mean |du/dt| [V/s]", "mean_abs_command_rate_v_per_s", 1.0),
+    ("mean abs(du/dt) [V/s]", "mean_abs_command_rate_v_per_s", 1.0),
     ("fault samples", "fault_samples", 1.0),
 )
 

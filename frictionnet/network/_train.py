@@ -14,14 +14,13 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from .._io import read_json, sidecar_json, write_json
+from .._io import write_json
 from .._version import __version__
-from ..errors import InputError, ParameterError
+from ..errors import ParameterError
 from ..estimator import NetworkEstimator
 
 __all__ = ["TrainResult", "train_network"]
 
-_PATTERN_COLUMNS = ("force", "velocity", "friction")
 
 
 @dataclass(frozen=True)
@@ -63,33 +62,6 @@ class TrainResult:
     checkpoint_path: Path | None
     curve_png: Path | None
     friction_png: Path | None
-
-
-def _read_patterns(path: str | os.PathLike[str]) -> tuple[pd.DataFrame, dict[str, Any]]:
-    """Read a patterns CSV/Parquet (+ PATTERNS.json if present) and check the columns."""
-    p = Path(path)
-    if not p.is_file():
-        raise InputError(f"{p}: file not found")
-    try:
-        if p.suffix.lower() in (".parquet", ".pq"):
-            df = pd.read_parquet(p)
-        else:
-            df = pd.read_csv(p)
-    except (ValueError, OSError, UnicodeDecodeError, pd.errors.ParserError) as exc:
-        raise InputError(f"{p}: cannot read patterns ({str(exc).splitlines()[0]})") from None
-    for col in _PATTERN_COLUMNS:
-        if col not in df.columns:
-            raise InputError(f"{p}: missing column '{col}' (need {', '.join(_PATTERN_COLUMNS)})")
-    for col in (*_PATTERN_COLUMNS, *(c for c in ("t", "true_friction") if c in df.columns)):
-        values = pd.to_numeric(df[col], errors="coerce").to_numpy(float)
-        bad = np.flatnonzero(~np.isfinite(values))
-        if bad.size:
-            raise InputError(f"{p}: row {int(bad[0]) + 2}, column '{col}': "
-                             f"expected a finite number, got {df[col].iloc[bad[0]]!r}")
-        df[col] = values
-    meta_path = sidecar_json(p)
-    metadata = read_json(meta_path) if meta_path.is_file() and meta_path != p else {}
-    return df, metadata if isinstance(metadata, dict) else {}
 
 
 def _find_key(obj: Any, names: tuple[str, ...]) -> float | None:
@@ -254,7 +226,10 @@ def train_network(patterns: pd.DataFrame | str | os.PathLike[str], *,
     if isinstance(patterns, pd.DataFrame):
         frame, meta, source = patterns, dict(patterns_metadata or {}), "<DataFrame>"
     else:
-        frame, meta = _read_patterns(patterns)
+        from ..data import read_patterns
+
+        read = read_patterns(patterns, required=("force", "velocity", "friction"))
+        frame, meta = read.frame, read.metadata
         source = str(Path(patterns))
     if devices < 1:
         raise ParameterError("devices", f"must be ≥ 1, got {devices}")
