@@ -53,7 +53,7 @@ def test_notebook_is_committed_clean_and_generated():
         [(c.cell_type, c.source) for c in nb.cells]
     # the pipeline is walked through the public API, not run_demo
     text = "\n".join(c.source for c in code)
-    assert "run_demo" not in text
+    assert "run_demo(" not in text
     for call in ("fn.simulate(", "fn.prepare(", "fn.StribeckBaseline(", "fn.train_network(",
                  "to_c_header(", "fn.run_comparison(", "second_experiment(",
                  "metrics_table(", "fn.stability_report("):

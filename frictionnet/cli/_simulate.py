@@ -34,6 +34,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
                    help="rig friction model (default lugre)")
     p.add_argument("--substeps", type=int, default=None, metavar="N",
                    help="RK4 sub-steps per control period (default: sub-step ≤ 0.1 ms)")
+    p.add_argument("--plot", metavar="PNG", default=None,
+                   help="figure of the run (default: LOG.png beside the log)")
+    p.add_argument("--no-plot", action="store_true", help="do not write the figure")
     return p
 
 
@@ -77,10 +80,20 @@ def run(args: argparse.Namespace) -> int:
     friction = LuGreFriction() if args.friction == "lugre" else StribeckFriction()
     log = simulate(controller, traj, friction=friction, ts_s=args.ts, substeps=args.substeps,
                    seed=args.seed)
+    png = None if args.no_plot else Path(args.plot) if args.plot else out.with_suffix(".png")
     log.write(out)
+    if png is not None:
+        from ..evaluation import plot_log
+
+        try:
+            plot_log(log, png)
+        except BaseException:  # leave no partial output
+            out.unlink(missing_ok=True)
+            out.with_suffix(".json").unlink(missing_ok=True)
+            raise
     err = log.frame["true_y"].to_numpy() - log.frame["yd"].to_numpy()
     rms_mm = log.tracking_error_rms_m() * 1e3
     print(f"wrote {out} (+ {out.with_suffix('.json').name}): {len(err)} samples, "
           f"{args.controller} on {traj.name}, rms tracking error {rms_mm:.4g} mm "
-          f"(max {abs(err).max() * 1e3:.4g} mm)")
+          f"(max {abs(err).max() * 1e3:.4g} mm)" + (f"; figure {png}" if png else ""))
     return 0

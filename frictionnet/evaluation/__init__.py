@@ -5,6 +5,7 @@ robustness sweep and a Markdown report.
 from ._evaluate import EvaluationResult, evaluate, second_experiment
 from ._experiment import CONTROLLERS, Comparison, ExperimentSettings, run_comparison, run_one
 from ._metrics import tracking_metrics
+from ._plots import plot_log
 from ._report import metrics_table, sweep_table, write_report
 from ._sweep import run_sweep, sweep_cases
 
@@ -15,6 +16,7 @@ __all__ = [
     "ExperimentSettings",
     "evaluate",
     "metrics_table",
+    "plot_log",
     "run_comparison",
     "run_one",
     "run_sweep",

@@ -9,7 +9,7 @@ import numpy as np
 
 from .._io import atomic_path
 
-__all__ = ["plot_comparison", "plot_lambda_comparison", "plot_sweep", "FIGURE_TITLES"]
+__all__ = ["plot_comparison", "plot_lambda_comparison", "plot_sweep", "plot_log", "FIGURE_TITLES"]
 
 FIGURE_TITLES = {
     "fig13_desired_position": "Fig. 13 — desired position",
@@ -168,3 +168,45 @@ def plot_sweep(rows: list[dict[str, Any]], out_dir: str | Path) -> Path:
     path = _save(fig, Path(out_dir), "sweep")
     plt.close("all")
     return path
+
+
+def plot_log(log: Any, path: str | Path) -> Path:
+    """One closed-loop log on four panels: position, tracking error, command, friction.
+
+    Parameters
+    ----------
+    log : SimulationLog or DataFrame
+        Columns ``t`` [s], ``yd``, ``y`` (and ``true_y``) [m], ``u``, ``uc`` [V], and where
+        present ``true_friction`` and ``friction_estimate`` [N].
+    path : path-like
+        The PNG file (written atomically).
+    """
+    plt = _pyplot()
+    frame = getattr(log, "frame", log)
+    t = frame["t"].to_numpy()
+    fig, axes = plt.subplots(4, 1, figsize=(8.0, 9.0), sharex=True)
+    axes[0].plot(t, frame["yd"], "k--", lw=1.0, label="yd")
+    axes[0].plot(t, frame["true_y"] if "true_y" in frame else frame["y"], "b-", lw=0.8,
+                 label="y")
+    axes[0].set_ylabel("position [m]")
+    _, e = _error_mm(frame)
+    axes[1].plot(t, e, "b-", lw=0.8)
+    axes[1].set_ylabel("y − yd [mm]")
+    axes[2].plot(t, frame["u"], "b-", lw=0.6, label="u")
+    axes[2].plot(t, frame["uc"], "r-", lw=0.6, alpha=0.7, label="uc")
+    axes[2].set_ylabel("command [V]")
+    if "true_friction" in frame:
+        axes[3].plot(t, frame["true_friction"], "k-", lw=0.6, label="true FA")
+    if "friction_estimate" in frame and np.any(frame["friction_estimate"].to_numpy() != 0):
+        axes[3].plot(t, frame["friction_estimate"], "r-", lw=0.8, label="estimate F̂A")
+    axes[3].set_ylabel("friction [N]")
+    axes[3].set_xlabel("time [s]")
+    for ax in axes:
+        ax.grid(alpha=0.3)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(loc="upper right", fontsize=8)
+    out = Path(path)
+    with atomic_path(out) as tmp:
+        fig.savefig(tmp, dpi=100, bbox_inches="tight")
+    plt.close(fig)
+    return out
