@@ -28,6 +28,15 @@ def test_simulate_writes_log_and_metadata(tmp_path, capsys):
     rms = float(np.sqrt(np.mean((frame["true_y"] - frame["yd"]) ** 2)))
     assert f"{rms * 1e3:.4g} mm" in line  # the summary reports the log's own figure
     assert 1e-3 < rms < 2e-3  # plain CC on the paper run: ≈ 1.5 mm
+    assert (tmp_path / "LOG.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_simulate_no_plot_and_plot_path(tmp_path):
+    assert main(["simulate", "--out", str(tmp_path / "a.csv"), "--no-plot"]) == 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.csv", "a.json"]
+    fig = tmp_path / "figs" / "run.png"
+    assert main(["simulate", "--out", str(tmp_path / "b.csv"), "--plot", str(fig)]) == 0
+    assert fig.stat().st_size > 10_000 and not (tmp_path / "b.png").exists()
 
 
 def test_simulate_oracle_excitation_stribeck(tmp_path):
