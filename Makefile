@@ -22,7 +22,7 @@ $(STAMP): pyproject.toml | $(VENV)/bin/python
 venv: $(STAMP)
 
 demo: $(VENV)/.installed
-	$(VENV)/bin/frictionnet demo --out $(OUT)
+	$(VENV)/bin/frictionnet demo --out $(OUT) --overwrite
 
 test: $(STAMP)
 	$(VENV)/bin/ruff check frictionnet tests scripts

@@ -181,3 +181,20 @@ def test_demo_refuses_a_non_empty_folder(tmp_path, capsys):
     assert main(["demo", "--out", str(tmp_path)]) == 2
     assert "not empty" in capsys.readouterr().err
     assert (tmp_path / "keep.txt").read_text() == "user data"
+
+
+def test_evaluation_script_runs_on_its_own(demo):
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    script = Path(__file__).parents[1] / "scripts" / "evaluate_closed_loop.py"
+    proc = subprocess.run([sys.executable, str(script), "--weights", str(demo.weights_path),
+                           "--seeds", "0", "1"], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    lines = proc.stdout.strip().splitlines()
+    seed0 = lines[1].split()
+    # the script's seed-0 row is the demo's own comparison
+    assert float(seed0[1]) == pytest.approx(1e3 * demo.summary["cc_rms_error_m"], abs=1e-3)
+    assert float(seed0[2]) == pytest.approx(1e3 * demo.summary["ccnn_rms_error_m"], abs=1e-3)
+    assert float(lines[-1].split()[-1]) <= 0.35
