@@ -64,6 +64,25 @@ class TrainResult:
     friction_png: Path | None
 
 
+@contextlib.contextmanager
+def _quiet_lightning_info() -> Iterator[None]:
+    """Hide Lightning's start-up INFO lines (accelerator summary, logger tips) while training.
+
+    Warnings and errors still show; the run's own progress bar and summary are unaffected.
+    """
+    import logging
+
+    loggers = [logging.getLogger(name) for name in ("lightning.pytorch", "lightning.fabric")]
+    levels = [lg.level for lg in loggers]
+    for lg in loggers:
+        lg.setLevel(max(lg.getEffectiveLevel(), logging.WARNING))
+    try:
+        yield
+    finally:
+        for lg, level in zip(loggers, levels, strict=True):
+            lg.setLevel(level)
+
+
 def _find_key(obj: Any, names: tuple[str, ...]) -> float | None:
     """First numeric value under any of ``names`` in a nested dict (depth-first)."""
     if isinstance(obj, dict):
@@ -251,7 +270,7 @@ def train_network(patterns: pd.DataFrame | str | os.PathLike[str], *,
                             output_margin=output_margin, dtype=dtype)
     rule = PaperStoppingRule(target_error=target_error, max_iterations=max_iterations)
     det_before = torch.are_deterministic_algorithms_enabled()
-    with _torch_threads(threads), warnings.catch_warnings():
+    with _torch_threads(threads), _quiet_lightning_info(), warnings.catch_warnings():
         warnings.filterwarnings("ignore", ".*does not have many workers.*")
         warnings.filterwarnings("ignore", ".*smaller than the logging interval.*")
         warnings.filterwarnings("ignore", ".*`isinstance.*treespec.*")
