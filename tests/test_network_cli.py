@@ -82,9 +82,10 @@ def test_ddp_two_cpu_processes_match_single_process(tmp_path, patterns_csv):
                            "--max-iterations", "200", "--target-error", "0", "--no-progress"],
                           capture_output=True, text=True, env=env, timeout=300)
     assert proc.returncode == 0, proc.stderr[-2000:]
-    assert "Starting with 2 processes" in proc.stderr + proc.stdout
+    assert "data-parallel: 2 processes" in proc.stdout
     ddp = NetworkEstimator.load(run / "weights.npz")
     assert ddp.metadata["devices"] == 2 and ddp.metadata["strategy"] == "ddp"
+    assert ddp.metadata["world_size"] == 2
     assert ddp.metadata["iterations"] == 200 and ddp.metadata["stop_reason"] == "max_iterations"
     single = train_network(patterns_csv, out_dir=tmp_path / "one", max_iterations=200,
                            target_error=0.0, progress_bar=False, write_outputs=False,

@@ -74,6 +74,9 @@ def run(args: argparse.Namespace) -> int:
               f"total output error train {res.final_train_error:.4f}, "
               f"held-out {res.final_validation_error:.4f} "
               f"(RMS {res.validation_rms_N:.2f} N{true})")
+        world = res.estimator.metadata.get("world_size", 1)
+        if world > 1:
+            print(f"data-parallel: {world} processes ({args.strategy}, gloo on CPU)")
         if args.restarts > 1:
             print(f"kept restart {res.estimator.metadata['selected_restart']} of "
                   f"{args.restarts} (lowest held-out error)")
