@@ -13,6 +13,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from .errors import InputError
 
 __all__ = ["DemoResult", "run_demo"]
@@ -104,7 +106,7 @@ def run_demo(
     from .control import CascadeController, stability_report
     from .evaluation import ExperimentSettings, evaluate
     from .export import export_weights
-    from .network import train_network
+    from .network import FrictionDataModule, train_network
     from .rig import simulate
     from .trajectory import excitation_trajectory
 
@@ -135,15 +137,14 @@ def run_demo(
     times["train_s"] = time.perf_counter() - t0
     estimator = result.estimator
 
-    # the Stribeck baseline on the same training block, scored on the same held-out block
-    frame = patterns.frame
-    n_train = int(round(0.8 * len(frame)))
-    baseline = StribeckBaseline().fit(frame.iloc[:n_train])
-    held = frame.iloc[n_train:]
+    # the Stribeck baseline on the network's training block, scored on its held-out block
+    split = FrictionDataModule(patterns.frame)
+    baseline = StribeckBaseline().fit(split.train_frame)
+    held = split.val_frame
     baseline_rms_true = None
     if "true_friction" in held:
-        err = baseline.estimate_array(held["force"].to_numpy(), held["velocity"].to_numpy())
-        baseline_rms_true = float(((err - held["true_friction"].to_numpy()) ** 2).mean() ** 0.5)
+        err = baseline.predict(held) - held["true_friction"].to_numpy()
+        baseline_rms_true = float(np.sqrt(np.mean(err**2)))
 
     t0 = stage(4, "export the weights (npz, json, C header, Table 1 layout)")
     export_dir = out / "export"

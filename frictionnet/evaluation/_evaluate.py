@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -139,6 +140,5 @@ def evaluate(
                      stability=stability, notes=notes)
     if json_path is not None:
         write_json(json_path, result.to_dict())
-    return EvaluationResult(primary=primary, second=other, sweep=rows, figures=figures,
-                            report_path=Path(report_path) if report_path else None,
-                            json_path=Path(json_path) if json_path else None)
+    return dataclasses.replace(result, report_path=Path(report_path) if report_path else None,
+                               json_path=Path(json_path) if json_path else None)

@@ -110,7 +110,6 @@ def plot_comparison(comparison: Any, out_dir: str | Path, *,
     paths[name] = _save(_single(plt, t, series, "y − yd [mm]", FIGURE_TITLES[name]), out, name)
     if "ccnn" in logs and "friction_estimate" in logs["ccnn"].frame:
         frame = logs["ccnn"].frame
-        series = [("network estimate F̂A", frame["friction_estimate"].to_numpy(), "r-")]
         fig, ax = plt.subplots(figsize=(7.5, 3.2))
         ax.plot(frame["t"], frame["friction_estimate"], "r-", lw=1.0, label="estimated F̂A (NN)")
         if computed_friction is not None:
