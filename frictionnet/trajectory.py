@@ -21,6 +21,9 @@ __all__ = [
     "smooth_step",
 ]
 
+#: Smallest ``max_position_m`` of `excitation_trajectory` [m] (its moves are ≥ 0.1 mm).
+_MIN_EXCITATION_M = 1e-3
+
 
 def smooth_step(tau: np.ndarray | float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The paper's 7th-order step s7(τ) = 35τ⁴ − 84τ⁵ + 70τ⁶ − 20τ⁷ and its derivatives.
@@ -174,7 +177,7 @@ def excitation_trajectory(
     seed : int
         Seed of the random generator.
     max_position_m : float
-        Largest |position| of a knot [m].
+        Largest |position| of a knot [m] (≥ 1 mm).
     speed_range_m_per_s : (float, float)
         Range of peak speeds [m/s]; s7's peak speed is 2.1875·|Δy|/T.
     rest_range_s : (float, float)
@@ -190,6 +193,26 @@ def excitation_trajectory(
     """
     from .errors import ParameterError
 
+    # validated up front: a range that admits no move of ≥ 0.1 mm would make the draw loop
+    # below spin forever
+    if not (math.isfinite(max_position_m) and max_position_m >= _MIN_EXCITATION_M):
+        raise ParameterError("max_position_m",
+                             f"must be finite and ≥ {_MIN_EXCITATION_M} m, got {max_position_m}")
+    v_lo, v_hi = speed_range_m_per_s
+    if not (math.isfinite(v_hi) and 0.0 < v_lo <= v_hi):
+        raise ParameterError("speed_range_m_per_s",
+                             f"must satisfy 0 < low ≤ high < inf, got {speed_range_m_per_s}")
+    r_lo, r_hi = rest_range_s
+    if not (math.isfinite(r_hi) and 0.0 <= r_lo <= r_hi):
+        raise ParameterError("rest_range_s",
+                             f"must satisfy 0 ≤ low ≤ high < inf, got {rest_range_s}")
+    if not (math.isfinite(min_move_s) and min_move_s > 0.0):
+        raise ParameterError("min_move_s", f"must be finite and > 0, got {min_move_s}")
+    if not (math.isfinite(start_rest_s) and start_rest_s > 0.0):
+        raise ParameterError("start_rest_s", f"must be finite and > 0, got {start_rest_s}")
+    if (isinstance(fast_every, bool) or not isinstance(fast_every, int | np.integer)
+            or fast_every < 0):
+        raise ParameterError("fast_every", f"must be an integer ≥ 0, got {fast_every!r}")
     if not duration_s > start_rest_s + min_move_s:
         raise ParameterError("duration_s", f"must exceed {start_rest_s + min_move_s} s")
     rng = np.random.default_rng(seed)

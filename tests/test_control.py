@@ -464,3 +464,23 @@ def test_second_experiment_improves_on_lambda_25():
     assert rms_or30 < 0.95 * rms_or25
     # the CC error still scales as FA/(KD·λ)
     assert max_cc30 == pytest.approx((250.0 + 1000.0 * 0.65625) / (11000.0 * 30.0), rel=0.05)
+
+
+@pytest.mark.parametrize("kwargs,name", [
+    ({"max_position_m": 5e-5}, "max_position_m"),   # used to loop forever (no move ≥ 0.1 mm)
+    ({"max_position_m": 0.0}, "max_position_m"),
+    ({"max_position_m": -0.1}, "max_position_m"),
+    ({"max_position_m": math.nan}, "max_position_m"),
+    ({"speed_range_m_per_s": (0.0, 0.75)}, "speed_range_m_per_s"),
+    ({"speed_range_m_per_s": (0.5, 0.1)}, "speed_range_m_per_s"),
+    ({"rest_range_s": (-0.1, 1.0)}, "rest_range_s"),
+    ({"rest_range_s": (1.0, 0.5)}, "rest_range_s"),
+    ({"min_move_s": 0.0}, "min_move_s"),
+    ({"fast_every": -1}, "fast_every"),
+])
+def test_excitation_rejects_bad_settings_instead_of_hanging(kwargs, name):
+    from frictionnet.trajectory import excitation_trajectory
+
+    with pytest.raises(ParameterError) as exc:
+        excitation_trajectory(10.0, **kwargs)
+    assert exc.value.name == name

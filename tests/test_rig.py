@@ -255,6 +255,23 @@ def test_cc_tracking_error_matches_slotine_li_prediction():
     assert log.frame["fault"].sum() == 0
 
 
+def test_log_rows_pair_truth_and_reference_at_the_same_instant():
+    # A one-sample skew between true_y and yd (e.g. logging the state after the period's
+    # integration, or a controller that aims at yd(t + ts)) adds ẏd·ts to the error: RMS
+    # 0.27 mm on the paper run, 5x the oracle's own residual. Guard the alignment.
+    f = simulate(CascadeController(PAPER, estimator=OracleEstimator()), PAPER).frame
+    t = f["t"].to_numpy()
+    yd, vd, _ = PAPER.sample(t)
+    np.testing.assert_array_equal(f["yd"].to_numpy(), yd)
+    err = f["true_y"].to_numpy() - yd
+    skew = float(np.sqrt(np.mean((vd * 1e-3) ** 2)))  # 0.271 mm
+    rms = float(np.sqrt(np.mean(err**2)))
+    assert rms < 0.3 * skew
+    # shifting the log by one row in either direction makes it much worse
+    for shifted in (f["true_y"].to_numpy()[1:] - yd[:-1], f["true_y"].to_numpy()[:-1] - yd[1:]):
+        assert float(np.sqrt(np.mean(shifted**2))) > 3.0 * rms
+
+
 def test_halving_the_substep_changes_rms_by_less_than_1_percent():
     c = CascadeController(PAPER)
     rms = [simulate(c, PAPER, substeps=n).tracking_error_rms_m() for n in (5, 10, 20)]

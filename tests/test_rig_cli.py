@@ -75,6 +75,8 @@ def test_simulate_ccnn_with_weights(tmp_path):
     ["--controller", "ccnn", "--weights", "missing.npz"],
     ["--amplitude", "0.7"],                        # beyond the stroke
     ["--controller", "pid"],                       # argparse choice
+    ["--trajectory", "excitation", "--amplitude", "5e-5"],   # no move can be drawn
+    ["--trajectory", "excitation", "--duration", "0.1"],
 ])
 def test_simulate_bad_option_exit_2_nothing_written(tmp_path, bad, capsys):
     out = tmp_path / "LOG.csv"
@@ -84,6 +86,8 @@ def test_simulate_bad_option_exit_2_nothing_written(tmp_path, bad, capsys):
     err = capsys.readouterr().err.strip()
     assert err.startswith(("frictionnet simulate: error:", "usage:"))
     assert len(err.splitlines()) == 1 or err.startswith("usage:")
+    if bad[-1] in ("5e-5", "0.1"):
+        assert ("--amplitude" if bad[-1] == "5e-5" else "--duration") in err
     assert list(tmp_path.iterdir()) == []
 
 

@@ -43,7 +43,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
 def run(args: argparse.Namespace) -> int:
     """Simulate, write the log atomically and print a one-line summary."""
     from ..control import CascadeController, CascadeGains, OracleEstimator
-    from ..errors import InputError
+    from ..errors import InputError, ParameterError
     from ..rig import LuGreFriction, StribeckFriction, simulate
     from ..trajectory import excitation_trajectory, paper_trajectory
 
@@ -65,7 +65,12 @@ def run(args: argparse.Namespace) -> int:
         traj = paper_trajectory(0.3 if args.amplitude is None else args.amplitude)
     else:
         kw = {} if args.amplitude is None else {"max_position_m": args.amplitude}
-        traj = excitation_trajectory(args.duration, seed=args.seed, **kw)
+        try:
+            traj = excitation_trajectory(args.duration, seed=args.seed, **kw)
+        except ParameterError as exc:  # name the option the user typed
+            option = {"max_position_m": "--amplitude", "duration_s": "--duration"}.get(
+                exc.name, exc.name)
+            raise InputError(f"{option}: {str(exc).split(': ', 1)[-1]}") from None
 
     estimator = None
     if args.controller == "ccnn":
