@@ -63,6 +63,11 @@ def simulate(
         `ControlOutput` (fields ``u_V``, ``uc_V``, ``fault``) or a float (taken as uc [V]).
         If the controller, or its ``estimator``, has ``observe_truth(friction_N)`` it is
         called every period with the true friction force just before ``step``.
+        A `CascadeController` with no estimator, an `OracleEstimator`, or an estimator that
+        exposes ``flat_weights`` (23 floats, the layout of `frictionnet._network_math`) runs in
+        the compiled kernel; an estimator exposing ``flat_weights`` promises that its
+        ``estimate`` is `network_forward` with those weights. Anything else runs the same
+        loop in Python (identical results, slower).
     trajectory : Trajectory
         Desired trajectory: sets the duration, the initial position and the ``yd`` column.
     cylinder : CylinderParams
