@@ -10,7 +10,10 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-__all__ = ["atomic_path", "write_json", "read_json", "sidecar_json"]
+from .errors import InputError
+
+__all__ = ["atomic_path", "write_json", "read_json", "sidecar_json", "check_output_file",
+           "check_output_dir"]
 
 
 @contextlib.contextmanager
@@ -67,8 +70,6 @@ def write_json(path: str | os.PathLike[str], data: Any) -> None:
 
 def read_json(path: str | os.PathLike[str]) -> Any:
     """Read a JSON file; raise `InputError` naming the file if it is not valid JSON."""
-    from .errors import InputError
-
     p = Path(path)
     try:
         return json.loads(p.read_text())
@@ -82,3 +83,56 @@ def sidecar_json(path: str | os.PathLike[str]) -> Path:
     """Return the metadata path beside a data file: ``LOG.csv`` -> ``LOG.json``."""
     p = Path(path)
     return p.with_suffix(".json")
+
+
+def _same_file(a: Path, b: Path) -> bool:
+    try:
+        return a.resolve() == b.resolve() or (a.exists() and b.exists() and a.samefile(b))
+    except OSError:
+        return False
+
+
+def _check_parent(p: Path, option: str) -> None:
+    """The first existing ancestor of ``p`` must be a writable folder."""
+    parent = p.parent
+    while not parent.exists():
+        if parent.is_symlink() or parent == parent.parent:
+            break
+        parent = parent.parent
+    if parent.exists() and not parent.is_dir():
+        raise InputError(f"{p}: {option}: {parent} is a file, not a folder")
+    if parent.is_dir() and not os.access(parent, os.W_OK | os.X_OK):
+        raise InputError(f"{p}: {option}: folder {parent} is not writable")
+
+
+def check_output_file(path: str | os.PathLike[str], *, option: str,
+                      inputs: tuple[str | os.PathLike[str] | None, ...] = ()) -> Path:
+    """Check, before any work, that ``path`` can be written as an output file.
+
+    Raises `InputError` (naming the path and ``option``) when ``path`` is an existing folder,
+    its folder is a file or not writable, or it is one of the ``inputs`` (writing it would
+    destroy an input). Returns ``path`` as a `Path`.
+    """
+    p = Path(path)
+    for src in inputs:
+        if src is not None and _same_file(p, Path(src)):
+            raise InputError(f"{p}: {option}: the output would overwrite the input {src}")
+    if p.is_dir():
+        raise InputError(f"{p}: {option}: is a folder, expected a file path")
+    _check_parent(p, option)
+    return p
+
+
+def check_output_dir(path: str | os.PathLike[str], *, option: str,
+                     inputs: tuple[str | os.PathLike[str] | None, ...] = ()) -> Path:
+    """Like `check_output_file` for an output folder: it must be a folder or not exist yet."""
+    p = Path(path)
+    for src in inputs:
+        if src is not None and _same_file(p, Path(src)):
+            raise InputError(f"{p}: {option}: the output would overwrite the input {src}")
+    if p.exists() and not p.is_dir():
+        raise InputError(f"{p}: {option}: is a file, expected a folder")
+    if p.is_dir() and not os.access(p, os.W_OK | os.X_OK):
+        raise InputError(f"{p}: {option}: folder is not writable")
+    _check_parent(p, option)
+    return p

@@ -58,6 +58,10 @@ _SHAPES: dict[str, tuple[int, ...]] = {
     "output_scale": (),
 }
 _REQUIRED_KEYS = (*_SHAPES, "format_version", "metadata")
+#: Largest magnitude accepted for a weight, bias or normalisation value. Trained weights are
+#: O(1–100) and scales O(1e-3–1e4); values beyond this are a corrupt file, and they could
+#: overflow to inf − inf = NaN inside the network.
+MAX_ABS_VALUE = 1e12
 
 # Paper Table 1 (SPEC §6): rows (weight on e1n, weight on e2n, bias); output: 4 weights, bias.
 _TABLE1_HIDDEN = ((2.090, 0.6337, 2.326),
@@ -86,7 +90,21 @@ def _as_float_array(name: str, value: Any, source: str) -> np.ndarray:
     arr = arr.astype(np.float64)
     if not np.all(np.isfinite(arr)):
         raise InputError(f"{source}: key '{name}': contains NaN or infinite values")
+    if np.any(np.abs(arr) > MAX_ABS_VALUE):
+        raise InputError(f"{source}: key '{name}': value {float(np.max(np.abs(arr))):.3g} "
+                         f"exceeds {MAX_ABS_VALUE:.0e} in magnitude (not a trained network)")
     return arr
+
+
+def _json_numbers(value: Any, depth: int = 0) -> bool:
+    """True if ``value`` is a JSON number or (nested, at most 3 deep) lists of numbers."""
+    if isinstance(value, bool):
+        return False
+    if isinstance(value, int | float):
+        return True
+    if isinstance(value, list) and depth < 3:
+        return all(_json_numbers(v, depth + 1) for v in value)
+    return False
 
 
 @dataclass(frozen=True, eq=False)
@@ -262,6 +280,8 @@ class NetworkEstimator:
             is not a JSON object, or a file that is not a weights file at all.
         """
         p = Path(path)
+        if p.is_dir():
+            raise InputError(f"{p}: is a folder, expected a weights file (.npz or .json)")
         if not p.is_file():
             raise InputError(f"{p}: file not found")
         suffix = p.suffix.lower()
@@ -295,6 +315,10 @@ class NetworkEstimator:
             raw = json.loads(p.read_text(encoding="utf-8"))
         except (UnicodeDecodeError, json.JSONDecodeError) as exc:
             raise InputError(f"{p}: not a valid JSON weights file ({exc})") from None
+        except RecursionError:
+            raise InputError(f"{p}: not a valid JSON weights file (nested too deeply)") from None
+        except ValueError as exc:  # e.g. an integer literal with thousands of digits
+            raise InputError(f"{p}: not a valid JSON weights file ({exc})") from None
         if not isinstance(raw, dict):
             raise InputError(f"{p}: expected a JSON object at top level")
         if raw.get("format", _FORMAT_NAME) != _FORMAT_NAME:
@@ -302,9 +326,13 @@ class NetworkEstimator:
                              f"got {raw.get('format')!r}")
         for key in _SHAPES:
             if key in raw:
+                if not _json_numbers(raw[key]):
+                    raise InputError(f"{p}: key '{key}': expected numbers of shape "
+                                     f"{_SHAPES[key]} (JSON numbers, not strings, booleans "
+                                     "or null)")
                 try:
                     raw[key] = np.array(raw[key], dtype=np.float64)
-                except (TypeError, ValueError):
+                except (TypeError, ValueError, OverflowError):
                     raise InputError(f"{p}: key '{key}': expected numbers of shape "
                                      f"{_SHAPES[key]}") from None
         return raw
@@ -313,7 +341,11 @@ class NetworkEstimator:
     def _read_npz(p: Path) -> dict[str, Any]:
         raw: dict[str, Any] = {}
         try:
-            with np.load(p, allow_pickle=False) as npz:
+            loaded = np.load(p, allow_pickle=False)
+            if not isinstance(loaded, np.lib.npyio.NpzFile):
+                raise InputError(f"{p}: not a valid .npz weights file (a single .npy array, "
+                                 "expected a .npz archive of named arrays)")
+            with loaded as npz:
                 names = list(npz.files)
                 for key in names:
                     try:

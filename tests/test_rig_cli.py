@@ -77,6 +77,7 @@ def test_simulate_ccnn_with_weights(tmp_path):
     ["--controller", "pid"],                       # argparse choice
     ["--trajectory", "excitation", "--amplitude", "5e-5"],   # no move can be drawn
     ["--trajectory", "excitation", "--duration", "0.1"],
+    ["--plot", "fig.jpg"],                         # the figure is a PNG
 ])
 def test_simulate_bad_option_exit_2_nothing_written(tmp_path, bad, capsys):
     out = tmp_path / "LOG.csv"

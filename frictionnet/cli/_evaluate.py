@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from ..errors import InputError
+
 
 def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     """Register the sub-command."""
@@ -32,17 +34,54 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     return p
 
 
+#: ExperimentSettings field -> the option that sets it
+_OPTION_OF = {"lambda_per_s": "--lambda", "ts_s": "--ts", "kp_per_s": "--kp",
+              "kd_N_s_per_m": "--kd", "amplitude_m": "--amplitude", "seed": "--seed"}
+#: Largest sample period accepted [s]: the controller is designed for 1 kHz (the paper's
+#: experiments use 1 ms and 0.5 ms); 20 ms still gives 400 samples on the 8 s trajectory.
+MAX_TS_S = 0.02
+
+
+def _check_outputs(args: argparse.Namespace) -> None:
+    """Before the (slow) runs: every output path can be written and none is the weights."""
+    from .._io import check_output_dir, check_output_file, sidecar_json
+
+    inputs = (args.weights, str(sidecar_json(args.weights)))
+    if args.json:
+        check_output_file(args.json, option="--json", inputs=inputs)
+    if args.report:
+        check_output_file(args.report, option="--report", inputs=inputs)
+    plots = args.plots or (str(Path(args.report).parent) if args.report else None)
+    if plots:
+        check_output_dir(plots, option="--plots" if args.plots else "--report (figures)",
+                         inputs=inputs)
+    if args.json and args.report and Path(args.json).resolve() == Path(args.report).resolve():
+        raise InputError(f"{args.json}: --json is the same file as --report")
+
+
 def run(args: argparse.Namespace) -> int:
     """Evaluate and print the metrics table."""
+    from ..errors import ParameterError
     from ..estimator import NetworkEstimator
     from ..evaluation import ExperimentSettings, evaluate, metrics_table
     from ..rig import LuGreFriction, StribeckFriction
 
+    if args.ts > MAX_TS_S:
+        raise InputError(f"--ts: must be ≤ {MAX_TS_S:g} s (the controller's sample period), "
+                         f"got {args.ts:g}")
+    _check_outputs(args)
     estimator = NetworkEstimator.load(args.weights)
     friction = LuGreFriction() if args.friction == "lugre" else StribeckFriction()
-    settings = ExperimentSettings(lambda_per_s=args.lam, ts_s=args.ts, kp_per_s=args.kp,
-                                  kd_N_s_per_m=args.kd, amplitude_m=args.amplitude,
-                                  seed=args.seed, friction=friction)
+    try:
+        settings = ExperimentSettings(lambda_per_s=args.lam, ts_s=args.ts, kp_per_s=args.kp,
+                                      kd_N_s_per_m=args.kd, amplitude_m=args.amplitude,
+                                      seed=args.seed, friction=friction)
+    except ParameterError as exc:
+        field = exc.name.rsplit(".", 1)[-1]
+        option = _OPTION_OF.get(field)
+        if option is None:
+            raise
+        raise InputError(f"{option}: {str(exc).split(': ', 1)[-1]}") from None
     result = evaluate(estimator, settings, second=not args.no_second, plots_dir=args.plots,
                       report_path=args.report, json_path=args.json, sweep=args.sweep,
                       progress=True, notes=(f"Weights: `{Path(args.weights)}`",))

@@ -42,29 +42,48 @@ _LABELS = {
 }
 
 
+_OPTION_OF = {"decimate": "--decimate", "min_speed_m_per_s": "--min-speed",
+              "smooth_velocity_m_per_s": "--smooth-velocity"}
+
+
+def _sidecar(path: str) -> str:
+    from .._io import sidecar_json
+
+    return str(sidecar_json(path))
+
+
 def run(args: argparse.Namespace) -> int:
     """Execute ``fit-baseline``."""
-    from .._io import write_json
+    from .._io import check_output_file, write_json
     from ..baselines import CoulombViscousBaseline, StribeckBaseline
     from ..data import read_patterns
-    from ..errors import InputError
+    from ..errors import InputError, ParameterError
 
     if args.asymmetric and args.model != "coulomb-viscous":
         raise InputError("--asymmetric applies to --model coulomb-viscous only")
     if args.json and not str(args.json).lower().endswith(".json"):
         raise InputError(f"{args.json}: --json output must end in .json")
+    if args.json:
+        check_output_file(args.json, option="--json",
+                          inputs=tuple(f(x) for x in (args.patterns, args.validate) if x
+                                       for f in (str, _sidecar)))
     patterns = read_patterns(args.patterns)
     other = read_patterns(args.validate) if args.validate else None
-    if args.model == "stribeck":
-        model: Any = StribeckBaseline(smooth_velocity_m_per_s=args.smooth_velocity,
-                                      estimate_mass=args.estimate_mass, decimate=args.decimate,
-                                      min_speed_m_per_s=args.min_speed)
-    else:
-        model = CoulombViscousBaseline(estimate_mass=args.estimate_mass,
-                                       asymmetric=args.asymmetric, decimate=args.decimate,
-                                       min_speed_m_per_s=args.min_speed)
     try:
+        if args.model == "stribeck":
+            model: Any = StribeckBaseline(smooth_velocity_m_per_s=args.smooth_velocity,
+                                          estimate_mass=args.estimate_mass, decimate=args.decimate,
+                                          min_speed_m_per_s=args.min_speed)
+        else:
+            model = CoulombViscousBaseline(estimate_mass=args.estimate_mass,
+                                           asymmetric=args.asymmetric, decimate=args.decimate,
+                                           min_speed_m_per_s=args.min_speed)
         model.fit(patterns)
+    except ParameterError as exc:
+        option = _OPTION_OF.get(exc.name)
+        if option is None:
+            raise
+        raise InputError(f"{option} ({exc})") from None
     except InputError as exc:
         raise InputError(f"{args.patterns}: {exc}".replace(": patterns:", ":")) from None
     d = model.to_dict()

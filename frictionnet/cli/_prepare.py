@@ -6,9 +6,14 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from ..errors import InputError
+from ..errors import InputError, ParameterError
 
 __all__ = ["add_parser", "run"]
+
+# parameter name in library errors -> the option a user of this command wrote
+_OPTION_OF = {"mass_kg": "--mass", "area_m2": "--area", "decimate": "--decimate",
+              "window": "--window", "polyorder": "--polyorder", "cutoff_hz": "--cutoff-hz",
+              "order": "--filter-order", "edge": "--edge"}
 
 
 def _pairs(values: list[str] | None, option: str) -> dict[str, str]:
@@ -89,11 +94,17 @@ def run(args: argparse.Namespace) -> int:
     if out.resolve() == log.resolve():
         raise InputError(f"{out}: the output would overwrite the log")
     plot = None if args.no_plot else Path(args.plot) if args.plot else out.with_suffix(".png")
-    patterns = prepare(log, out, columns=_pairs(args.column, "--column"),
-                       units=_pairs(args.unit, "--unit"), drop_invalid=args.drop_invalid,
-                       resample=args.resample, method=method, params=params,
-                       mass_kg=args.mass, area_m2=args.area, decimate=args.decimate,
-                       plot_path=plot)
+    try:
+        patterns = prepare(log, out, columns=_pairs(args.column, "--column"),
+                           units=_pairs(args.unit, "--unit"), drop_invalid=args.drop_invalid,
+                           resample=args.resample, method=method, params=params,
+                           mass_kg=args.mass, area_m2=args.area, decimate=args.decimate,
+                           plot_path=plot)
+    except ParameterError as exc:
+        option = _OPTION_OF.get(exc.name)
+        if option is None:
+            raise
+        raise InputError(f"{option} ({exc})") from None
     md = patterns.metadata
     print(f"{out}: {md['n_patterns']} patterns from {log} ({md['method']} {md['params']}, "
           f"M = {md['mass_kg']:g} kg, A = {md['area_m2']:g} m², dropped "

@@ -42,6 +42,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
 
 def run(args: argparse.Namespace) -> int:
     """Simulate, write the log atomically and print a one-line summary."""
+    from .._io import check_output_file
     from ..control import CascadeController, CascadeGains, OracleEstimator
     from ..errors import InputError, ParameterError
     from ..rig import LuGreFriction, StribeckFriction, simulate
@@ -51,6 +52,14 @@ def run(args: argparse.Namespace) -> int:
     if out.suffix.lower() != ".csv":
         raise InputError(f"--out {out}: expected a .csv file name (metadata goes beside it "
                          f"as .json)")
+    png = None if args.no_plot else Path(args.plot) if args.plot else out.with_suffix(".png")
+    inputs = (args.weights,) if args.weights else ()
+    for path, option in ((out, "--out"), (out.with_suffix(".json"), "--out (metadata)"),
+                         (png, "--plot")):
+        if path is not None:
+            check_output_file(path, option=option, inputs=inputs)
+    if png is not None and png.suffix.lower() != ".png":
+        raise InputError(f"{png}: --plot: expected a .png file name")
     if args.controller == "ccnn" and not args.weights:
         raise InputError("--controller ccnn needs --weights W.npz")
     if args.weights and args.controller != "ccnn":
@@ -85,7 +94,6 @@ def run(args: argparse.Namespace) -> int:
     friction = LuGreFriction() if args.friction == "lugre" else StribeckFriction()
     log = simulate(controller, traj, friction=friction, ts_s=args.ts, substeps=args.substeps,
                    seed=args.seed)
-    png = None if args.no_plot else Path(args.plot) if args.plot else out.with_suffix(".png")
     log.write(out)
     if png is not None:
         from ..evaluation import plot_log

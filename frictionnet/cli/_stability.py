@@ -42,10 +42,13 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
 
 def run(args: argparse.Namespace) -> int:
     """Compute and print the stability report; write JSON if asked."""
-    from .._io import write_json
+    from .._io import check_output_file, write_json
     from ..control import CascadeGains, stability_report
     from ..errors import InputError, ParameterError
     from ..params import CylinderParams
+
+    if args.json:
+        check_output_file(args.json, option="--json")
 
     try:
         gains = CascadeGains(kp_per_s=args.kp, kd_N_s_per_m=args.kd, lambda_per_s=args.lambda_)

@@ -4,9 +4,16 @@ from __future__ import annotations
 
 import argparse
 
-from ..errors import InputError
+from ..errors import InputError, ParameterError
 
 __all__ = ["add_parser", "run"]
+
+# parameter name in library errors -> the option of this command
+_OPTION_OF = {"lr": "--lr", "momentum": "--momentum", "batch_size": "--batch-size",
+              "validation_fraction": "--validation-fraction", "devices": "--devices",
+              "strategy": "--strategy", "restarts": "--restarts",
+              "max_iterations": "--max-iterations", "target_error": "--target-error"}
+_STRATEGIES = ("auto", "ddp")
 
 
 def _batch_size(text: str) -> int | None:
@@ -59,14 +66,36 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"--target-error: must be ≥ 0, got {args.target_error}")
     if args.restarts < 1:
         raise InputError(f"--restarts: must be ≥ 1, got {args.restarts}")
+    if not args.lr > 0 or args.lr == float("inf"):
+        raise InputError(f"--lr: must be a finite number > 0, got {args.lr}")
+    if not 0 <= args.momentum < 1:
+        raise InputError(f"--momentum: must be in [0, 1), got {args.momentum}")
+    if not 0 < args.validation_fraction < 1:
+        raise InputError(f"--validation-fraction: must be in (0, 1), "
+                         f"got {args.validation_fraction}")
+    if args.devices < 1:
+        raise InputError(f"--devices: must be ≥ 1, got {args.devices}")
+    if args.strategy not in _STRATEGIES:
+        raise InputError(f"--strategy: expected one of {', '.join(_STRATEGIES)}, "
+                         f"got {args.strategy!r}")
+    from .._io import check_output_dir
+
+    check_output_dir(args.out, option="--out", inputs=(args.patterns,))
     from ..network import train_network
 
-    res = train_network(args.patterns, out_dir=args.out, max_iterations=args.max_iterations,
-                        target_error=args.target_error, lr=args.lr, momentum=args.momentum,
-                        batch_size=args.batch_size, seed=args.seed,
-                        validation_fraction=args.validation_fraction, devices=args.devices,
-                        strategy=args.strategy, progress_bar=not args.no_progress,
-                        restarts=args.restarts)
+    try:
+        res = train_network(args.patterns, out_dir=args.out,
+                            max_iterations=args.max_iterations,
+                            target_error=args.target_error, lr=args.lr, momentum=args.momentum,
+                            batch_size=args.batch_size, seed=args.seed,
+                            validation_fraction=args.validation_fraction,
+                            devices=args.devices, strategy=args.strategy,
+                            progress_bar=not args.no_progress, restarts=args.restarts)
+    except ParameterError as exc:
+        option = _OPTION_OF.get(exc.name)
+        if option is None:
+            raise
+        raise InputError(f"{option}: {str(exc).split(': ', 1)[-1]}") from None
     if res.weights_path is not None:       # rank 0 only under DDP
         true = ("" if res.validation_rms_true_N is None
                 else f", RMS vs true friction {res.validation_rms_true_N:.2f} N")

@@ -29,6 +29,7 @@ from ._patterns import (
     PATTERN_COLUMNS,
     Patterns,
     check_output_path,
+    check_prepare_outputs,
     make_patterns,
     read_patterns,
 )
@@ -62,6 +63,7 @@ def prepare(log_path: str | os.PathLike[str], out_path: str | os.PathLike[str], 
     file and ``plot_path`` the optional figure. Nothing is written when anything fails.
     """
     check_output_path(out_path)
+    check_prepare_outputs(log_path, out_path, plot_path)
     log = read_log(log_path, columns=columns, units=units, drop_invalid=drop_invalid,
                    resample=resample)
     patterns = make_patterns(log, method=method, params=params, mass_kg=mass_kg,

@@ -80,6 +80,12 @@ def _resolve_columns(path: Path, header: list[str], columns: Mapping[str, str]
                              f"(known: {', '.join(CANONICAL_COLUMNS)})")
     src = {name: columns.get(name, name) for name in CANONICAL_COLUMNS}
     present = set(header)
+    for name in dict.fromkeys(src.values()):
+        where = [i + 1 for i, h in enumerate(header) if h == name]
+        if len(where) > 1:
+            raise InputError(f"{path}: line 1: duplicate column name {name!r} (columns "
+                             f"{where[0]} and {where[1]}); rename one so the reader knows "
+                             "which to use")
 
     def need(name: str, why: str) -> None:
         if src[name] not in present:
@@ -104,7 +110,41 @@ def _resolve_columns(path: Path, header: list[str], columns: Mapping[str, str]
             used[k] = src[k]
         elif k in columns:
             need(k, "the truth comparison")
+    seen: dict[str, str] = {}
+    for name, col in used.items():
+        if col in seen:
+            raise InputError(f"{path}: --column: source column {col!r} is mapped to both "
+                             f"{seen[col]!r} and {name!r}; each canonical column needs its own "
+                             "source column")
+        seen[col] = name
     return used
+
+
+def _check_field_counts(path: Path, thorough: bool) -> None:
+    """Refuse data lines with more fields than the header (pandas ignores them with usecols).
+
+    Lines with fewer fields show up as empty cells and are reported by the NaN check. Files
+    with quoted fields are left to pandas (a quoted comma is not a separator). The per-line
+    scan runs only when the total comma count is off (or ``thorough``: with --drop-invalid a
+    short row could hide a long one in the total).
+    """
+    data = path.read_bytes()
+    if b'"' in data:
+        return
+    a = np.frombuffer(data, dtype=np.uint8)
+    header_commas = data[:data.find(b"\n") if b"\n" in data else len(data)].count(b",")
+    n_lines = data.count(b"\n") + (0 if data.endswith(b"\n") else 1)
+    if not thorough and data.count(b",") == header_commas * n_lines:
+        return
+    newlines = np.flatnonzero(a == 10)
+    ends = np.append(newlines, a.size)
+    commas_before = np.searchsorted(np.flatnonzero(a == 44), ends)
+    per_line = np.diff(commas_before, prepend=0)
+    bad = np.flatnonzero(per_line > per_line[0])
+    if bad.size:
+        k = int(bad[0])
+        raise InputError(f"{path}: line {k + 1}: {int(per_line[k]) + 1} fields, the header "
+                         f"(line 1) has {int(per_line[0]) + 1}")
 
 
 def _find_non_numeric(path: Path, used: dict[str, str]) -> InputError:
@@ -176,7 +216,14 @@ def read_log(path: str | os.PathLike[str], *, columns: Mapping[str, str] | None 
     side = sidecar_json(p)
     metadata: dict[str, Any] = {}
     if side.is_file() and side != p:
-        loaded = read_json(side)
+        try:
+            loaded = read_json(side)
+        except UnicodeDecodeError:
+            raise InputError(f"{side}: not a UTF-8 JSON file (the log's metadata sidecar)"
+                             ) from None
+        except OSError as exc:
+            raise InputError(f"{side}: cannot read the log's metadata sidecar "
+                             f"({exc.strerror})") from None
         if isinstance(loaded, dict) and loaded.get("format", _LOG_FORMAT) == _LOG_FORMAT:
             metadata = loaded
     meta_units = metadata.get("columns", {}) if isinstance(metadata.get("columns"), dict) else {}
@@ -185,6 +232,9 @@ def read_log(path: str | os.PathLike[str], *, columns: Mapping[str, str] | None 
         if name not in CANONICAL_COLUMNS:
             raise InputError(f"{p}: --unit: unknown column name {name!r} "
                              f"(known: {', '.join(CANONICAL_COLUMNS)})")
+        if name not in used:
+            raise InputError(f"{p}: --unit {name}={units[name]}: column {name!r} is not read "
+                             f"from this log (read: {', '.join(used)})")
     factors: dict[str, float] = {}
     unit_used: dict[str, str] = {}
     for name, col in used.items():
@@ -219,8 +269,20 @@ def read_log(path: str | os.PathLike[str], *, columns: Mapping[str, str] | None 
         raise _find_non_numeric(p, used) from None
     if len(df) == 0:
         raise InputError(f"{p}: header only, no data rows")
+    _check_field_counts(p, thorough=drop_invalid)
 
     arrays = {name: df[col].to_numpy(dtype=np.float64) for name, col in used.items()}
+    # blank lines at the end of the file (an editor's or spreadsheet's) are not data rows
+    empty = np.ones(len(df), dtype=bool)
+    for v in arrays.values():
+        empty &= np.isnan(v)
+    n_rows = len(df) - (int(np.argmin(empty[::-1])) if not empty.all() else len(df))
+    if n_rows == 0:
+        raise InputError(f"{p}: header only, no data rows")
+    if n_rows < len(df):
+        arrays = {k: v[:n_rows] for k, v in arrays.items()}
+        df = df.iloc[:n_rows]
+        empty = empty[:n_rows]
     line = None  # file line of each kept row, only built when rows are dropped
     finite = np.ones(len(df), dtype=bool)
     for name in used:
@@ -229,9 +291,13 @@ def read_log(path: str | os.PathLike[str], *, columns: Mapping[str, str] | None 
     if n_invalid:
         if not drop_invalid:
             i = int(np.argmin(finite))
+            if empty[i]:
+                raise InputError(f"{p}: line {i + 2}: empty row (expected numbers in "
+                                 f"{', '.join(used.values())}; use drop_invalid / "
+                                 "--drop-invalid to drop such rows)")
             name = next(n for n in used if not math.isfinite(arrays[n][i]))
             raise InputError(f"{p}: line {i + 2}: {_label(name, used[name])}: "
-                             f"{arrays[name][i]!r} is not a finite number "
+                             f"{float(arrays[name][i])!r} is not a finite number "
                              "(use drop_invalid / --drop-invalid to drop such rows)")
         keep = np.flatnonzero(finite)
         line = keep + 2
@@ -252,7 +318,7 @@ def read_log(path: str | os.PathLike[str], *, columns: Mapping[str, str] | None 
         prev = int(line[k - 1]) if line is not None else k + 1
         what = "duplicate time stamp" if dt[k - 1] == 0 else "time goes backwards"
         raise InputError(f"{p}: line {ln}: {_label('t', used['t'])}: {what} "
-                         f"({t[k]!r} s after {t[k - 1]!r} s on line {prev}); "
+                         f"({float(t[k])!r} s after {float(t[k - 1])!r} s on line {prev}); "
                          "time must strictly increase")
     period = float(np.median(dt))
     dev = np.abs(dt - period) > sampling_tolerance * period

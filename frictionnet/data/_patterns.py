@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from .._io import atomic_path, read_json, sidecar_json
+from .._io import read_json, sidecar_json
 from .._version import __version__
 from ..errors import InputError, ParameterError
 from ..params import CylinderParams
@@ -95,15 +95,88 @@ def check_output_path(path: str | os.PathLike[str]) -> Path:
     return p
 
 
+def check_prepare_outputs(log: str | os.PathLike[str], out: str | os.PathLike[str],
+                          plot: str | os.PathLike[str] | None) -> None:
+    """Before any work: the patterns file, its ``.json`` and the figure can be written, are
+    distinct files, and none of them is the log or the log's ``LOG.json`` (SPEC §8).
+    """
+    from .._io import check_output_file
+
+    check_output_path(out)
+    inputs = (log, sidecar_json(log))
+    outputs = [("--out", Path(out)), ("--out (its .json sidecar)", sidecar_json(out))]
+    if plot is not None:
+        if Path(plot).suffix.lower() != ".png":
+            raise InputError(f"{plot}: --plot: the figure is a PNG; the path must end in .png")
+        outputs.append(("--plot", Path(plot)))
+    for i, (option, path) in enumerate(outputs):
+        check_output_file(path, option=option, inputs=inputs)
+        for other_option, other in outputs[:i]:
+            if path.resolve() == other.resolve():
+                raise InputError(f"{path}: {option} is the same file as {other_option}")
+
+
+def _commit(pairs: list[tuple[Path, Path]]) -> None:
+    """Move every temporary file onto its destination, all or none.
+
+    Existing destinations are first moved aside; if any move fails they are put back, so a
+    failure leaves the previous outputs as they were.
+    """
+    import tempfile
+
+    backups: list[tuple[Path, Path]] = []
+    done: list[Path] = []
+    try:
+        for _, final in pairs:
+            if final.is_dir():
+                raise InputError(f"{final}: is a folder, expected a file path")
+            if final.exists():
+                fd, bak = tempfile.mkstemp(prefix=f".{final.name}.", suffix=".bak",
+                                           dir=final.parent)
+                os.close(fd)
+                os.replace(final, bak)
+                backups.append((final, Path(bak)))
+        for tmp, final in pairs:
+            os.replace(tmp, final)
+            done.append(final)
+    except BaseException:
+        for final in done:
+            with contextlib.suppress(OSError):
+                final.unlink()
+        for final, bak in backups:
+            with contextlib.suppress(OSError):
+                os.replace(bak, final)
+        raise
+    for _, bak in backups:
+        with contextlib.suppress(OSError):
+            bak.unlink()
+
+
 @contextlib.contextmanager
 def _atomic_outputs(path: str | os.PathLike[str], plot: str | os.PathLike[str] | None
                     ) -> Iterator[tuple[Path, Path, Path | None]]:
+    import tempfile
+
     p = check_output_path(path)
-    with contextlib.ExitStack() as stack:
-        data_tmp = stack.enter_context(atomic_path(p))
-        json_tmp = stack.enter_context(atomic_path(sidecar_json(p)))
-        plot_tmp = stack.enter_context(atomic_path(plot)) if plot is not None else None
-        yield data_tmp, json_tmp, plot_tmp
+    finals = [p, sidecar_json(p), *([Path(plot)] if plot is not None else [])]
+    tmps: list[Path] = []
+    try:
+        for final in finals:
+            final.parent.mkdir(parents=True, exist_ok=True)
+            fd, tmp = tempfile.mkstemp(prefix=f".{final.name}.", suffix=".tmp" + final.suffix,
+                                       dir=final.parent)
+            os.close(fd)
+            tmps.append(Path(tmp))
+        yield tmps[0], tmps[1], (tmps[2] if plot is not None else None)
+        umask = os.umask(0)
+        os.umask(umask)
+        for tmp in tmps:
+            os.chmod(tmp, 0o666 & ~umask)
+        _commit(list(zip(tmps, finals, strict=True)))
+    finally:
+        for tmp in tmps:
+            with contextlib.suppress(OSError):
+                tmp.unlink()
 
 
 def _write_frame(frame: pd.DataFrame, tmp: Path, final: Path) -> None:
@@ -248,6 +321,11 @@ def make_patterns(log: LogData, *, method: str = DEFAULT_METHOD,
     return Patterns(frame=patterns, metadata=metadata)
 
 
+def _cell(value: Any) -> Any:
+    """A cell as the user wrote it (plain float, not ``np.float64(nan)``)."""
+    return float(value) if isinstance(value, np.floating) else value
+
+
 def read_patterns(path: str | os.PathLike[str], *,
                   required: tuple[str, ...] = PATTERN_COLUMNS[1:]) -> Patterns:
     """Read a patterns file (CSV or Parquet) and its ``PATTERNS.json`` (if present).
@@ -266,6 +344,8 @@ def read_patterns(path: str | os.PathLike[str], *,
         Missing file or column, non-numeric or non-finite value (naming the line), too few rows.
     """
     p = Path(path)
+    if p.is_dir():
+        raise InputError(f"{p}: is a folder, expected a patterns file")
     if not p.is_file():
         raise InputError(f"{p}: file not found")
     if p.suffix.lower() == ".parquet":
@@ -279,6 +359,12 @@ def read_patterns(path: str | os.PathLike[str], *,
             raise InputError(f"{p}: empty file (expected a patterns CSV)") from None
         except pd.errors.ParserError as exc:
             raise InputError(f"{p}: {str(exc).strip().splitlines()[-1]}") from None
+        except UnicodeDecodeError:
+            raise InputError(f"{p}: not a UTF-8 text CSV (expected a patterns CSV)") from None
+    dup = [c for c in frame.columns if isinstance(c, str) and "." in c
+           and c.rsplit(".", 1)[0] in frame.columns and c.rsplit(".", 1)[1].isdigit()]
+    if dup:
+        raise InputError(f"{p}: line 1: duplicate column name {dup[0].rsplit('.', 1)[0]!r}")
     missing = [c for c in required if c not in frame.columns]
     if missing:
         raise InputError(f"{p}: missing column {missing[0]!r} (a patterns file has "
@@ -292,8 +378,11 @@ def read_patterns(path: str | os.PathLike[str], *,
         bad = np.flatnonzero(~np.isfinite(vals))
         if bad.size:
             raise InputError(f"{p}: line {bad[0] + 2}: column {col!r}: "
-                             f"{frame[col].iloc[bad[0]]!r} is not a finite number")
+                             f"{_cell(frame[col].iloc[bad[0]])!r} is not a finite number")
         frame[col] = vals
     side = sidecar_json(p)
-    metadata = read_json(side) if side.is_file() else {}
+    try:
+        metadata = read_json(side) if side.is_file() else {}
+    except UnicodeDecodeError:
+        raise InputError(f"{side}: not a UTF-8 JSON file (the patterns' settings)") from None
     return Patterns(frame=frame, metadata=metadata if isinstance(metadata, dict) else {})

@@ -16,7 +16,7 @@ import pandas as pd
 
 from .._io import write_json
 from .._version import __version__
-from ..errors import ParameterError
+from ..errors import InputError, ParameterError
 from ..estimator import NetworkEstimator
 
 __all__ = ["TrainResult", "train_network"]
@@ -81,6 +81,42 @@ def _quiet_lightning_info() -> Iterator[None]:
     finally:
         for lg, level in zip(loggers, levels, strict=True):
             lg.setLevel(level)
+
+
+@contextlib.contextmanager
+def _remove_new_on_failure(run_dir: Path) -> Iterator[None]:
+    """If the body fails, remove what it created under ``run_dir`` (and ``run_dir`` itself
+    when it did not exist): a failed training leaves no half run behind (SPEC §8).
+
+    Files that were there before are left alone; the run's own outputs (weights, plots,
+    summary) are written atomically at the very end, so an earlier run's files are not
+    clobbered by a failing one.
+    """
+    existed = run_dir.exists()
+    before = {q for q in run_dir.rglob("*")} if run_dir.is_dir() else set()
+    created_parents = []
+    parent = run_dir.parent
+    while not parent.exists() and parent != parent.parent:
+        created_parents.append(parent)
+        parent = parent.parent
+    try:
+        yield
+    except BaseException:
+        import shutil
+
+        if not existed:
+            shutil.rmtree(run_dir, ignore_errors=True)
+            for q in created_parents:  # innermost first; only if still empty
+                with contextlib.suppress(OSError):
+                    q.rmdir()
+        elif run_dir.is_dir():
+            for q in sorted(set(run_dir.rglob("*")) - before, key=lambda x: -len(x.parts)):
+                with contextlib.suppress(OSError):
+                    if q.is_dir() and not q.is_symlink():
+                        shutil.rmtree(q, ignore_errors=True)
+                    else:
+                        q.unlink()
+        raise
 
 
 def _find_key(obj: Any, names: tuple[str, ...]) -> float | None:
@@ -219,6 +255,31 @@ def train_network(patterns: pd.DataFrame | str | os.PathLike[str], *,
     -------
     TrainResult
     """
+    run_dir = Path(out_dir)
+    if run_dir.exists() and not run_dir.is_dir():
+        raise InputError(f"{run_dir}: --out: is a file, expected a run folder")
+    with _remove_new_on_failure(run_dir):
+        return _train_network(patterns, out_dir=run_dir, max_iterations=max_iterations,
+                              target_error=target_error, lr=lr, momentum=momentum,
+                              batch_size=batch_size, seed=seed,
+                              validation_fraction=validation_fraction, devices=devices,
+                              strategy=strategy, iterations_per_step=iterations_per_step,
+                              validate_every_iterations=validate_every_iterations,
+                              threads=threads, dtype=dtype, output_margin=output_margin,
+                              progress_bar=progress_bar, write_outputs=write_outputs,
+                              log_figures=log_figures, patterns_metadata=patterns_metadata,
+                              restarts=restarts)
+
+
+def _train_network(patterns: pd.DataFrame | str | os.PathLike[str], *, out_dir: Path,
+                   max_iterations: int, target_error: float, lr: float, momentum: float,
+                   batch_size: int | None, seed: int, validation_fraction: float,
+                   devices: int, strategy: str, iterations_per_step: int,
+                   validate_every_iterations: int, threads: int | None, dtype: str,
+                   output_margin: float, progress_bar: bool, write_outputs: bool,
+                   log_figures: bool, patterns_metadata: dict[str, Any] | None,
+                   restarts: int) -> TrainResult:
+    """`train_network` without the clean-up on failure."""
     if restarts != 1:
         return _train_restarts(patterns, out_dir=out_dir, restarts=restarts, seed=seed,
                                write_outputs=write_outputs,
@@ -258,17 +319,28 @@ def train_network(patterns: pd.DataFrame | str | os.PathLike[str], *,
                              "(one process per device, gloo on CPU)")
     if validate_every_iterations < 1:
         raise ParameterError("validate_every_iterations", "must be ≥ 1")
+    if not (isinstance(lr, int | float) and math.isfinite(lr) and lr > 0):
+        raise ParameterError("lr", f"must be a finite number > 0, got {lr}")
     run_dir = Path(out_dir)
-    run_dir.mkdir(parents=True, exist_ok=True)
 
     k = max(1, min(int(iterations_per_step), int(max_iterations)))
     steps_per_epoch = max(1, math.ceil(min(validate_every_iterations, max_iterations) / k))
     max_epochs = math.ceil(max_iterations / (k * steps_per_epoch))
 
-    dm = FrictionDataModule(frame, validation_fraction=validation_fraction,
-                            batch_size=batch_size, steps_per_epoch=steps_per_epoch,
-                            output_margin=output_margin, dtype=dtype)
+    # everything that can refuse the input is built before the run folder is created
+    try:
+        dm = FrictionDataModule(frame, validation_fraction=validation_fraction,
+                                batch_size=batch_size, steps_per_epoch=steps_per_epoch,
+                                output_margin=output_margin, dtype=dtype)
+    except ParameterError:
+        raise
+    except InputError as exc:
+        text = str(exc)
+        raise InputError(f"{source}: {text.removeprefix('patterns: ')}") from None
     rule = PaperStoppingRule(target_error=target_error, max_iterations=max_iterations)
+    FrictionLightningModule(lr=lr, momentum=momentum, iterations_per_step=k, dtype=dtype,
+                            seed=seed, log_figures=False)  # validates lr and momentum
+    run_dir.mkdir(parents=True, exist_ok=True)
     det_before = torch.are_deterministic_algorithms_enabled()
     with _torch_threads(threads), _quiet_lightning_info(), warnings.catch_warnings():
         warnings.filterwarnings("ignore", ".*does not have many workers.*")
