@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import io
 import math
 import os
 from collections.abc import Mapping
@@ -120,25 +121,26 @@ def _resolve_columns(path: Path, header: list[str], columns: Mapping[str, str]
     return used
 
 
-def _check_field_counts(path: Path, thorough: bool) -> None:
+def _check_field_counts(path: Path, data: bytes, n_lines: int, thorough: bool) -> None:
     """Refuse data lines with more fields than the header (pandas ignores them with usecols).
 
-    Lines with fewer fields show up as empty cells and are reported by the NaN check. Files
-    with quoted fields are left to pandas (a quoted comma is not a separator). The per-line
+    ``data`` is the file's content and ``n_lines`` its number of lines (header + rows). Lines
+    with fewer fields show up as empty cells and are reported by the NaN check. The per-line
     scan runs only when the total comma count is off (or ``thorough``: with --drop-invalid a
-    short row could hide a long one in the total).
+    short row could hide a long one in the total); files with quoted fields are then left to
+    pandas (a quoted comma is not a separator).
     """
-    data = path.read_bytes()
-    if b'"' in data:
-        return
+    end = data.find(b"\n")
+    header_commas = data[:end if end >= 0 else len(data)].count(b",")
     a = np.frombuffer(data, dtype=np.uint8)
-    header_commas = data[:data.find(b"\n") if b"\n" in data else len(data)].count(b",")
-    n_lines = data.count(b"\n") + (0 if data.endswith(b"\n") else 1)
-    if not thorough and data.count(b",") == header_commas * n_lines:
+    commas = a == 44  # a vectorised compare counts ~3× faster than bytes.count
+    if not thorough and int(np.count_nonzero(commas)) == header_commas * n_lines:
+        return
+    if b'"' in data:
         return
     newlines = np.flatnonzero(a == 10)
     ends = np.append(newlines, a.size)
-    commas_before = np.searchsorted(np.flatnonzero(a == 44), ends)
+    commas_before = np.searchsorted(np.flatnonzero(commas), ends)
     per_line = np.diff(commas_before, prepend=0)
     bad = np.flatnonzero(per_line > per_line[0])
     if bad.size:
@@ -256,10 +258,11 @@ def read_log(path: str | os.PathLike[str], *, columns: Mapping[str, str] | None 
             raise InputError(f"{where}{exc.args[0]}") from None
         unit_used[name] = unit
 
+    data = p.read_bytes()  # read once: parsed from memory, then checked for long rows
     try:
-        df = pd.read_csv(p, usecols=list(used.values()), dtype=dict.fromkeys(used.values(),
-                         np.float64), engine="c", skip_blank_lines=False,
-                         encoding="utf-8-sig")
+        df = pd.read_csv(io.BytesIO(data), usecols=list(used.values()),
+                         dtype=dict.fromkeys(used.values(), np.float64), engine="c",
+                         skip_blank_lines=False, encoding="utf-8-sig")
     except pd.errors.EmptyDataError:
         raise InputError(f"{p}: empty file (expected a CSV header and data rows)") from None
     except pd.errors.ParserError as exc:
@@ -269,7 +272,8 @@ def read_log(path: str | os.PathLike[str], *, columns: Mapping[str, str] | None 
         raise _find_non_numeric(p, used) from None
     if len(df) == 0:
         raise InputError(f"{p}: header only, no data rows")
-    _check_field_counts(p, thorough=drop_invalid)
+    _check_field_counts(p, data, len(df) + 1, thorough=drop_invalid)
+    del data
 
     arrays = {name: df[col].to_numpy(dtype=np.float64) for name, col in used.items()}
     # blank lines at the end of the file (an editor's or spreadsheet's) are not data rows
