@@ -87,11 +87,15 @@ def test_normaliser_output_can_represent_friction():
 
 def test_datamodule_holds_out_last_time_block():
     df = _synthetic_patterns(1000)
-    shuffled = df.sample(frac=1.0, random_state=1)
-    dm = FrictionDataModule(shuffled, validation_fraction=0.2)
+    dm = FrictionDataModule(df, validation_fraction=0.2)
     assert len(dm.val_frame) == 200 and len(dm.train_frame) == 800
     assert dm.val_frame["t"].min() > dm.train_frame["t"].max()
     np.testing.assert_array_equal(dm.val_frame["t"].to_numpy(), df["t"].to_numpy()[800:])
+    # two logs joined one after the other, both starting at t = 0: file order is kept, so the
+    # held-out block is the end of the second log, not a mix of both
+    joined = pd.concat([df.iloc[:500], df.iloc[:500]], ignore_index=True)
+    dj = FrictionDataModule(joined, validation_fraction=0.2)
+    np.testing.assert_array_equal(dj.val_frame["t"].to_numpy(), df["t"].to_numpy()[300:500])
     # normalisation fitted on the training block only
     tr = df.iloc[:800]
     assert dm.normaliser.output_offset == pytest.approx(

@@ -70,10 +70,13 @@ class FrictionDataModule(L.LightningDataModule):
     ----------
     patterns : DataFrame
         Columns ``force`` [N], ``velocity`` [m/s], ``friction`` [N] (the target FAc), optionally
-        ``t`` [s] (rows are sorted by it) and ``true_friction`` [N].
+        ``t`` [s] and ``true_friction`` [N], in time order (as `frictionnet.data` writes them).
     validation_fraction : float
-        Fraction of the rows, taken as the LAST block in time (not at random: neighbouring
-        samples are strongly correlated), held out for validation; 0 < f < 1.
+        Fraction of the rows, taken as the LAST block in file order — the end of the log in
+        time, not at random: neighbouring samples are strongly correlated — held out for
+        validation; 0 < f < 1. Rows are not re-sorted by ``t``: patterns of several logs
+        joined one after another (each starting at t = 0) keep their order, and the held-out
+        block is the end of the last log.
     batch_size : int or None
         None (default) = full batch, the paper's rule; otherwise mini-batches of this size,
         reshuffled each pass (one paper iteration is still one pass over all patterns).
@@ -106,8 +109,7 @@ class FrictionDataModule(L.LightningDataModule):
         for col in ("force", "velocity", "friction"):
             if col not in patterns.columns:
                 raise InputError(f"patterns: missing column '{col}'")
-        df = patterns.sort_values("t", kind="stable") if "t" in patterns.columns else patterns
-        df = df.reset_index(drop=True)
+        df = patterns.reset_index(drop=True)
         n_val = int(round(len(df) * validation_fraction))
         if len(df) - n_val < 8 or n_val < 2:
             raise InputError(f"patterns: {len(df)} rows are too few to train and validate")
