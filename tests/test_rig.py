@@ -445,3 +445,18 @@ def test_unstable_loop_raises_instead_of_writing_garbage():
 
     with pytest.raises(InputError, match="left the stroke"):
         simulate(Runaway(), PAPER, duration_s=3.0)
+
+
+def test_static_stribeck_breakaway_keeps_the_static_friction():
+    """Karnopp: breaking loose from rest, the friction is Fs against the applied force (not the
+    smooth-sign curve's ≈ 0 N at v ≈ 0); inside the band below Fs it balances the force."""
+    from frictionnet.rig import StribeckFriction
+
+    fr = StribeckFriction()
+    rhs, p = fr.rhs, fr.params_array()
+    fs = fr.static_N
+    assert rhs(0.0, 0.0, 1.2 * fs, p) == pytest.approx((fs, 0.0))
+    assert rhs(-2e-4, 0.0, -1.5 * fs, p) == pytest.approx((-fs - 0.2, 0.0))
+    assert rhs(0.0, 0.0, 0.5 * fs, p) == pytest.approx((0.5 * fs, 0.0))
+    v = 0.05  # sliding: the Stribeck curve with viscous friction
+    assert rhs(v, 0.0, 0.0, p)[0] == pytest.approx(fr.steady_state(v), rel=1e-9)

@@ -101,9 +101,12 @@ def _lugre_rhs(v, z, f_applied, p):
 def _stribeck_rhs(v, z, f_applied, p):
     """Static Stribeck + viscous friction with a smooth sign and a stick rule."""
     fc, fs, vs, s2, eps, v_stick, d_stick = p[0], p[1], p[2], p[3], p[4], p[5], p[6]
-    if abs(v) < v_stick and abs(f_applied) <= fs:
-        # stuck: friction balances the applied force, plus a damping that brings v to 0
-        return f_applied + d_stick * v, 0.0
+    if abs(v) < v_stick:
+        if abs(f_applied) <= fs:
+            # stuck: friction balances the applied force, plus a damping that brings v to 0
+            return f_applied + d_stick * v, 0.0
+        # breaking away (Karnopp): the full static friction opposes the applied force
+        return math.copysign(fs, f_applied) + s2 * v, 0.0
     r = v / vs
     gs = fc + (fs - fc) * math.exp(-r * r)
     return gs * math.tanh(v / eps) + s2 * v, 0.0
@@ -193,7 +196,9 @@ class StribeckFriction:
     ``|A·pΔ − FL| ≤ Fs``, friction balances the applied force and adds a stick damping,
     ``FA = f_applied + d_stick·v``, so that ``M·v̇ = −d_stick·v``: the velocity decays to 0
     with time constant M/d_stick (1 ms for the defaults) and the piston stays put. A larger
-    applied force breaks it loose. With the rig's 0.1 ms RK4 sub-step keep
+    applied force breaks it loose: inside the band the friction is then Fs·sign(applied
+    force) + σ2·v (Karnopp's breakaway), not the smooth-sign curve, which would vanish at
+    v ≈ 0. With the rig's 0.1 ms RK4 sub-step keep
     ``d_stick·dt/M`` and ``Fs·dt/(ε·M)`` well below 2.8 (explicit stability limit).
 
     Parameters
