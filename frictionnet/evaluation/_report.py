@@ -110,8 +110,16 @@ def write_report(
         out += [f"### Second experiment: λ = {s.lambda_per_s:g} 1/s, ts = {1e3 * s.ts_s:g} ms",
                 "", metrics_table(second.metrics), ""]
     if stability:
-        out += ["## Stability (Eq. 20)", ""]
-        out += [f"- {k}: {v}" for k, v in stability.items() if not isinstance(v, list | dict)]
+        out += ["## Stability (Eq. 14–22)", "", "| quantity | value |", "|---|---|"]
+        labels = (("condition", "condition"), ("condition_holds", "condition holds"),
+                  ("condition_lhs", "KD·KP"), ("condition_rhs", "0.5·A²"),
+                  ("lambda_min", "λmin(N2)"), ("friction_error_bound_N",
+                                               "friction-estimate error bound max abs(F̃A) [N]"),
+                  ("disturbance_bound", "F̄ = √(1+λ²)·max abs(F̃A)"),
+                  ("residual_radius", "residual-set radius F̄/λmin"))
+        out += [f"| {label} | {stability[key]:.4g} |" if isinstance(stability[key], float)
+                else f"| {label} | {stability[key]} |" for key, label in labels
+                if key in stability]
         out.append("")
     out += ["## Figures", ""]
     for name, p in figures.items():
