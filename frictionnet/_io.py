@@ -12,8 +12,8 @@ from typing import Any
 
 from .errors import InputError
 
-__all__ = ["atomic_path", "write_json", "read_json", "sidecar_json", "check_output_file",
-           "check_output_dir"]
+__all__ = ["atomic_path", "fresh_output_folder", "write_json", "read_json", "sidecar_json",
+           "check_output_file", "check_output_dir"]
 
 
 @contextlib.contextmanager
@@ -48,6 +48,56 @@ def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
         with contextlib.suppress(FileNotFoundError):
             tmp_path.unlink()
         raise
+
+
+@contextlib.contextmanager
+def fresh_output_folder(path: str | os.PathLike[str], *, overwrite: bool = False,
+                        option: str = "--out") -> Iterator[Path]:
+    """Yield an empty output folder; if the body fails, leave ``path`` as it was.
+
+    A folder that did not exist is removed again, an empty one is emptied again. A non-empty
+    folder is refused unless ``overwrite``; then its contents are moved aside first and put
+    back if the body fails, or deleted once it succeeds.
+
+    Parameters
+    ----------
+    path : path-like
+        The output folder.
+    overwrite : bool
+        Replace a non-empty folder.
+    option : str
+        The option that named the folder, for the error message.
+
+    Yields
+    ------
+    Path
+        The (empty) folder.
+    """
+    import shutil
+
+    out = check_output_dir(path, option=option)
+    existed = out.is_dir()
+    full = existed and any(out.iterdir())
+    if full and not overwrite:
+        raise InputError(f"{out}: output folder exists and is not empty "
+                         "(choose another --out or pass --overwrite)")
+    backup = None
+    if full:
+        backup = Path(tempfile.mkdtemp(prefix=f".{out.name}.old-", dir=out.parent))
+        os.replace(out, backup / out.name)
+    out.mkdir(parents=True, exist_ok=True)
+    try:
+        yield out
+    except BaseException:
+        shutil.rmtree(out, ignore_errors=True)
+        if backup is not None:
+            os.replace(backup / out.name, out)
+            backup.rmdir()
+        elif existed:
+            out.mkdir(exist_ok=True)
+        raise
+    if backup is not None:
+        shutil.rmtree(backup, ignore_errors=True)
 
 
 def _json_default(obj: Any) -> Any:

@@ -5,7 +5,6 @@ evaluate CC vs CCNN vs oracle on the paper trajectory, with a report and figures
 
 from __future__ import annotations
 
-import shutil
 import sys
 import time
 from collections.abc import Callable
@@ -14,8 +13,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-
-from .errors import InputError
 
 __all__ = ["DemoResult", "run_demo"]
 
@@ -42,15 +39,6 @@ class DemoResult:
     metrics_path: Path
     weights_path: Path
     summary: dict[str, Any] = field(default_factory=dict)
-
-
-def _fresh_folder(out: Path, overwrite: bool) -> None:
-    if out.exists() and any(out.iterdir()):
-        if not overwrite:
-            raise InputError(f"{out}: output folder exists and is not empty "
-                             "(choose another --out or pass --overwrite)")
-        shutil.rmtree(out)
-    out.mkdir(parents=True, exist_ok=True)
 
 
 def run_demo(
@@ -91,7 +79,8 @@ def run_demo(
     sweep : bool
         Also run the robustness sweep.
     overwrite : bool
-        Replace a non-empty ``out_dir``.
+        Replace a non-empty ``out_dir``. Either way a failing run leaves ``out_dir`` as it
+        was (`frictionnet._io.fresh_output_folder`).
     progress : bool
         Progress bars (training, sweep).
     echo : callable, optional
@@ -101,6 +90,23 @@ def run_demo(
     -------
     DemoResult
     """
+    from ._io import fresh_output_folder
+
+    with fresh_output_folder(out_dir, overwrite=overwrite) as out:
+        return _run_stages(out, training_duration_s=training_duration_s, seed=seed,
+                           decimate=decimate, max_iterations=max_iterations,
+                           target_error=target_error, restarts=restarts, sweep=sweep,
+                           progress=progress, say=echo or _stderr)
+
+
+def _stderr(line: str) -> None:
+    print(line, file=sys.stderr, flush=True)
+
+
+def _run_stages(out: Path, *, training_duration_s: float, seed: int, decimate: int,
+                max_iterations: int, target_error: float, restarts: int, sweep: bool,
+                progress: bool, say: Callable[[str], None]) -> DemoResult:
+    """The five stages of `run_demo` inside its (fresh) output folder."""
     from . import data
     from .baselines import StribeckBaseline
     from .control import CascadeController, stability_report
@@ -110,9 +116,6 @@ def run_demo(
     from .rig import simulate
     from .trajectory import excitation_trajectory
 
-    say = echo or (lambda s: print(s, file=sys.stderr, flush=True))
-    out = Path(out_dir)
-    _fresh_folder(out, overwrite)
     times: dict[str, float] = {}
 
     def stage(n: int, name: str) -> float:

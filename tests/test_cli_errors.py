@@ -340,18 +340,20 @@ def test_train_failing_mid_run_keeps_previous_run(tmp_path: Path, base: Path,
 def test_demo_overwrite_failing_run_restores_old_folder(tmp_path: Path,
                                                        monkeypatch: pytest.MonkeyPatch) -> None:
     """``demo --overwrite`` into a full folder: if the new run fails, the old one is back."""
-    import frictionnet.pipeline as pipeline
+    import frictionnet.data as data
 
     out = tmp_path / "D"
     out.mkdir()
     (out / "report.md").write_text("old report")
 
-    def failing(out_dir: str | os.PathLike[str], **kwargs: object) -> None:
-        Path(out_dir).mkdir(parents=True, exist_ok=True)
-        (Path(out_dir) / "training_log.csv").write_text("t\n")
+    def failing(log_path: str | os.PathLike[str], out_path: str | os.PathLike[str],
+                **kwargs: object) -> None:
+        # the simulate stage has written the training log by now; a later stage fails
+        assert (Path(out_path).parent / "training_log.csv").is_file()
+        Path(out_path).write_text("t\n")
         raise RuntimeError("simulated failure in a stage")
 
-    monkeypatch.setattr(pipeline, "run_demo", failing)
+    monkeypatch.setattr(data, "prepare", failing)
     before = _tree(tmp_path)
     with pytest.raises(RuntimeError):
         main(["demo", "--out", str(out), "--overwrite"])

@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
-from typing import Any
 
 
 def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
@@ -51,51 +49,14 @@ def _check_options(args: argparse.Namespace) -> None:
         raise InputError(f"--restarts: must be ≥ 1, got {args.restarts}")
 
 
-def _run_keeping_old(args: argparse.Namespace) -> Any:
-    """`run_demo` such that a failure leaves --out as it was (SPEC §8: no partial output).
-
-    A new folder is removed on failure, an empty one emptied again; with --overwrite the old
-    contents are moved aside first and put back if the new run fails.
-    """
-    import os
-    import shutil
-    import tempfile
-
-    from .._io import check_output_dir
-    from ..errors import InputError
-    from ..pipeline import run_demo
-
-    out = check_output_dir(args.out, option="--out")
-    existed = out.is_dir()
-    full = existed and any(out.iterdir())
-    if full and not args.overwrite:
-        raise InputError(f"{out}: output folder exists and is not empty "
-                         "(choose another --out or pass --overwrite)")
-    backup = None
-    if full:
-        backup = Path(tempfile.mkdtemp(prefix=f".{out.name}.old-", dir=out.parent))
-        os.replace(out, backup / out.name)
-    try:
-        res = run_demo(out, training_duration_s=args.duration, seed=args.seed,
-                       max_iterations=args.max_iterations, target_error=args.target_error,
-                       restarts=args.restarts, sweep=not args.no_sweep, overwrite=False)
-    except BaseException:
-        shutil.rmtree(out, ignore_errors=True)
-        if backup is not None:
-            os.replace(backup / out.name, out)
-            backup.rmdir()
-        elif existed:
-            out.mkdir(exist_ok=True)
-        raise
-    if backup is not None:
-        shutil.rmtree(backup, ignore_errors=True)
-    return res
-
-
 def run(args: argparse.Namespace) -> int:
     """Run the demo and print the headline numbers."""
+    from ..pipeline import run_demo
+
     _check_options(args)
-    res = _run_keeping_old(args)
+    res = run_demo(args.out, training_duration_s=args.duration, seed=args.seed,
+                   max_iterations=args.max_iterations, target_error=args.target_error,
+                   restarts=args.restarts, sweep=not args.no_sweep, overwrite=args.overwrite)
     s = res.summary
     print(f"RMS tracking error: CC {1e3 * s['cc_rms_error_m']:.3f} mm, "
           f"CCNN {1e3 * s['ccnn_rms_error_m']:.3f} mm, "

@@ -91,8 +91,6 @@ def run(args: argparse.Namespace) -> int:
             params[key] = val
     out = Path(args.out)
     log = Path(args.log)
-    if out.resolve() == log.resolve():
-        raise InputError(f"{out}: the output would overwrite the log")
     plot = None if args.no_plot else Path(args.plot) if args.plot else out.with_suffix(".png")
     try:
         patterns = prepare(log, out, columns=_pairs(args.column, "--column"),
