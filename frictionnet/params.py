@@ -113,11 +113,22 @@ class ValveParams:
         Upper dead-zone edge cd [V] (> 0).
     u_max_V : float
         Command saturation [V].
+    spool_order : int
+        Spool dynamics between the effective command ue and the opening the flow sees:
+        0 ideal (the paper's: the opening follows ue instantly), 1 first-order lag
+        ``ẋv = ωv·(ue − xv)``, 2 second-order ``ẍv = ωv²·(ue − xv) − 2·ζ·ωv·ẋv``.
+    spool_bandwidth_rad_per_s : float, optional
+        ωv [rad/s]; required (> 0) when ``spool_order`` > 0, absent (None) otherwise.
+    spool_damping : float, optional
+        ζ [-]; required (> 0) when ``spool_order`` = 2, absent (None) otherwise.
     """
 
     ce_V: float = -0.5
     cd_V: float = 0.9
     u_max_V: float = 10.0
+    spool_order: int = 0
+    spool_bandwidth_rad_per_s: float | None = None
+    spool_damping: float | None = None
 
     def __post_init__(self) -> None:
         check_finite(self)
@@ -126,7 +137,20 @@ class ValveParams:
         if not self.cd_V >= 0:
             raise ParameterError("ValveParams.cd_V", f"must be ≥ 0, got {self.cd_V}")
         check_positive(self, "u_max_V")
+        if isinstance(self.spool_order, bool) or self.spool_order not in (0, 1, 2):
+            raise ParameterError("ValveParams.spool_order",
+                                 f"must be 0, 1 or 2, got {self.spool_order!r}")
+        if self.spool_order > 0:
+            if self.spool_bandwidth_rad_per_s is None:
+                raise ParameterError("ValveParams.spool_bandwidth_rad_per_s",
+                                     f"required when spool_order = {self.spool_order}")
+            check_positive(self, "spool_bandwidth_rad_per_s")
+        if self.spool_order == 2:
+            if self.spool_damping is None:
+                raise ParameterError("ValveParams.spool_damping",
+                                     "required when spool_order = 2")
+            check_positive(self, "spool_damping")
 
     def to_dict(self) -> dict[str, float]:
-        """Field values, for metadata."""
-        return asdict(self)
+        """Field values, for metadata (None fields left out)."""
+        return {k: v for k, v in asdict(self).items() if v is not None}
