@@ -35,7 +35,7 @@ CYL = CylinderParams()
 # --------------------------------------------------------------------------- imports
 def test_importing_controller_does_not_import_heavy_packages():
     code = (
-        "import sys, frictionnet.control, frictionnet.control._bench; "
+        "import sys, frictionnet.control, frictionnet.bench._controller; "
         "heavy = [m for m in ('torch', 'numba', 'pandas', 'matplotlib', 'lightning') "
         "if m in sys.modules]; "
         "assert not heavy, heavy; print('ok')"

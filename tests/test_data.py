@@ -231,11 +231,3 @@ def test_prepare_api_custom_plot_path(tmp_path: Path, log_csv: Path) -> None:
     assert (tmp_path / "fig" / "f.png").stat().st_size > 10_000
     assert read_patterns(tmp_path / "p.csv").metadata["params"] == {
         "cutoff_hz": 40.0, "order": 4, "edge": 60}
-
-
-def test_bench_prepare_smoke() -> None:
-    from frictionnet.data._bench import bench_prepare
-
-    out = bench_prepare(n_rows=20_000, repeats=1)
-    assert out["prepare_rows_per_s"] == pytest.approx(20_000 / out["prepare_s"])
-    assert out["prepare_rows_per_s"] > 0

@@ -26,7 +26,7 @@ def _random_estimator(seed: int = 1) -> NetworkEstimator:
 
 
 def test_import_does_not_import_torch():
-    code = ("import sys, frictionnet.estimator, frictionnet.export, frictionnet._bench_estimator;"
+    code = ("import sys, frictionnet.estimator, frictionnet.export, frictionnet.bench._estimator;"
             "print('torch' in sys.modules, 'lightning' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True).stdout.split()
@@ -203,10 +203,3 @@ def test_zip_without_arrays_and_missing_file(tmp_path):
         NetworkEstimator.load(tmp_path / "nope.npz")
     with pytest.raises(InputError, match="unsupported weights file suffix"):
         _random_estimator().save(tmp_path / "w.txt")
-
-
-def test_bench_estimator_is_fast():
-    from frictionnet._bench_estimator import bench_estimator
-
-    us = bench_estimator(repeats=3, calls_per_repeat=2000)["estimator_eval_us"]
-    assert 0 < us < 1000

@@ -10,6 +10,7 @@ import pytest
 
 torch = pytest.importorskip("torch")
 
+from frictionnet.bench._training import _synthetic_patterns  # noqa: E402
 from frictionnet.estimator import NetworkEstimator  # noqa: E402
 from frictionnet.network import (  # noqa: E402
     FrictionDataModule,
@@ -18,7 +19,6 @@ from frictionnet.network import (  # noqa: E402
     PaperStoppingRule,
     train_network,
 )
-from frictionnet.network._bench import _synthetic_patterns  # noqa: E402
 from frictionnet.network._model import _augment, _loss_and_grad  # noqa: E402
 
 

@@ -12,10 +12,10 @@ import pytest
 
 pytest.importorskip("lightning")
 
+from frictionnet.bench._training import _synthetic_patterns  # noqa: E402
 from frictionnet.cli import main  # noqa: E402
 from frictionnet.estimator import NetworkEstimator  # noqa: E402
 from frictionnet.network import train_network  # noqa: E402
-from frictionnet.network._bench import _synthetic_patterns  # noqa: E402
 
 
 @pytest.fixture()

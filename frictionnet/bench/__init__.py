@@ -1,64 +1,124 @@
-"""`frictionnet bench`: the performance figures of SPEC §8, measured side by side in one process.
+"""`frictionnet bench`: the performance figures (docs/SPEC.md §8), measured side by side in one
+process, and their targets.
 
-Each stage provides its own private measurement function; this module runs them, compares
-them with the targets of the issues and writes one JSON document.
+One private module per stage measures that stage through the public API of the package it
+times: ``_simulation.py`` (``bench_simulation``), ``_controller.py``, ``_estimator.py``,
+``_training.py``, ``_prepare.py``, and — once they exist — ``_identify.py``, ``_compare.py``.
+A stage is a module ``frictionnet/bench/_NAME.py`` defining ``bench_NAME() -> dict[str, float]``
+(flat figure names). The stages in `_STAGES` run in that order; a listed module that is not
+installed is skipped, and any other ``_NAME.py`` dropped into this package with a
+``bench_NAME`` function is discovered and run after them. The package ships in the wheel, so
+``frictionnet bench`` works from an installed copy.
 """
 
 from __future__ import annotations
 
 import importlib
+import importlib.util
 import os
+import pkgutil
 import platform
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from typing import Any
 
-__all__ = ["TARGETS", "run_benchmarks"]
+from ..errors import InputError
 
-#: metric -> (comparison, target). "ge": the figure must be ≥ target; "le": ≤ target.
+__all__ = ["TARGETS", "available_stages", "run_benchmarks", "unmet_targets"]
+
+#: figure -> (comparison, target). "ge": the figure must be ≥ target; "le": ≤ target.
+#: A figure whose stage is absent from a run (not installed, or left out with ``only``) is
+#: not checked.
 TARGETS: dict[str, tuple[str, float]] = {
-    "sim_realtime_factor": ("ge", 100.0),
-    "controller_step_us": ("le", 20.0),
-    "train_paper_rule_s": ("le", 5.0),
-    "train_ratio": ("le", 1.5),
-    "prepare_rows_per_s": ("ge", 1_000_000.0),
+    "sim_realtime_factor": ("ge", 500.0),
+    "controller_step_us": ("le", 3.5),
+    "train_paper_rule_s": ("le", 2.0),
+    "train_ratio": ("le", 0.6),
+    "prepare_rows_per_s": ("ge", 2_000_000.0),
+    "train_lm_s": ("le", 1.0),
+    "compare_s": ("le", 60.0),
+    "identify_s": ("le", 60.0),
 }
 
-# (label, module, function) — imported lazily so one missing stage does not stop the others
-_STAGES = (
-    ("simulation", "frictionnet.rig._bench", "bench_simulation"),
-    ("controller", "frictionnet.control._bench", "bench_controller"),
-    ("estimator", "frictionnet._bench_estimator", "bench_estimator"),
-    ("training", "frictionnet.network._bench", "bench_training"),
-    ("prepare", "frictionnet.data._bench", "bench_prepare"),
+#: The known stages in run order: label -> (module in this package, function).
+_STAGES: tuple[tuple[str, str, str], ...] = (
+    ("simulation", "_simulation", "bench_simulation"),
+    ("controller", "_controller", "bench_controller"),
+    ("estimator", "_estimator", "bench_estimator"),
+    ("training", "_training", "bench_training"),
+    ("prepare", "_prepare", "bench_prepare"),
+    ("identify", "_identify", "bench_identify"),
+    ("compare", "_compare", "bench_compare"),
 )
 
+#: keys of a result that are not figures
+_NOT_FIGURES = ("targets", "seconds", "machine")
 
-def _load(module: str, func: str) -> Callable[[], dict[str, float]]:
-    return getattr(importlib.import_module(module), func)
+
+def _stage_table() -> dict[str, tuple[str, str]]:
+    """Installed stages, label -> (module, function): `_STAGES` first, then discovered ones."""
+    table: dict[str, tuple[str, str]] = {}
+    for label, module, func in _STAGES:
+        if importlib.util.find_spec(f"{__name__}.{module}") is not None:
+            table[label] = (module, func)
+    listed = {module for _, module, _ in _STAGES}
+    for info in sorted(pkgutil.iter_modules(__path__), key=lambda m: m.name):
+        name = info.name
+        if name in listed or not name.startswith("_") or name.startswith("__"):
+            continue
+        table.setdefault(name[1:], (name, f"bench{name}"))
+    return table
+
+
+def available_stages() -> tuple[str, ...]:
+    """Labels of the benchmark stages installed in this copy, in run order."""
+    return tuple(_stage_table())
+
+
+def _load(module: str, func: str) -> Callable[[], Mapping[str, float]]:
+    mod = importlib.import_module(f".{module}", __name__)
+    try:
+        return getattr(mod, func)
+    except AttributeError:
+        raise InputError(f"{mod.__file__}: a bench stage module must define {func}()") from None
+
+
+def _is_met(value: float, comparison: str, target: float) -> bool:
+    return bool(value >= target if comparison == "ge" else value <= target)
 
 
 def run_benchmarks(*, only: tuple[str, ...] = (),
                    progress: Callable[[str], None] | None = None) -> dict[str, Any]:
-    """Run every stage's benchmark and check the targets.
+    """Run every installed stage's benchmark and compare the figures with `TARGETS`.
 
     Parameters
     ----------
     only : tuple of str
-        Stage labels to run (``simulation``, ``controller``, ``estimator``, ``training``,
-        ``prepare``); all when empty.
+        Stage labels to run (see `available_stages`: ``simulation``, ``controller``,
+        ``estimator``, ``training``, ``prepare``, …); all installed stages when empty.
     progress : callable, optional
         Called with a line of text before each stage.
 
     Returns
     -------
     dict
-        The figures (flat, SPEC §8 names), ``targets`` (each with value, target and whether
-        it is met), ``seconds`` per stage and ``machine``.
+        The figures (flat, docs/SPEC.md §8 names), ``targets`` (for each listed figure the run
+        produced: value, target, comparison and whether it is met), ``seconds`` per stage and
+        ``machine``.
+
+    Raises
+    ------
+    InputError
+        A label in ``only`` that is not an installed stage.
     """
+    table = _stage_table()
+    unknown = [s for s in only if s not in table]
+    if unknown:
+        raise InputError(f"--only {unknown[0]}: no such benchmark stage in this installation "
+                         f"(available: {', '.join(table)})")
     out: dict[str, Any] = {}
     seconds: dict[str, float] = {}
-    for label, module, func in _STAGES:
+    for label, (module, func) in table.items():
         if only and label not in only:
             continue
         if progress:
@@ -70,10 +130,17 @@ def run_benchmarks(*, only: tuple[str, ...] = (),
         out["train_ratio"] = out["train_paper_rule_s"] / out["train_plain_torch_s"]
     out["targets"] = {
         name: {"value": out[name], "target": target, "comparison": op,
-               "met": bool(out[name] >= target if op == "ge" else out[name] <= target)}
+               "met": _is_met(out[name], op, target)}
         for name, (op, target) in TARGETS.items() if name in out
     }
     out["seconds"] = seconds
     out["machine"] = {"python": platform.python_version(), "cpus": os.cpu_count(),
-                      "processor": platform.processor() or platform.machine()}
+                      "processor": platform.processor() or platform.machine(),
+                      "load_average_1min": os.getloadavg()[0] if hasattr(os, "getloadavg")
+                      else None}
     return out
+
+
+def unmet_targets(result: Mapping[str, Any]) -> list[str]:
+    """Names of the figures of a `run_benchmarks` result that miss their target."""
+    return [name for name, t in result.get("targets", {}).items() if not t["met"]]

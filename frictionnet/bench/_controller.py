@@ -1,4 +1,7 @@
-"""Benchmark of one CCNN control step (``controller_step_us``, SPEC §8)."""
+"""Bench stage ``controller``: one CCNN control step (``controller_step_us``, docs/SPEC.md §8).
+
+Imports NumPy-only modules (the controller and the estimator), like a real-time loop.
+"""
 
 from __future__ import annotations
 
@@ -29,9 +32,9 @@ def bench_controller(n_steps: int = 40_000, repeats: int = 3) -> dict[str, float
         ``controller_step_us`` (median µs per step) and ``controller_step_p99_us``, with the
         NumPy `NetworkEstimator` holding the paper's Table 1 weights.
     """
-    from ..estimator import NetworkEstimator
+    from .. import NetworkEstimator
+    from ..control import CascadeController
     from ..trajectory import paper_trajectory
-    from ._controller import CascadeController
 
     traj = paper_trajectory()
     est = NetworkEstimator.table1()

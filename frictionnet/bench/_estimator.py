@@ -1,4 +1,4 @@
-"""Private benchmark of the NumPy estimator's scalar path (called by ``frictionnet bench``)."""
+"""Bench stage ``estimator``: the NumPy estimator's scalar path (``estimator_eval_us``)."""
 
 from __future__ import annotations
 
@@ -23,9 +23,9 @@ def bench_estimator(*, repeats: int = 21, calls_per_repeat: int = 20000) -> dict
     dict
         ``{"estimator_eval_us": median µs per call}`` with the Table 1 weights.
     """
-    from .estimator import TABLE1
+    from .. import NetworkEstimator
 
-    est = TABLE1.estimate
+    est = NetworkEstimator.table1().estimate
     forces = [(-3000.0 + 6000.0 * i / calls_per_repeat) for i in range(calls_per_repeat)]
     vels = [(-0.5 + 1.0 * ((7 * i) % calls_per_repeat) / calls_per_repeat)
             for i in range(calls_per_repeat)]

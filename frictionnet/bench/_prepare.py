@@ -1,4 +1,4 @@
-"""Private: throughput of the ``prepare`` path (log rows turned into patterns per second)."""
+"""Bench stage ``prepare``: throughput of the ``prepare`` path (log rows → patterns per second)."""
 
 from __future__ import annotations
 
@@ -12,9 +12,13 @@ __all__ = ["bench_prepare"]
 
 
 def _synthetic_log(path: Path, n_rows: int, *, seed: int = 0) -> None:
-    """A log with every column of a simulated-rig log (SPEC §8), 1 kHz, realistic noise."""
+    """A log with every column of a simulated-rig log (docs/SPEC.md §8), 1 kHz, realistic noise.
+
+    Written with the data package's compiled CSV writer (pandas would take ~20 s for the
+    default million rows; this setup is not timed).
+    """
+    from ..data._fastcsv import write_csv  # private: no public fast CSV writer yet
     from ..params import CylinderParams
-    from ._fastcsv import write_csv
 
     rng = np.random.default_rng(seed)
     cyl = CylinderParams()
@@ -49,7 +53,7 @@ def bench_prepare(n_rows: int = 1_000_000, *, repeats: int = 3) -> dict[str, flo
     dict
         ``prepare_rows_per_s`` (log rows per second) and ``prepare_s`` (seconds for the run).
     """
-    from . import prepare
+    from ..data import prepare
 
     with tempfile.TemporaryDirectory(prefix="frictionnet-bench-") as tmp:
         d = Path(tmp)

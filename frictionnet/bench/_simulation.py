@@ -1,9 +1,11 @@
-"""Performance figure of the simulated rig for ``frictionnet bench`` (not a timed test)."""
+"""Bench stage ``simulation``: real-time factor of the simulated rig (not a timed test)."""
 
 from __future__ import annotations
 
 import statistics
 import time
+
+__all__ = ["bench_simulation"]
 
 
 def bench_simulation(*, repeats: int = 5) -> dict[str, float]:
@@ -22,8 +24,8 @@ def bench_simulation(*, repeats: int = 5) -> dict[str, float]:
         compile or disk-cache load included [s]).
     """
     from ..control import CascadeController
+    from ..rig import simulate
     from ..trajectory import paper_trajectory
-    from ._runner import simulate
 
     traj = paper_trajectory()
     controller = CascadeController(traj)

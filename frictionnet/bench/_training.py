@@ -1,4 +1,4 @@
-"""Training benchmark: the project's Lightning path vs a plain PyTorch loop, same process."""
+"""Bench stage ``training``: the project's Lightning path vs a plain PyTorch loop, same process."""
 
 from __future__ import annotations
 
@@ -27,7 +27,7 @@ def _plain_torch(patterns: pd.DataFrame, *, iterations: int, lr: float, momentum
     """A straightforward plain-PyTorch full-batch loop: nn.Linear layers, autograd, SGD."""
     import torch
 
-    from ._lightning import FrictionDataModule
+    from ..network import FrictionDataModule
 
     dm = FrictionDataModule(patterns, dtype=dtype)      # same split and normalisation
     xa, y = dm.normalise(dm.train_frame)
@@ -76,7 +76,7 @@ def bench_training(n_patterns: int = 8000, iterations: int = 10000, *,
     """
     import logging
 
-    from ._train import train_network
+    from ..network import train_network
 
     n_total = int(round(n_patterns / 0.8))              # n_patterns in the training block
     patterns = _synthetic_patterns(n_total)
