@@ -5,7 +5,7 @@ Two sklearn-like models, fitted on training patterns (`frictionnet.data.Patterns
 
 - `CoulombViscousBaseline`: F = Fv·ẏ + Fc·sign(ẏ) + offset (linear least squares). With
   ``estimate_mass=True`` the inverse model τ = M·ÿ + Fv·ẏ + Fc·sign(ẏ) + offset is fitted to
-  the force τ (the IDIM-LS form of the EMPS benchmark, SPEC §7); ``asymmetric=True`` fits
+  the force τ (the IDIM-LS form of the EMPS benchmark, docs/SPEC.md §7); ``asymmetric=True`` fits
   separate Coulomb levels for ẏ > 0 and ẏ < 0.
 - `StribeckBaseline`: F = (Fc + (Fs − Fc)·exp(−(ẏ/vs)²))·tanh(ẏ/ε) + Fv·ẏ + offset
   (scipy.optimize.least_squares; ε fixed).

@@ -3,7 +3,7 @@
 This module imports NumPy and the standard library only (never torch), so a controller can
 load and evaluate exported weights inside a real-time loop.
 
-Weights file format (SPEC §8), version 1
+Weights file format (docs/SPEC.md §8), version 1
 ----------------------------------------
 ``.npz`` (loaded with ``allow_pickle=False``):
 
@@ -63,7 +63,8 @@ _REQUIRED_KEYS = (*_SHAPES, "format_version", "metadata")
 #: overflow to inf − inf = NaN inside the network.
 MAX_ABS_VALUE = 1e12
 
-# Paper Table 1 (SPEC §6): rows (weight on e1n, weight on e2n, bias); output: 4 weights, bias.
+# Paper Table 1 (docs/SPEC.md §6): rows (weight on e1n, weight on e2n, bias);
+# output: 4 weights, bias.
 _TABLE1_HIDDEN = ((2.090, 0.6337, 2.326),
                   (-0.038, 3.712, -0.067),
                   (-3.085, -0.942, 3.561),
@@ -202,7 +203,7 @@ class NetworkEstimator:
                                                    TABLE1_VELOCITY_SCALE_M_PER_S),
                output_offset: float = 0.0,
                output_scale: float = TABLE1_OUTPUT_SCALE_N) -> NetworkEstimator:
-        """The paper's Table 1 weights (SPEC §6) as a built-in example weight set.
+        """The paper's Table 1 weights (docs/SPEC.md §6) as a built-in example weight set.
 
         The paper trained on normalised data but did not publish its normalisation, so the
         scales here are a documented choice, not the paper's: by default e1 is divided by the

@@ -1,4 +1,4 @@
-"""Physical parameters of the actuator (SPEC §2), shared by the rig, the controller and the
+"""Physical parameters of the actuator (docs/SPEC.md §2), shared by the rig, the controller and the
 pattern builder. Frozen dataclasses with the paper's values as defaults; NumPy only.
 """
 
@@ -31,7 +31,7 @@ def check_positive(obj: Any, *names: str) -> None:
 
 @dataclass(frozen=True)
 class CylinderParams:
-    """Double-rod cylinder with a servo valve (the paper's test bench, SPEC §2).
+    """Double-rod cylinder with a servo valve (the paper's test bench, docs/SPEC.md §2).
 
     Parameters
     ----------
@@ -81,7 +81,7 @@ class CylinderParams:
         return self.volume_m3 / (2.0 * self.area_m2)
 
     def stiffness_factor(self, y_m: float) -> float:
-        """f(y) = β·v / ((v/2)² − (A·y)²) [Pa/m³] (SPEC §2, corrected Eq. 3)."""
+        """f(y) = β·v / ((v/2)² − (A·y)²) [Pa/m³] (docs/SPEC.md §2, corrected Eq. 3)."""
         h = 0.5 * self.volume_m3
         ay = self.area_m2 * y_m
         return self.bulk_modulus_Pa * self.volume_m3 / (h * h - ay * ay)
@@ -103,7 +103,7 @@ class CylinderParams:
 
 @dataclass(frozen=True)
 class ValveParams:
-    """Valve and electronic card: dead zone and command saturation (SPEC §2).
+    """Valve and electronic card: dead zone and command saturation (docs/SPEC.md §2).
 
     Parameters
     ----------

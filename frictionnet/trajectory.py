@@ -1,4 +1,4 @@
-"""Desired trajectories (SPEC §4): the paper's eight-segment profile and a training excitation.
+"""Desired trajectories (docs/SPEC.md §4): the paper's eight-segment profile, a training excitation.
 
 One implementation serves both the simulated rig and the controller: a trajectory is a
 sequence of smooth 7th-order steps (zero velocity, acceleration and jerk at both ends) and
@@ -138,7 +138,7 @@ def paper_trajectory(amplitude_m: float = 0.3, ti_s: float = 1.0) -> Trajectory:
     ----------
     amplitude_m : float
         Plateau height Y [m]. 0.3 m (default) matches the paper's plateaus; 0.1 m matches the
-        printed polynomial (SPEC §4).
+        printed polynomial (docs/SPEC.md §4).
     ti_s : float
         Duration of each of the eight segments [s]; 8·ti in all.
     """

@@ -48,7 +48,7 @@ every intermediate result can be inspected):
 
 Everything runs on the **simulated** rig (two-chamber hydraulics, LuGre friction, noisy sensors),
 so the simulator's *true* friction is known and every estimate can be scored against it.
-Equations are given in the corrected form of `SPEC.md` (the paper's extracted text lost signs
+Equations are given in the corrected form of `docs/SPEC.md` (the paper's extracted text lost signs
 and brackets in places).
 
 **Settings** come from environment variables read in the next cell (defaults in brackets):
@@ -112,7 +112,8 @@ $f(y)$ is the oil "stiffness" seen by the load pressure; it is smallest at mid-s
 $f(0) = 4\beta/v$, and grows without bound as a chamber volume $v/2 \pm A y$ vanishes at
 $|y| = v/(2A)$. Together with the mass it sets the hydraulic natural frequency
 $\omega_h = \sqrt{A^2 f(0)/M}$ — the mode the pressure loop must not excite.
-SPEC's check values: $f(0) = 3.77\cdot10^{12}$ Pa/m³ and $\omega_h \approx 327$ rad/s (52 Hz).
+The check values of docs/SPEC.md §2: $f(0) = 3.77\cdot10^{12}$ Pa/m³ and
+$\omega_h \approx 327$ rad/s (52 Hz).
 
 The simulated rig integrates the two chamber pressures separately (so its logs contain $p_a$ and
 $p_b$ like a real rig), adds the valve dead zone ($c_e = -0.5$ V, $c_d = 0.9$ V) and LuGre friction

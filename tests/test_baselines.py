@@ -1,4 +1,5 @@
-"""frictionnet.baselines on synthetic patterns with known parameters and on EMPS (SPEC §7)."""
+"""frictionnet.baselines on synthetic patterns with known parameters and on the EMPS record
+(docs/SPEC.md §7)."""
 
 from __future__ import annotations
 
@@ -13,7 +14,7 @@ from frictionnet.baselines import CoulombViscousBaseline, StribeckBaseline, base
 from frictionnet.cli import main
 from frictionnet.data import make_patterns, read_log
 
-EMPS = Path(__file__).parents[2] / "shared" / "data" / "emps" / "DATA_EMPS.csv"
+EMPS = Path(__file__).parents[1] / "datasets" / "emps" / "DATA_EMPS.csv"
 PUBLISHED = {"mass_kg": 95.1089, "viscous_Ns_per_m": 203.5034, "coulomb_N": 20.3935,
              "offset_N": -3.1648}
 PUBLISHED_REL_ERROR_PERCENT = 4.0834

@@ -1,6 +1,6 @@
-"""Bad input to every command (SPEC §8): exit status 2, ONE line on stderr naming the file and
-the line/column or the option, and nothing written, replaced or left behind (no partial output,
-no temporary files, no half run folder).
+"""Bad input to every command (docs/SPEC.md §8): exit status 2, ONE line on stderr naming the
+file and the line/column or the option, and nothing written, replaced or left behind (no partial
+output, no temporary files, no half run folder).
 
 Cases are the ones a user produces: broken CSVs, clashing output paths, corrupt weights files,
 out-of-range options. Everything runs in-process through `frictionnet.cli.main`.

@@ -1,4 +1,4 @@
-"""Cascade controller (SPEC §3), dead zone, trajectory (SPEC §4) and stability (Eq. 14–22)."""
+"""Cascade controller (docs/SPEC.md §3), dead zone, trajectory (§4) and stability (Eq. 14–22)."""
 
 from __future__ import annotations
 
@@ -264,7 +264,7 @@ def test_paper_trajectory_plateaus_and_peak_speed():
     assert np.max(np.abs(v)) == pytest.approx(0.3 * 35 / 16, rel=1e-6)  # 0.65625 m/s
     assert round(float(np.max(np.abs(v))), 3) == 0.656
     assert traj.duration_s == 8.0
-    # the printed polynomial (Y = 0.1 m) is one option away: yd1 = 0.1·s7 (SPEC §4)
+    # the printed polynomial (Y = 0.1 m) is one option away: yd1 = 0.1·s7 (docs/SPEC.md §4)
     small = paper_trajectory(amplitude_m=0.1)
     tau = 0.37
     printed = -2 * tau**7 + 7 * tau**6 - 8.4 * tau**5 + 3.5 * tau**4

@@ -1,4 +1,4 @@
-"""frictionnet.data: logs → patterns (SPEC §5, §8) on synthetic logs with known truth."""
+"""frictionnet.data: logs → patterns (docs/SPEC.md §5, §8) on synthetic logs with known truth."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Simulated rig (SPEC §2): hydraulics, friction, sensors, runner, logs, validation."""
+"""Simulated rig (docs/SPEC.md §2): hydraulics, friction, sensors, runner, logs, validation."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""``frictionnet simulate`` end to end (SPEC §8)."""
+"""``frictionnet simulate`` end to end (docs/SPEC.md §8)."""
 
 from __future__ import annotations
 

@@ -32,7 +32,7 @@ _COMMANDS = {
 
 
 class _Parser(argparse.ArgumentParser):
-    """Usage errors (bad option value, missing option) as one line, exit status 2 (SPEC §8)."""
+    """Usage errors (bad option value, missing option): one line, exit 2 (docs/SPEC.md §8)."""
 
     def error(self, message: str) -> NoReturn:  # noqa: D102
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")

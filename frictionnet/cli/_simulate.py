@@ -1,4 +1,4 @@
-"""``frictionnet simulate``: run the simulated rig in closed loop and write a log (SPEC §8)."""
+"""``frictionnet simulate``: run the simulated rig in closed loop, write a log (docs/SPEC.md §8)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""``frictionnet stability``: Eq. 20 check, λmin(N2) and residual-set radius (SPEC §3)."""
+"""``frictionnet stability``: Eq. 20 check, λmin(N2) and residual-set radius (docs/SPEC.md §3)."""
 
 from __future__ import annotations
 

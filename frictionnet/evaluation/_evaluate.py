@@ -103,7 +103,7 @@ def evaluate(
     report_path : path-like, optional
         Markdown report (needs ``plots_dir``; defaults it to the report's folder).
     json_path : path-like, optional
-        Metrics JSON (SPEC §8 layout).
+        Metrics JSON (docs/SPEC.md §8 layout).
     sweep : bool
         Run the robustness sweep too.
     progress : bool

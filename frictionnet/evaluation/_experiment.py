@@ -1,5 +1,5 @@
 """The paper's closed-loop experiments on the simulated rig: CC, CCNN and oracle runs on the
-paper trajectory with the same noise seed (SPEC §3–4).
+paper trajectory with the same noise seed (docs/SPEC.md §3–4).
 """
 
 from __future__ import annotations
@@ -47,7 +47,7 @@ class ExperimentSettings:
     valve : ValveParams
         Valve dead zone and saturation.
     friction : object
-        The rig's friction model (LuGre with the SPEC defaults).
+        The rig's friction model (LuGre with the defaults of docs/SPEC.md §2).
     sensors : SensorParams
         Sensor noise and filters.
     """

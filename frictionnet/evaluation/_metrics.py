@@ -1,4 +1,4 @@
-"""Tracking metrics of one closed-loop log (SPEC §8 plus plateau, motion and effort figures)."""
+"""Tracking metrics of one closed-loop log (docs/SPEC.md §8.6; plateau, motion, effort figures)."""
 
 from __future__ import annotations
 

@@ -1,0 +1,60 @@
+"""The project stands alone: docs/SPEC.md is the reference, every citation of it names a section
+that exists, and nothing points outside the repository."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+ROOT = Path(__file__).parents[1]
+SPEC = ROOT / "docs" / "SPEC.md"
+_TEXT_SUFFIXES = {".py", ".md", ".ipynb", ".toml", ".txt", ".cfg", ".json", ".h"}
+_OUTSIDE = ("../" + "shared", "/work/" + "shared", "seed-" + "paper")
+
+
+def _project_files() -> list[Path]:
+    files = [ROOT / "README.md", ROOT / "Makefile", ROOT / "pyproject.toml"]
+    for folder in ("frictionnet", "tests", "scripts", "notebooks", "datasets", "docs"):
+        files += [p for p in (ROOT / folder).rglob("*")
+                  if p.is_file() and p.suffix in _TEXT_SUFFIXES and "__pycache__" not in p.parts]
+    return [p for p in files if p.is_file()]
+
+
+def _spec_sections() -> set[str]:
+    heads = re.findall(r"^#{2,3} (?:Appendix )?([0-9A-Z]+(?:\.[0-9]+)?)\.? ", SPEC.read_text(),
+                       flags=re.MULTILINE)
+    return set(heads)
+
+
+def test_spec_has_the_sections_the_code_cites():
+    assert {"1", "2", "3", "4", "5", "6", "7", "8", "9", "8.2", "8.5", "8.7"} <= _spec_sections()
+
+
+def test_every_spec_citation_names_an_existing_section():
+    sections = _spec_sections()
+    cite = re.compile(r"SPEC(?:\.md)?\s*§\s*([0-9]+(?:\.[0-9]+)?)(?:\s*[–-]\s*([0-9]+))?")
+    bad = []
+    for path in _project_files():
+        for k, line in enumerate(path.read_text(errors="replace").splitlines(), 1):
+            for m in cite.finditer(line):
+                for sec in filter(None, m.groups()):
+                    if sec not in sections:
+                        bad.append(f"{path.relative_to(ROOT)}:{k}: §{sec}")
+    assert not bad, bad
+
+
+def test_nothing_refers_outside_the_repository():
+    hits = [f"{p.relative_to(ROOT)}: {word}" for p in _project_files()
+            for word in _OUTSIDE if word in p.read_text(errors="replace")]
+    assert not hits, hits
+
+
+def test_readme_names_the_paper_and_points_to_the_spec():
+    text = (ROOT / "README.md").read_text()
+    assert "an ASME paper (2006)" in text
+    assert "](docs/SPEC.md)" in text
+    spec = SPEC.read_text()
+    # the corrections the project rests on are stated with their reason
+    for printed in ("`ṗΔ = A f(y) ẏ + Ks g u`", "`u − ce`", "−2t⁷ + 7t⁶ − 8.4t⁵ + 3.5t⁴"):
+        assert printed in spec
+    assert spec.count("*Correction") >= 3
