@@ -22,6 +22,7 @@ _COMMANDS = {
     "simulate": "_simulate",
     "prepare": "_prepare",
     "fit-baseline": "_fit_baseline",
+    "compare": "_compare",
     "train": "_train",
     "export": "_export",
     "evaluate": "_evaluate",
