@@ -16,9 +16,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     p.add_argument("--controller", choices=("cc", "ccnn", "oracle"), default="cc",
                    help="cc: no friction compensation; ccnn: network feed-forward "
                         "(needs --weights); oracle: the simulator's true friction (default cc)")
-    p.add_argument("--weights", metavar="W.npz",
-                   help="friction estimator for --controller ccnn: network weights (.npz/.json) "
-                        "or a parametric estimator file (.json, e.g. from compare --save-selected)")
+    p.add_argument("--weights", metavar="W.npz", help="network weights for --controller ccnn")
     p.add_argument("--trajectory", choices=("paper", "excitation"), default="paper",
                    help="paper: Eq. 24-25, 8 s; excitation: seeded training excitation")
     p.add_argument("--amplitude", type=float, default=None, metavar="M",
@@ -85,9 +83,9 @@ def run(args: argparse.Namespace) -> int:
 
     estimator = None
     if args.controller == "ccnn":
-        from ..estimators import load_estimator
+        from ..estimator import NetworkEstimator
 
-        estimator = load_estimator(args.weights)
+        estimator = NetworkEstimator.load(args.weights)
     elif args.controller == "oracle":
         estimator = OracleEstimator()
 
