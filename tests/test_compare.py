@@ -371,3 +371,42 @@ def test_cli_needs_json_and_a_present_column(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "P.csv" in err and "'position'" in err and "velocity-position-net" in err
     assert not (tmp_path / "c.json").exists()
+
+
+# ------------------------------------------------------------------------- train, fit-baseline
+def test_fit_baseline_warns_on_speed_levels_and_extrapolation(tmp_path, capsys):
+    """The same honest warnings in `fit-baseline`: data that cannot identify the curve, and a
+    --validate set outside the fitted velocity range (with its extrapolation fraction)."""
+    from frictionnet.cli import main
+
+    frame = _synthetic(3000, law="cv", noise_N=1.0)
+    fast_half = np.arange(len(frame)) % 2 == 0       # four speeds, all in one log bin
+    frame["velocity"] = np.where(frame["velocity"] > 0, np.where(fast_half, 0.22, 0.2),
+                                 np.where(fast_half, -0.25, -0.21))
+    pat = _write(frame, tmp_path / "P.csv")
+    fast = _synthetic(2000, law="cv", noise_N=1.0)
+    fast["velocity"] *= 3.0
+    other = _write(fast, tmp_path / "O.csv")
+    out = tmp_path / "fit.json"
+    assert main(["fit-baseline", str(pat), "--validate", str(other), "--json", str(out)]) == 0
+    printed = capsys.readouterr().out
+    d = json.loads(out.read_text())
+    frac = d["validate"]["extrapolation_fraction"]
+    v, vo = frame["velocity"], fast["velocity"]
+    assert frac == pytest.approx(float(np.mean((vo < v.min()) | (vo > v.max()))))
+    assert frac > 0.05
+    assert any("too few distinct speed levels" in w for w in d["warnings"])
+    assert any(f"extrapolates on {100 * frac:.1f} % of the validation" in w
+               for w in d["warnings"])
+    assert "warning: the model extrapolates" in printed
+
+
+def test_train_warns_on_one_direction_data(tmp_path, capsys):
+    from frictionnet.cli import main
+
+    frame = _synthetic(2000)
+    frame["velocity"] = np.abs(frame["velocity"]) + 0.01
+    pat = _write(frame, tmp_path / "P.csv")
+    assert main(["train", str(pat), "--out", str(tmp_path / "run"), "--optimizer", "lm",
+                 "--inputs", "velocity", "--hidden", "4", "--max-iterations", "30"]) == 0
+    assert "warning: one-direction data" in capsys.readouterr().out

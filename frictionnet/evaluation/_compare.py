@@ -137,23 +137,23 @@ def _registry() -> dict[str, ModelFamily]:
         ModelFamily(
             name="paper-net-lm", kind="network", inputs=("force", "velocity"),
             spec=NetSpec(inputs=("force", "velocity"), hidden=(4,)), optimizer="lm",
-            restarts=4, max_iterations=300, target_error=0.0,
+            restarts=3, max_iterations=200, target_error=0.0,
             description="the paper's 2-4-1 (force, velocity) network trained by "
-                        "Levenberg–Marquardt, best of 4 seeds; can represent stick, "
+                        "Levenberg–Marquardt, best of 3 seeds; can represent stick, "
                         "extrapolates on forces outside the training range"),
         ModelFamily(
             name="velocity-net", kind="network", inputs=("velocity",),
             spec=NetSpec(inputs=("velocity",), hidden=(6,)), optimizer="lm",
-            restarts=6, max_iterations=300, target_error=0.0,
-            description="1-6-1 tanh network on velocity, Levenberg–Marquardt, best of 6 "
+            restarts=4, max_iterations=200, target_error=0.0,
+            description="1-6-1 tanh network on velocity, Levenberg–Marquardt, best of 4 "
                         "seeds (a learned friction–velocity curve); velocity-only: "
                         + _NO_STICK),
         ModelFamily(
             name="velocity-position-net", kind="network", inputs=("velocity", "position"),
             spec=NetSpec(inputs=("velocity", "position"), hidden=(8,)), optimizer="lm",
-            restarts=4, max_iterations=300, target_error=0.0,
+            restarts=3, max_iterations=200, target_error=0.0,
             description="2-8-1 tanh network on (velocity, position), Levenberg–Marquardt, "
-                        "best of 4 seeds (friction that changes along the stroke); "
+                        "best of 3 seeds (friction that changes along the stroke); "
                         "without the force it " + _NO_STICK),
         ModelFamily(
             name="velocity-net-lbfgs", kind="network", inputs=("velocity",),
@@ -164,7 +164,7 @@ def _registry() -> dict[str, ModelFamily]:
         ModelFamily(
             name="paper-net-8-lm", kind="network", inputs=("force", "velocity"),
             spec=NetSpec(inputs=("force", "velocity"), hidden=(8,)), optimizer="lm",
-            restarts=4, max_iterations=300, target_error=0.0, default=False,
+            restarts=4, max_iterations=200, target_error=0.0, default=False,
             description="2-8-1 tanh network on (force, velocity), Levenberg–Marquardt, best of "
                         "4 seeds; can represent stick, extrapolates on forces outside the "
                         "training range"),
@@ -572,8 +572,8 @@ def _report(res: ComparisonResult, *, plot: Path | None, report: Path) -> str:
         "## Protocol", "",
         f"Restarts (seeds) and the choice of model use an inner validation block: {inner}. "
         "The held-out block"
-        + (" and the validation patterns" if s.get("validate") else "")
-        + " take no part in any choice, so their scores are unbiased. Baselines are refitted "
+        + (" and the validation patterns take" if s.get("validate") else " takes")
+        + " no part in any choice, so the scores there are unbiased. Baselines are refitted "
           "on the whole training part; a network keeps the restart chosen on the inner "
           "block. `relative_error` is ‖F − F̂‖/‖F‖ on the friction target F = e1 − M·ÿ; "
           "`extrap.` is the share of samples with an input outside the range the model was "
