@@ -209,6 +209,14 @@ def test_blocked_folds_score_every_fold():
         assert m.selection_rms_N == pytest.approx(float(np.mean(folds)))
     assert res.selected == "stribeck"
     assert res.settings["folds"] == 4
+    # a network: K folds × restarts for the score, then its final fit on the inner split
+    net = compare_models(_synthetic(3000), models=["velocity-net"], folds=3,
+                         restarts=2).model("velocity-net")
+    assert len(net.details["fold_rms_friction_N"]) == 3
+    assert len(net.details["seed_inner_rms_friction_N"]) == 2
+    assert net.selection_rms_N == pytest.approx(float(np.mean(
+        net.details["fold_rms_friction_N"])))
+    assert net.n_fit_rows == 2400 - round(0.2 * 2400)
 
 
 # ------------------------------------------------------------------------- warnings

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import sys
 from pathlib import Path
 from typing import Any
@@ -92,6 +93,7 @@ def _progress(line: str) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Execute ``compare``."""
+    from .._io import atomic_path
     from ..evaluation import compare_models
 
     if args.list:
@@ -128,17 +130,20 @@ def run(args: argparse.Namespace) -> int:
           "block; * above)")
     for w in result.warnings:
         print(f"warning: {w}")
-    wrote = []
-    result.write_json(args.json)
-    wrote.append(f"results {args.json}")
-    if args.plot:
-        result.plot(args.plot)
-        wrote.append(f"figure {args.plot}")
-    if args.report:
-        result.write_report(args.report, plot=args.plot)
-        wrote.append(f"report {args.report}")
-    if args.save_selected:
-        path = result.save_selected(args.save_selected)
-        wrote.append(f"selected model {path}")
+    # all outputs or none: every file goes to a temporary name first, moved into place only
+    # when all of them (and the selected model) have been written
+    wrote = [f"results {args.json}"]
+    with contextlib.ExitStack() as stack:
+        result.write_json(stack.enter_context(atomic_path(args.json)))
+        if args.plot:
+            result.plot(stack.enter_context(atomic_path(args.plot)))
+            wrote.append(f"figure {args.plot}")
+        if args.report:
+            result.write_report(stack.enter_context(atomic_path(args.report)),
+                                plot=args.plot)
+            wrote.append(f"report {args.report}")
+        if args.save_selected:
+            path = result.save_selected(args.save_selected)
+            wrote.append(f"selected model {path}")
     print("\nwrote " + ", ".join(wrote))
     return 0
