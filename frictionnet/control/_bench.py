@@ -29,7 +29,7 @@ def bench_controller(n_steps: int = 40_000, repeats: int = 3) -> dict[str, float
         ``controller_step_us`` (median µs per step) and ``controller_step_p99_us``, with the
         NumPy `NetworkEstimator` holding the paper's Table 1 weights.
     """
-    from ..estimator import NetworkEstimator
+    from ..estimators import NetworkEstimator
     from ..trajectory import paper_trajectory
     from ._controller import CascadeController
 

@@ -7,7 +7,7 @@ from typing import Any, NamedTuple
 
 from ..params import CylinderParams, ValveParams
 from ..trajectory import Trajectory
-from ._estimators import FrictionEstimator
+from ..estimators import FrictionEstimator
 from ._gains import CascadeGains, _law_params
 from ._law import (
     FAULT_MEASUREMENT,

@@ -1,10 +1,30 @@
-"""Friction estimators: the network spec and its forward pass (more to come in this package).
+"""Friction estimators: one home for everything that turns measurements into F̂A [N].
 
-NumPy/standard library only at import time.
+- `NetSpec`, `network_forward`, `scalar_forward`: the single description of a friction
+  network, its flat weight layout and its one forward pass (docs/SPEC.md §6).
+- `FrictionEstimator` (protocol), `EstimatorBase`: what the controller needs from an
+  estimator — ``inputs``, ``estimate(force_N, velocity_m_per_s)``, ``estimate_inputs``,
+  ``estimate_vector``, ``estimate_array``.
+- `OracleEstimator`: the simulator's true friction (upper bound of compensation).
+- `NetworkEstimator`, `TABLE1`: a trained network as NumPy arrays; weights files v1/v2.
+- `CoulombViscousBaseline`, `AsymmetricCoulombBaseline`, `StribeckBaseline`,
+  `LuGreStaticBaseline` (one base class, `ParametricBaseline`): the parametric baselines,
+  fitted by least squares; `ParametricBaseline.save` writes a parametric estimator file.
+- `load_estimator`: read any estimator file (network weights or parametric), dispatching
+  on its content.
+- `export_weights`, `to_c_header`, `to_table`: portable forms of a network.
+
+Importing this package loads NumPy and the standard library only (never torch, numba,
+pandas or scipy; the fits import scipy when they run). The less-used modules are imported
+lazily, on first access.
 """
 
 from __future__ import annotations
 
+import importlib
+from typing import Any
+
+from ._base import PAPER_INPUTS, EstimatorBase, FrictionEstimator, estimator_inputs
 from ._netspec import (
     ACTIVATIONS,
     INPUT_NAMES,
@@ -13,6 +33,41 @@ from ._netspec import (
     network_forward,
     scalar_forward,
 )
+from ._oracle import OracleEstimator
 
-__all__ = ["NetSpec", "INPUT_NAMES", "INPUT_UNITS", "ACTIVATIONS", "network_forward",
-           "scalar_forward"]
+# public name -> private module defining it (imported on first access)
+_LAZY = {
+    "NetworkEstimator": "._network",
+    "TABLE1": "._network",
+    "WEIGHTS_FORMAT": "._network",
+    "ParametricBaseline": "._parametric",
+    "CoulombViscousBaseline": "._parametric",
+    "AsymmetricCoulombBaseline": "._parametric",
+    "StribeckBaseline": "._parametric",
+    "LuGreStaticBaseline": "._parametric",
+    "BASELINE_FAMILIES": "._parametric",
+    "ESTIMATOR_FORMAT": "._parametric",
+    "baseline_from_dict": "._parametric",
+    "load_estimator": "._load",
+    "EXPORT_FORMATS": "._export",
+    "export_weights": "._export",
+    "to_c_header": "._export",
+    "to_table": "._export",
+}
+
+__all__ = ["NetSpec", "INPUT_NAMES", "INPUT_UNITS", "ACTIVATIONS", "PAPER_INPUTS",
+           "network_forward", "scalar_forward", "FrictionEstimator", "EstimatorBase",
+           "estimator_inputs", "OracleEstimator", *_LAZY]
+
+
+def __getattr__(name: str) -> Any:
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module 'frictionnet.estimators' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module, __name__), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(__all__)

@@ -1,0 +1,559 @@
+"""NumPy-only friction estimator: a trained friction network (any `NetSpec`) as plain arrays.
+
+This module imports NumPy and the standard library only (never torch), so a controller can
+load and evaluate exported weights inside a real-time loop. The network, its normalisation
+and its flat weight layout are described in `frictionnet.estimators.NetSpec`
+(docs/SPEC.md §6, Eq. 12 for the paper's 2-4-1 net).
+
+Weights file format, version 2 (written by `NetworkEstimator.save`)
+--------------------------------------------------------------------
+``.npz`` (read with the bounded reader of ``_files``; never unpickled). With
+``L = len(spec.hidden)`` hidden layers, layer ``k`` (0 … L; layer L is the output neuron)
+maps ``n_prev`` values to ``n_cur``:
+
+===================  ===================  ================================================
+key                  shape                meaning
+===================  ===================  ================================================
+``format_version``   ()                   integer, 2
+``spec``             ()                   `NetSpec` as JSON text (0-d unicode string):
+                                          ``{"inputs": [...], "hidden": [...],
+                                          "activation": "tanh", "output_activation":
+                                          "tanh"}``
+``layer{k}_weight``  (n_cur, n_prev + 1)  row j: weights of neuron j on the previous
+                                          layer's outputs, then its bias
+``input_offset``     (n_in,)              offset of each input, in ``spec.inputs`` order
+                                          (force [N], velocity [m/s], position [m])
+``input_scale``      (n_in,)              scale of each input (> 0), same units
+``output_offset``    ()                   output offset [N]
+``output_scale``     ()                   output scale [N] (> 0)
+``metadata``         ()                   JSON object as a 0-d unicode string
+===================  ===================  ================================================
+
+Normalisation: ``x_n = (x − input_offset) / input_scale``; hidden layers apply
+``spec.activation``, the output neuron ``spec.output_activation``;
+``F̂A = output_offset + output_scale · out``. Concatenating the ``layer{k}_weight`` rows
+(row-major), then the four normalisation entries, gives `NetSpec`'s flat weight layout.
+
+``.json``: one object with the same keys (arrays as nested lists, ``spec`` and ``metadata``
+as objects) plus ``"format": "frictionnet-weights"`` and ``"software_version"``.
+
+Version 1 (read, not written): the paper's 2-4-1 net only, keys ``hidden`` (4, 3) and
+``output`` (5,) instead of ``spec`` and ``layer{k}_weight`` (``hidden`` is ``layer0_weight``;
+``output`` is ``layer1_weight`` flattened), the normalisation keys as above.
+
+Every value must be finite and at most `MAX_ABS_VALUE` in magnitude, scales > 0; a file
+that is not a weights file, or has been tampered with, is refused with one line naming the
+file and the key.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .._io import atomic_path
+from .._version import __version__
+from ..errors import InputError, ParameterError
+from ._base import PAPER_INPUTS, EstimatorBase
+from ._files import NpzReader, read_json_capped
+from ._netspec import NetSpec, scalar_forward
+
+__all__ = ["NetworkEstimator", "TABLE1", "FORMAT_VERSION", "SUPPORTED_FORMAT_VERSIONS",
+           "WEIGHTS_FORMAT", "MAX_ABS_VALUE"]
+
+FORMAT_VERSION = 2
+SUPPORTED_FORMAT_VERSIONS = (1, 2)
+#: Value of the ``format`` key of a JSON weights file.
+WEIGHTS_FORMAT = "frictionnet-weights"
+
+_NORM_KEYS = ("input_offset", "input_scale", "output_offset", "output_scale")
+_V1_SHAPES: dict[str, tuple[int, ...]] = {"hidden": (4, 3), "output": (5,)}
+#: Largest magnitude accepted for a weight, bias or normalisation value. Trained weights are
+#: O(1–100) and scales O(1e-3–1e4); values beyond this are a corrupt file, and they could
+#: overflow to inf − inf = NaN inside the network.
+MAX_ABS_VALUE = 1e12
+
+# Paper Table 1 (docs/SPEC.md §6): rows (weight on e1n, weight on e2n, bias); output: 4
+# weights, bias.
+_TABLE1_HIDDEN = ((2.090, 0.6337, 2.326),
+                  (-0.038, 3.712, -0.067),
+                  (-3.085, -0.942, 3.561),
+                  (0.675, 3.048, -0.198))
+_TABLE1_OUTPUT = (1.093, -0.872, -1.812, 1.099, 0.872)
+
+#: Default normalisation scales for the Table 1 weights (the paper does not publish them):
+#: e1 scale = A·ps = 7.6576e-4 m² · 10 MPa [N], e2 scale = 0.7 m/s (≈ the paper trajectory's
+#: 0.66 m/s peak speed), output scale = 400 N (≈ 1.15 × the default rig's 350 N breakaway).
+TABLE1_FORCE_SCALE_N = 7.6576e-4 * 10e6
+TABLE1_VELOCITY_SCALE_M_PER_S = 0.7
+TABLE1_OUTPUT_SCALE_N = 400.0
+
+
+def _layer_key(k: int) -> str:
+    return f"layer{k}_weight"
+
+
+def _expected_shapes(spec: NetSpec) -> dict[str, tuple[int, ...]]:
+    shapes = {_layer_key(k): (n_cur, n_prev + 1)
+              for k, (_, n_prev, n_cur) in enumerate(spec.layer_slices())}
+    shapes.update({"input_offset": (spec.n_inputs,), "input_scale": (spec.n_inputs,),
+                   "output_offset": (), "output_scale": ()})
+    return shapes
+
+
+def _as_float_array(name: str, value: Any, expected: tuple[int, ...], source: str
+                    ) -> np.ndarray:
+    """Validate one weight array: numeric dtype, expected shape, finite, bounded values."""
+    arr = np.asarray(value)
+    if arr.dtype == object or arr.dtype.kind not in "fiu":
+        raise InputError(f"{source}: key '{name}': expected a numeric array, "
+                         f"got dtype {arr.dtype}")
+    if arr.shape != expected:
+        raise InputError(f"{source}: key '{name}': expected shape {expected}, got {arr.shape}")
+    arr = np.array(arr, dtype=np.float64)  # a private, writable copy
+    if not np.all(np.isfinite(arr)):
+        raise InputError(f"{source}: key '{name}': contains NaN or infinite values")
+    if np.any(np.abs(arr) > MAX_ABS_VALUE):
+        raise InputError(f"{source}: key '{name}': value {float(np.max(np.abs(arr))):.3g} "
+                         f"exceeds {MAX_ABS_VALUE:.0e} in magnitude (not a trained network)")
+    arr.setflags(write=False)
+    return arr
+
+
+def _json_numbers(value: Any, depth: int = 0) -> bool:
+    """True if ``value`` is a JSON number or (nested, at most 3 deep) lists of numbers."""
+    if isinstance(value, bool):
+        return False
+    if isinstance(value, int | float):
+        return True
+    if isinstance(value, list) and depth < 3:
+        return all(_json_numbers(v, depth + 1) for v in value)
+    return False
+
+
+def _spec_from(value: Any, source: str) -> NetSpec:
+    try:
+        return NetSpec.from_dict(value)
+    except ParameterError as exc:
+        raise InputError(f"{source}: key 'spec': {exc}") from None
+
+
+def _version_from(value: Any, source: str) -> int:
+    if isinstance(value, np.ndarray):
+        if value.shape != () or value.dtype.kind not in "iu":
+            raise InputError(f"{source}: key 'format_version': expected an integer scalar")
+        value = int(value)
+    if isinstance(value, bool) or not isinstance(value, int) \
+            or value not in SUPPORTED_FORMAT_VERSIONS:
+        raise InputError(f"{source}: key 'format_version': unsupported version {value!r} "
+                         f"(this frictionnet reads {list(SUPPORTED_FORMAT_VERSIONS)})")
+    return value
+
+
+class NetworkEstimator(EstimatorBase):
+    """A friction network (`NetSpec`) with its normalisation, NumPy only.
+
+    Parameters
+    ----------
+    layers : sequence of arrays
+        One array per layer, first hidden layer first, the output neuron last; layer k has
+        shape (n_cur, n_prev + 1): row j = weights of neuron j on the previous layer's
+        outputs, then its bias. For the paper's net: (4, 3) and (1, 5).
+    input_offset, input_scale : array (n_in,)
+        Normalisation of each input in ``spec.inputs`` order (force [N], velocity [m/s],
+        position [m]); scales must be > 0.
+    output_offset : float
+        Output offset [N].
+    output_scale : float
+        Output scale [N]; must be > 0 (with a tanh output the estimate spans offset ± scale).
+    spec : NetSpec
+        Architecture; default the paper's 2-4-1 (force, velocity) tanh network.
+    hidden, output : array, optional
+        Instead of ``layers`` for a one-hidden-layer net: the hidden layer (h, n_in + 1) and
+        the output neuron's h weights then bias (h + 1,) — the version-1 names.
+    metadata : dict
+        Free JSON-serialisable information (training data, stopping reason, ...).
+    source : str
+        Where the weights came from (a file name, or ``"<memory>"``), used in error messages.
+
+    Notes
+    -----
+    `estimate` (the paper's call) and `estimate_vector` / `estimate_inputs` are the scalar
+    paths for control loops: pure Python floats through `scalar_forward`, bit-identical to
+    `network_forward` on `flat_weights`. `estimate_array` is vectorised NumPy (agrees to
+    ~1e-13 relative). `flat_weights`, `arch` and `input_codes` are what a compiled kernel
+    needs. Instances are immutable (read-only arrays).
+    """
+
+    def __init__(self, *, layers: Sequence[Any] | None = None,
+                 input_offset: Any, input_scale: Any, output_offset: Any, output_scale: Any,
+                 spec: NetSpec | None = None, hidden: Any = None, output: Any = None,
+                 metadata: dict[str, Any] | None = None, source: str = "<memory>") -> None:
+        src = str(source)
+        if layers is None:
+            if hidden is None or output is None:
+                raise InputError(f"{src}: give the network's layers (or hidden and output)")
+            h = np.asarray(hidden)
+            if spec is None:  # a (force, velocity) net of the hidden layer's width
+                if h.ndim != 2 or h.shape[1] != 3 or not 1 <= h.shape[0] <= 256:
+                    raise InputError(f"{src}: key 'hidden': expected shape (h, 3) for a "
+                                     f"(force, velocity) network, got {h.shape} (or give spec)")
+                spec = NetSpec(hidden=(int(h.shape[0]),))
+            if len(spec.hidden) != 1:
+                raise InputError(f"{src}: hidden/output describe one hidden layer; "
+                                 f"spec {spec.name} has {len(spec.hidden)} (give layers)")
+            _as_float_array("hidden", h, (spec.hidden[0], spec.n_inputs + 1), src)
+            _as_float_array("output", output, (spec.hidden[0] + 1,), src)
+            layers = [h, np.asarray(output).reshape(1, -1)]
+        spec = NetSpec() if spec is None else spec
+        if not isinstance(spec, NetSpec):
+            raise InputError(f"{src}: spec must be a NetSpec, got {type(spec).__name__}")
+        shapes = _expected_shapes(spec)
+        layers = list(layers)
+        if len(layers) != len(spec.hidden) + 1:
+            raise InputError(f"{src}: expected {len(spec.hidden) + 1} layers for "
+                             f"{spec.name}, got {len(layers)}")
+        self._spec = spec
+        self._layers = tuple(_as_float_array(_layer_key(k), w, shapes[_layer_key(k)], src)
+                             for k, w in enumerate(layers))
+        norm = {}
+        for name, value in zip(_NORM_KEYS, (input_offset, input_scale, output_offset,
+                                            output_scale), strict=True):
+            norm[name] = _as_float_array(name, value, shapes[name], src)
+        for name in ("input_scale", "output_scale"):
+            if not np.all(norm[name] > 0):
+                raise InputError(f"{src}: key '{name}': scales must be > 0, "
+                                 f"got {norm[name].tolist()}")
+        metadata = {} if metadata is None else metadata
+        if not isinstance(metadata, dict):
+            raise InputError(f"{src}: key 'metadata': expected a JSON object, "
+                             f"got {type(metadata).__name__}")
+        try:
+            json.dumps(metadata, allow_nan=False)
+        except (TypeError, ValueError, RecursionError) as exc:
+            raise InputError(f"{src}: key 'metadata': not JSON-serialisable ({exc})") from None
+        self._input_offset = norm["input_offset"]
+        self._input_scale = norm["input_scale"]
+        self._output_offset = float(norm["output_offset"])
+        self._output_scale = float(norm["output_scale"])
+        self.metadata = metadata
+        self.source = src
+        flat = [v for w in self._layers for v in w.ravel().tolist()]
+        flat += [*self._input_offset.tolist(), *self._input_scale.tolist(),
+                 self._output_offset, self._output_scale]
+        self._flat = tuple(float(v) for v in flat)
+        assert len(self._flat) == spec.n_flat
+        self._f = scalar_forward(spec, self._flat)
+        f = self._f
+        if spec.inputs == PAPER_INPUTS:
+            self._paper = f
+        elif spec.inputs == ("velocity",):
+            self._paper = lambda force_N, velocity_m_per_s: f(velocity_m_per_s)
+        elif spec.inputs == ("force",):
+            self._paper = lambda force_N, velocity_m_per_s: f(force_N)
+        elif spec.inputs == ("velocity", "force"):
+            self._paper = lambda force_N, velocity_m_per_s: f(velocity_m_per_s, force_N)
+        else:
+            self._paper = None
+
+    # ------------------------------------------------------------------ description
+    @property
+    def spec(self) -> NetSpec:
+        """The network's architecture."""
+        return self._spec
+
+    @property
+    def inputs(self) -> tuple[str, ...]:  # type: ignore[override]
+        """Input names, in the order the network reads them (``spec.inputs``)."""
+        return self._spec.inputs
+
+    @property
+    def layers(self) -> tuple[np.ndarray, ...]:
+        """Read-only layer arrays, each (n_cur, n_prev + 1), first hidden layer first."""
+        return self._layers
+
+    @property
+    def input_offset(self) -> np.ndarray:
+        """Input offsets (n_in,), units of each input."""
+        return self._input_offset
+
+    @property
+    def input_scale(self) -> np.ndarray:
+        """Input scales (n_in,), units of each input."""
+        return self._input_scale
+
+    @property
+    def output_offset(self) -> float:
+        """Output offset [N]."""
+        return self._output_offset
+
+    @property
+    def output_scale(self) -> float:
+        """Output scale [N]."""
+        return self._output_scale
+
+    @property
+    def hidden(self) -> np.ndarray:
+        """The hidden layer (h, n_in + 1) of a one-hidden-layer net (version-1 name)."""
+        if len(self._layers) != 2:
+            raise AttributeError(f"{self._spec.name} has {len(self._layers) - 1} hidden "
+                                 "layers; use .layers")
+        return self._layers[0]
+
+    @property
+    def output(self) -> np.ndarray:
+        """The output neuron's weights then bias (h + 1,) of a one-hidden-layer net."""
+        if len(self._layers) != 2:
+            raise AttributeError(f"{self._spec.name} has {len(self._layers) - 1} hidden "
+                                 "layers; use .layers")
+        return self._layers[1][0]
+
+    @property
+    def flat_weights(self) -> tuple[float, ...]:
+        """The flat weight vector in `NetSpec`'s layout (Python floats, cached)."""
+        return self._flat
+
+    @property
+    def arch(self) -> tuple[int, ...]:
+        """`NetSpec.arch` (what `network_forward` takes)."""
+        return self._spec.arch
+
+    @property
+    def input_codes(self) -> tuple[int, ...]:
+        """`NetSpec.input_codes`: index in `INPUT_NAMES` of each input."""
+        return self._spec.input_codes
+
+    # ------------------------------------------------------------------ evaluation
+    def estimate(self, force_N: float, velocity_m_per_s: float) -> float:
+        """Friction estimate F̂A [N] for one applied force [N] and velocity [m/s] (the
+        paper's call; a network that also reads the position refuses it).
+        """
+        paper = self._paper
+        if paper is None:
+            raise InputError(f"NetworkEstimator: {self._spec.name} reads "
+                             f"{', '.join(self.inputs)}; use estimate_inputs(...) or "
+                             "estimate_vector(...)")
+        return paper(force_N, velocity_m_per_s)
+
+    def _scalar(self, *x: float) -> float:
+        return self._f(*x)
+
+    def estimate_vector(self, x: Sequence[float]) -> float:
+        """F̂A [N] from the inputs as one sequence, in ``spec.inputs`` order."""
+        if len(x) != self._spec.n_inputs:
+            raise InputError(f"NetworkEstimator: expected {self._spec.n_inputs} inputs "
+                             f"({', '.join(self.inputs)}), got {len(x)}")
+        return self._f(*x)
+
+    def _columns(self, cols: list[np.ndarray]) -> np.ndarray:
+        shape = cols[0].shape
+        x = np.stack([c.ravel() for c in cols])
+        x = (x - self._input_offset[:, None]) / self._input_scale[:, None]
+        codes = self._spec.arch[:2]
+        last = len(self._layers) - 1
+        for k, w in enumerate(self._layers):
+            x = w[:, :-1] @ x + w[:, -1:]
+            if (codes[0] if k < last else codes[1]) == 0:
+                x = np.tanh(x)
+        return (self._output_offset + self._output_scale * x[0]).reshape(shape)
+
+    # ------------------------------------------------------------------ constructors
+    @classmethod
+    def from_flat(cls, spec: NetSpec, weights: Sequence[float], *,
+                  metadata: dict[str, Any] | None = None,
+                  source: str = "<memory>") -> NetworkEstimator:
+        """From a flat weight vector in `NetSpec`'s layout (e.g. a trained torch module's)."""
+        w = np.asarray(weights, dtype=np.float64)
+        if w.shape != (spec.n_flat,):
+            raise InputError(f"{source}: expected {spec.n_flat} flat weights for "
+                             f"{spec.name}, got shape {w.shape}")
+        layers = [w[sl].reshape(n_cur, n_prev + 1) for sl, n_prev, n_cur in spec.layer_slices()]
+        norm = spec.normalisation_slices()
+        return cls(spec=spec, layers=layers, input_offset=w[norm["input_offset"]],
+                   input_scale=w[norm["input_scale"]],
+                   output_offset=float(w[norm["output_offset"]][0]),
+                   output_scale=float(w[norm["output_scale"]][0]),
+                   metadata=metadata, source=source)
+
+    @classmethod
+    def table1(cls, *, input_offset: tuple[float, float] = (0.0, 0.0),
+               input_scale: tuple[float, float] = (TABLE1_FORCE_SCALE_N,
+                                                   TABLE1_VELOCITY_SCALE_M_PER_S),
+               output_offset: float = 0.0,
+               output_scale: float = TABLE1_OUTPUT_SCALE_N) -> NetworkEstimator:
+        """The paper's Table 1 weights (docs/SPEC.md §6) as a built-in example weight set.
+
+        The paper trained on normalised data but did not publish its normalisation, so the
+        scales here are a documented choice, not the paper's: by default e1 is divided by the
+        largest hydraulic force A·ps = 7657.6 N, e2 by 0.7 m/s (about the paper trajectory's
+        peak speed) and the output is multiplied by 400 N (about 1.15 × the default rig's
+        breakaway friction), all offsets zero.
+
+        Parameters
+        ----------
+        input_offset : (float, float)
+            Offsets of hydraulic force [N] and velocity [m/s].
+        input_scale : (float, float)
+            Scales of hydraulic force [N] and velocity [m/s].
+        output_offset : float
+            Output offset [N].
+        output_scale : float
+            Output scale [N].
+        """
+        return cls(spec=NetSpec(), layers=[np.array(_TABLE1_HIDDEN),
+                                           np.array([_TABLE1_OUTPUT])],
+                   input_offset=np.array(input_offset, dtype=float),
+                   input_scale=np.array(input_scale, dtype=float),
+                   output_offset=output_offset, output_scale=output_scale,
+                   metadata={"source": "paper Table 1",
+                             "note": "normalisation scales chosen by frictionnet, "
+                                     "not published in the paper"},
+                   source="Table 1")
+
+    # ------------------------------------------------------------------ files
+    def _arrays(self) -> dict[str, Any]:
+        d: dict[str, Any] = {_layer_key(k): w for k, w in enumerate(self._layers)}
+        d.update({"input_offset": self._input_offset, "input_scale": self._input_scale,
+                  "output_offset": self._output_offset, "output_scale": self._output_scale})
+        return d
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dictionary (the ``.json`` weights format, version 2)."""
+        d: dict[str, Any] = {"format": WEIGHTS_FORMAT, "format_version": FORMAT_VERSION,
+                             "spec": self._spec.to_dict()}
+        for k, v in self._arrays().items():
+            d[k] = v.tolist() if isinstance(v, np.ndarray) else float(v)
+        d["metadata"] = self.metadata
+        d["software_version"] = __version__
+        return d
+
+    def save(self, path: str | os.PathLike[str]) -> Path:
+        """Write the weights atomically (format version 2); the format follows the suffix
+        (``.npz`` or ``.json``).
+
+        Returns
+        -------
+        Path
+            The written file.
+        """
+        p = Path(path)
+        suffix = p.suffix.lower()
+        if suffix not in (".npz", ".json"):
+            raise InputError(f"{p}: unsupported weights file suffix '{p.suffix}' "
+                             "(expected .npz or .json)")
+        with atomic_path(p) as tmp:
+            if suffix == ".npz":
+                arrays = {k: np.asarray(v, dtype=np.float64) for k, v in self._arrays().items()}
+                with open(tmp, "wb") as fh:
+                    np.savez(fh, format_version=np.array(FORMAT_VERSION),
+                             spec=np.array(json.dumps(self._spec.to_dict())), **arrays,
+                             metadata=np.array(json.dumps(self.metadata, allow_nan=False)))
+            else:
+                tmp.write_text(json.dumps(self.to_dict(), indent=2, allow_nan=False) + "\n")
+        return p
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str]) -> NetworkEstimator:
+        """Read a weights file (``.npz`` or ``.json``, format version 1 or 2), validating
+        every key; memory and time stay bounded whatever the file holds.
+
+        Raises
+        ------
+        InputError
+            Missing file or key, wrong shape or dtype (checked from the array header before
+            any data is read), object array (which would need pickle), NaN/inf, value beyond
+            `MAX_ABS_VALUE`, non-positive scale, bad ``spec``, unsupported
+            ``format_version``, metadata that is not a JSON object, an oversized entry, or a
+            file that is not a weights file at all.
+        """
+        p = Path(path)
+        if p.is_dir():
+            raise InputError(f"{p}: is a folder, expected a weights file (.npz or .json)")
+        if not p.is_file():
+            raise InputError(f"{p}: file not found")
+        suffix = p.suffix.lower()
+        if suffix == ".json":
+            return cls.from_dict(read_json_capped(p), source=str(p))
+        if suffix == ".npz":
+            return cls._load_npz(p)
+        raise InputError(f"{p}: unsupported weights file suffix '{p.suffix}' "
+                         "(expected .npz or .json)")
+
+    @classmethod
+    def from_dict(cls, raw: Any, *, source: str = "<memory>") -> NetworkEstimator:
+        """From the JSON form (`to_dict`, version 1 or 2), validating every key."""
+        src = source
+        if not isinstance(raw, dict):
+            raise InputError(f"{src}: expected a JSON object at top level")
+        if raw.get("format", WEIGHTS_FORMAT) != WEIGHTS_FORMAT:
+            raise InputError(f"{src}: key 'format': expected '{WEIGHTS_FORMAT}', "
+                             f"got {raw.get('format')!r}")
+        if "format_version" not in raw:
+            raise InputError(f"{src}: missing key 'format_version'")
+        version = _version_from(raw["format_version"], src)
+        if version == 1:
+            spec = NetSpec()
+            shapes = {**_V1_SHAPES, **{k: v for k, v in _expected_shapes(spec).items()
+                                       if k in _NORM_KEYS}}
+        else:
+            if "spec" not in raw:
+                raise InputError(f"{src}: missing key 'spec'")
+            spec = _spec_from(raw["spec"], src)
+            shapes = _expected_shapes(spec)
+        arrays: dict[str, np.ndarray] = {}
+        for key, shape in shapes.items():
+            if key not in raw:
+                raise InputError(f"{src}: missing key '{key}'")
+            if not _json_numbers(raw[key]):
+                raise InputError(f"{src}: key '{key}': expected numbers of shape {shape} "
+                                 "(JSON numbers, not strings, booleans or null)")
+            try:
+                arrays[key] = np.array(raw[key], dtype=np.float64)
+            except (TypeError, ValueError, OverflowError):
+                raise InputError(f"{src}: key '{key}': expected numbers of shape "
+                                 f"{shape}") from None
+        if "metadata" not in raw:
+            raise InputError(f"{src}: missing key 'metadata'")
+        return cls._build(spec, version, arrays, raw["metadata"], src)
+
+    @classmethod
+    def _build(cls, spec: NetSpec, version: int, arrays: dict[str, np.ndarray],
+               metadata: Any, src: str) -> NetworkEstimator:
+        if not isinstance(metadata, dict):
+            raise InputError(f"{src}: key 'metadata': expected a JSON object")
+        norm = {k: arrays[k] for k in _NORM_KEYS}
+        if version == 1:
+            return cls(spec=spec, hidden=arrays["hidden"], output=arrays["output"], **norm,
+                       metadata=metadata, source=src)
+        layers = [arrays[_layer_key(k)] for k in range(len(spec.hidden) + 1)]
+        return cls(spec=spec, layers=layers, **norm, metadata=metadata, source=src)
+
+    @classmethod
+    def _load_npz(cls, p: Path) -> NetworkEstimator:
+        src = str(p)
+        with NpzReader(p) as npz:
+            version = _version_from(npz.read("format_version", kinds="iu", shape=()), src)
+            if version == 1:
+                spec = NetSpec()
+                shapes = {**_V1_SHAPES, **{k: v for k, v in _expected_shapes(spec).items()
+                                           if k in _NORM_KEYS}}
+            else:
+                spec = _spec_from(npz.read_json("spec"), src)
+                shapes = _expected_shapes(spec)
+            arrays = {key: npz.read(key, kinds="fiu", shape=shape)
+                      for key, shape in shapes.items()}
+            metadata = npz.read_json("metadata")
+        return cls._build(spec, version, arrays, metadata, src)
+
+    def __repr__(self) -> str:
+        return (f"NetworkEstimator(spec={self._spec.name!r}, source={self.source!r}, "
+                f"input_scale={self._input_scale.tolist()}, output_scale={self._output_scale})")
+
+
+#: The paper's Table 1 weights with the default documented normalisation (see `table1`).
+TABLE1 = NetworkEstimator.table1()
