@@ -6,7 +6,7 @@ Data flows one way, one subpackage per stage::
         control (cascade controller) ──► rig (simulated plant) ──► evaluation (report)
 
 The public names below are imported lazily: ``import frictionnet`` is cheap, and importing
-the controller (`frictionnet.control`) or the exported estimator (`frictionnet.estimator`)
+the controller (`frictionnet.control`) or the estimators (`frictionnet.estimators`)
 never imports torch, numba or pandas — they can run inside a NumPy-only real-time loop.
 """
 
@@ -32,18 +32,21 @@ _EXPORTS = {
     "make_patterns": ".data",
     "prepare": ".data",
     "read_patterns": ".data",
-    # parametric baselines
-    "CoulombViscousBaseline": ".baselines",
-    "StribeckBaseline": ".baselines",
+    # friction estimators (NumPy only): network spec, network, oracle, parametric baselines
+    "NetSpec": ".estimators",
+    "NetworkEstimator": ".estimators",
+    "OracleEstimator": ".estimators",
+    "load_estimator": ".estimators",
+    "CoulombViscousBaseline": ".estimators",
+    "AsymmetricCoulombBaseline": ".estimators",
+    "StribeckBaseline": ".estimators",
+    "LuGreStaticBaseline": ".estimators",
     # network and training
     "FrictionNet": ".network",
     "train_network": ".network",
-    # exported estimator (NumPy only)
-    "NetworkEstimator": ".estimator",
     # controller (NumPy only)
     "CascadeController": ".control",
     "CascadeGains": ".control",
-    "OracleEstimator": ".control",
     "stability_report": ".control",
     # simulated rig
     "simulate": ".rig",

@@ -23,7 +23,7 @@ def bench_estimator(*, repeats: int = 21, calls_per_repeat: int = 20000) -> dict
     dict
         ``{"estimator_eval_us": median µs per call}`` with the Table 1 weights.
     """
-    from .estimator import TABLE1
+    from .estimators import TABLE1
 
     est = TABLE1.estimate
     forces = [(-3000.0 + 6000.0 * i / calls_per_repeat) for i in range(calls_per_repeat)]

@@ -108,10 +108,9 @@ def _run_stages(out: Path, *, training_duration_s: float, seed: int, decimate: i
                 progress: bool, say: Callable[[str], None]) -> DemoResult:
     """The five stages of `run_demo` inside its (fresh) output folder."""
     from . import data
-    from .baselines import StribeckBaseline
     from .control import CascadeController, stability_report
     from .evaluation import ExperimentSettings, evaluate
-    from .export import export_weights
+    from .estimators import StribeckBaseline, export_weights
     from .network import FrictionDataModule, train_network
     from .rig import simulate
     from .trajectory import excitation_trajectory

@@ -15,7 +15,9 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
         description="Run the cascade controller without compensation (CC), with the network's "
                     "friction estimate (CCNN) and with the simulator's true friction (oracle), "
                     "same noise seed; metrics, Figs. 13-20 and a Markdown report.")
-    p.add_argument("--weights", required=True, metavar="W.npz", help="network weights file")
+    p.add_argument("--weights", required=True, metavar="W.npz",
+                   help="estimator file: network weights (.npz/.json) or a parametric "
+                        "model (fit-baseline --json)")
     p.add_argument("--lambda", dest="lam", type=float, default=25.0, help="λ [1/s] (25)")
     p.add_argument("--ts", type=float, default=1e-3, help="sample period [s] (0.001)")
     p.add_argument("--kp", type=float, default=500.0, help="KP [1/s] (500)")
@@ -62,7 +64,7 @@ def _check_outputs(args: argparse.Namespace) -> None:
 def run(args: argparse.Namespace) -> int:
     """Evaluate and print the metrics table."""
     from ..errors import ParameterError
-    from ..estimator import NetworkEstimator
+    from ..estimators import load_estimator
     from ..evaluation import ExperimentSettings, evaluate, metrics_table
     from ..rig import LuGreFriction, StribeckFriction
 
@@ -70,7 +72,7 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"--ts: must be ≤ {MAX_TS_S:g} s (the controller's sample period), "
                          f"got {args.ts:g}")
     _check_outputs(args)
-    estimator = NetworkEstimator.load(args.weights)
+    estimator = load_estimator(args.weights)
     friction = LuGreFriction() if args.friction == "lugre" else StribeckFriction()
     try:
         settings = ExperimentSettings(lambda_per_s=args.lam, ts_s=args.ts, kp_per_s=args.kp,

@@ -23,8 +23,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
 def run(args: argparse.Namespace) -> int:
     """Load, validate and export the weights."""
     from .._io import check_output_file
-    from ..estimator import NetworkEstimator
-    from ..export import export_weights
+    from ..estimators import NetworkEstimator, export_weights
 
     if args.out is not None:
         check_output_file(args.out, option="--out", inputs=(args.weights,))

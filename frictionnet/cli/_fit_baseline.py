@@ -3,35 +3,61 @@
 from __future__ import annotations
 
 import argparse
+import math
 from typing import Any
 
 __all__ = ["add_parser", "run"]
+
+_FAMILIES = ("coulomb-viscous", "asymmetric", "stribeck", "lugre-static")
+
+
+def _decimate(text: str) -> int | str:
+    if text == "auto":
+        return "auto"
+    try:
+        q = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer ≥ 1 or 'auto', got {text!r}"
+                                         ) from None
+    if q < 1:
+        raise argparse.ArgumentTypeError(f"expected an integer ≥ 1 or 'auto', got {q}")
+    return q
 
 
 def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     """Register the ``fit-baseline`` sub-command."""
     p = subparsers.add_parser(
-        "fit-baseline", help="parametric friction fit (Coulomb–viscous or Stribeck)",
+        "fit-baseline", help="parametric friction fit (Coulomb–viscous, asymmetric, Stribeck, "
+                             "static LuGre)",
         description="Fit a parametric friction model to patterns by least squares and print "
-                    "its parameters, standard deviations and relative error "
-                    "‖τ − τ̂‖/‖τ‖. In --json, relative_error is a fraction (0.0408 = 4.08 %) "
-                    "and relative_error_percent the same in percent.")
+                    "its parameters, standard deviations and relative error on its target: "
+                    "‖F − F̂‖/‖F‖ on the friction target FAc, or with --estimate-mass "
+                    "‖τ − τ̂‖/‖τ‖ on the force τ = M·ÿ + F. In --json, relative_error is a "
+                    "fraction (0.0408 = 4.08 %), relative_error_percent the same in percent; "
+                    "the JSON file is a parametric estimator file that evaluate --weights and "
+                    "simulate --weights accept. These models read the velocity only: they "
+                    "cannot represent stick.")
     p.add_argument("patterns", metavar="PATTERNS.csv")
-    p.add_argument("--model", choices=("coulomb-viscous", "stribeck"), default="coulomb-viscous")
+    p.add_argument("--model", choices=_FAMILIES, default="coulomb-viscous",
+                   help="model family (default coulomb-viscous)")
     p.add_argument("--estimate-mass", action="store_true",
                    help="fit τ = M·ÿ + F(ẏ) to the force (M estimated) instead of F(ẏ) to the "
                         "friction target")
     p.add_argument("--asymmetric", action="store_true",
-                   help="coulomb-viscous: separate Coulomb levels for ẏ > 0 and ẏ < 0")
-    p.add_argument("--decimate", type=int, default=1, metavar="N",
-                   help="IDIM-LS parallel decimation of regressors and target (default 1)")
+                   help="same as --model asymmetric (separate Coulomb levels for ẏ > 0, ẏ < 0)")
+    p.add_argument("--decimate", type=_decimate, default="auto", metavar="N|auto",
+                   help="IDIM-LS parallel decimation of regressors and target. Default auto: "
+                        "floor(sample rate / the patterns' filter cutoff) from PATTERNS.json "
+                        "(1 kHz filtered at 100 Hz gives 10; no decimation without a recorded "
+                        "cutoff); 1 turns it off")
     p.add_argument("--min-speed", type=float, default=0.0, metavar="M_PER_S",
                    help="leave out samples with |ẏ| below this speed [m/s] (default 0: keep all)")
     p.add_argument("--smooth-velocity", type=float, default=1e-3, metavar="M_PER_S",
                    help="stribeck: ε of the smooth sign tanh(ẏ/ε) [m/s] (default 1e-3)")
     p.add_argument("--validate", metavar="OTHER.csv",
                    help="also report the relative error on a second patterns file")
-    p.add_argument("--json", metavar="OUT", help="write the fitted model as JSON")
+    p.add_argument("--json", metavar="OUT",
+                   help="write the fitted model as JSON (a parametric estimator file)")
     return p
 
 
@@ -55,11 +81,12 @@ def _sidecar(path: str) -> str:
 def run(args: argparse.Namespace) -> int:
     """Execute ``fit-baseline``."""
     from .._io import check_output_file, write_json
-    from ..baselines import CoulombViscousBaseline, StribeckBaseline
     from ..data import read_patterns
     from ..errors import InputError, ParameterError
+    from ..estimators import BASELINE_FAMILIES
 
-    if args.asymmetric and args.model != "coulomb-viscous":
+    family = "asymmetric" if args.asymmetric else args.model
+    if args.asymmetric and args.model not in ("coulomb-viscous", "asymmetric"):
         raise InputError("--asymmetric applies to --model coulomb-viscous only")
     if args.json and not str(args.json).lower().endswith(".json"):
         raise InputError(f"{args.json}: --json output must end in .json")
@@ -69,15 +96,12 @@ def run(args: argparse.Namespace) -> int:
                                        for f in (str, _sidecar)))
     patterns = read_patterns(args.patterns)
     other = read_patterns(args.validate) if args.validate else None
+    kwargs: dict[str, Any] = {"estimate_mass": args.estimate_mass, "decimate": args.decimate,
+                              "min_speed_m_per_s": args.min_speed}
+    if family == "stribeck":
+        kwargs["smooth_velocity_m_per_s"] = args.smooth_velocity
     try:
-        if args.model == "stribeck":
-            model: Any = StribeckBaseline(smooth_velocity_m_per_s=args.smooth_velocity,
-                                          estimate_mass=args.estimate_mass, decimate=args.decimate,
-                                          min_speed_m_per_s=args.min_speed)
-        else:
-            model = CoulombViscousBaseline(estimate_mass=args.estimate_mass,
-                                           asymmetric=args.asymmetric, decimate=args.decimate,
-                                           min_speed_m_per_s=args.min_speed)
+        model: Any = BASELINE_FAMILIES[family](**kwargs)
         model.fit(patterns)
     except ParameterError as exc:
         option = _OPTION_OF.get(exc.name)
@@ -89,11 +113,17 @@ def run(args: argparse.Namespace) -> int:
     d = model.to_dict()
     d["patterns"] = str(args.patterns)
     if other is not None:
-        d["validate"] = {"patterns": str(args.validate), "relative_error": model.score(other)}
-        d["validate"]["relative_error_percent"] = 100.0 * d["validate"]["relative_error"]
+        try:
+            err = model.error(other)
+        except InputError as exc:
+            raise InputError(f"{args.validate}: {exc}".replace(": patterns:", ":")) from None
+        d["validate"] = {"patterns": str(args.validate), "relative_error": err,
+                         "relative_error_percent": 100.0 * err}
     target = "force τ" if args.estimate_mass else "friction FAc"
-    print(f"{args.model} fit on {args.patterns} ({d['n_samples']} samples, target {target}"
-          f"{f', decimated by {args.decimate}' if args.decimate > 1 else ''})")
+    q = model.decimate_used
+    how = ("auto" if args.decimate == "auto" else "--decimate")
+    print(f"{family} fit on {args.patterns} ({d['n_samples']} samples, target {target}"
+          f"{f', decimated by {q} ({how})' if q > 1 else ''})")
     print(f"  {'parameter':<10} {'value':>14} {'std':>12}  unit")
     for key, (label, unit) in _LABELS.items():
         if key in model.std or (key == "mass_kg" and d.get("mass_kg") is not None):
@@ -101,9 +131,12 @@ def run(args: argparse.Namespace) -> int:
             std = model.std.get(key)
             std_s = f"{std:12.5g}" if std is not None else f"{'(given)':>12}"
             print(f"  {label:<10} {val:14.6g} {std_s}  {unit}")
-    print(f"  relative error ‖τ − τ̂‖/‖τ‖ = {100 * d['relative_error']:.4f} %")
+    rel = d["relative_error"]
+    rel_s = f"{100 * rel:.4f} %" if math.isfinite(rel) else "n/a"
+    print(f"  relative error {model.error_name} = {rel_s}")
     if other is not None:
         print(f"  validation on {args.validate}: {d['validate']['relative_error_percent']:.4f} %")
     if args.json:
-        write_json(args.json, d)
+        write_json(args.json, {k: (None if isinstance(v, float) and not math.isfinite(v)
+                                   else v) for k, v in d.items()})
     return 0

@@ -16,7 +16,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     p.add_argument("--controller", choices=("cc", "ccnn", "oracle"), default="cc",
                    help="cc: no friction compensation; ccnn: network feed-forward "
                         "(needs --weights); oracle: the simulator's true friction (default cc)")
-    p.add_argument("--weights", metavar="W.npz", help="network weights for --controller ccnn")
+    p.add_argument("--weights", metavar="W.npz",
+                   help="estimator for --controller ccnn: network weights (.npz/.json) or a "
+                        "parametric model (fit-baseline --json)")
     p.add_argument("--trajectory", choices=("paper", "excitation"), default="paper",
                    help="paper: Eq. 24-25, 8 s; excitation: seeded training excitation")
     p.add_argument("--amplitude", type=float, default=None, metavar="M",
@@ -83,9 +85,9 @@ def run(args: argparse.Namespace) -> int:
 
     estimator = None
     if args.controller == "ccnn":
-        from ..estimator import NetworkEstimator
+        from ..estimators import load_estimator
 
-        estimator = NetworkEstimator.load(args.weights)
+        estimator = load_estimator(args.weights)
     elif args.controller == "oracle":
         estimator = OracleEstimator()
 

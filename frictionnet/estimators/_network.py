@@ -190,6 +190,10 @@ class NetworkEstimator(EstimatorBase):
     needs. Instances are immutable (read-only arrays).
     """
 
+    #: Weights-file format version that `save` writes, and the versions `load` reads.
+    FORMAT_VERSION = FORMAT_VERSION
+    SUPPORTED_FORMAT_VERSIONS = SUPPORTED_FORMAT_VERSIONS
+
     def __init__(self, *, layers: Sequence[Any] | None = None,
                  input_offset: Any, input_scale: Any, output_offset: Any, output_scale: Any,
                  spec: NetSpec | None = None, hidden: Any = None, output: Any = None,
