@@ -61,7 +61,7 @@ from .._version import __version__
 from ..errors import InputError, ParameterError
 from ._base import PAPER_INPUTS, EstimatorBase
 from ._files import NpzReader, read_json_capped
-from ._netspec import NetSpec, scalar_forward
+from ._netspec import NetSpec, network_forward, scalar_forward
 
 __all__ = ["NetworkEstimator", "TABLE1", "FORMAT_VERSION", "SUPPORTED_FORMAT_VERSIONS",
            "WEIGHTS_FORMAT", "MAX_ABS_VALUE"]
@@ -92,6 +92,20 @@ _TABLE1_OUTPUT = (1.093, -0.872, -1.812, 1.099, 0.872)
 TABLE1_FORCE_SCALE_N = 7.6576e-4 * 10e6
 TABLE1_VELOCITY_SCALE_M_PER_S = 0.7
 TABLE1_OUTPUT_SCALE_N = 400.0
+
+
+#: Largest network (flat weights) whose scalar forward pass is unrolled (`scalar_forward`);
+#: bigger ones call `network_forward` (the same arithmetic, bit-identical, slower).
+_MAX_UNROLLED = 2048
+
+
+def _looped_forward(spec: NetSpec, flat: tuple[float, ...]) -> Any:
+    arch, buf = spec.arch, [0.0] * spec.buffer_size
+
+    def f(*x: float) -> float:
+        return network_forward(x, flat, arch, buf)
+
+    return f
 
 
 def _layer_key(k: int) -> str:
@@ -252,8 +266,10 @@ class NetworkEstimator(EstimatorBase):
                  self._output_offset, self._output_scale]
         self._flat = tuple(float(v) for v in flat)
         assert len(self._flat) == spec.n_flat
-        self._f = scalar_forward(spec, self._flat)
-        f = self._f
+        if spec.n_flat <= _MAX_UNROLLED:
+            self._f = f = scalar_forward(spec, self._flat)
+        else:  # unrolling a big net costs seconds and ~1.5 kB per weight: loop instead
+            self._f = f = _looped_forward(spec, self._flat)
         if spec.inputs == PAPER_INPUTS:
             self._paper = f
         elif spec.inputs == ("velocity",):
