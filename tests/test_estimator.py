@@ -47,7 +47,8 @@ def _random_estimator(seed: int = 1, spec: NetSpec | None = None) -> NetworkEsti
                                 input_scale=np.array([3000.0, 0.5]),
                                 output_offset=5.0, output_scale=420.0,
                                 metadata={"stop_reason": "target_error", "iterations": 17})
-    layers = [rng.normal(size=(n_cur, n_prev + 1)) for _, n_prev, n_cur in spec.layer_slices()]
+    layers = [rng.normal(size=(n_cur, n_prev + 1)) * (2.0 / np.sqrt(n_prev + 1))
+              for _, n_prev, n_cur in spec.layer_slices()]   # trained-net magnitudes
     return NetworkEstimator(spec=spec, layers=layers,
                             input_offset=rng.normal(size=spec.n_inputs) * 0.01,
                             input_scale=np.array([_SCALES[n] for n in spec.inputs]),
