@@ -1,19 +1,35 @@
-"""frictionnet.baselines on synthetic patterns with known parameters and on EMPS (SPEC §7)."""
+"""Parametric baselines (frictionnet.estimators) on synthetic patterns with known parameters
+and on EMPS (docs/SPEC.md §7); the parametric estimator file; fit-baseline defaults.
+"""
 
 from __future__ import annotations
 
 import json
+import logging
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import pytest
 
-from frictionnet.baselines import CoulombViscousBaseline, StribeckBaseline, baseline_from_dict
 from frictionnet.cli import main
 from frictionnet.data import make_patterns, read_log
+from frictionnet.errors import InputError
+from frictionnet.estimators import (
+    AsymmetricCoulombBaseline,
+    CoulombViscousBaseline,
+    FrictionEstimator,
+    LuGreStaticBaseline,
+    StribeckBaseline,
+    baseline_from_dict,
+    load_estimator,
+)
 
-EMPS = Path(__file__).parents[2] / "shared" / "data" / "emps" / "DATA_EMPS.csv"
+# the record in the repository (datasets/emps, added with issue 10); until it lands, the
+# shared copy beside the worktree
+EMPS = next((p for p in (Path(__file__).parents[1] / "datasets" / "emps" / "DATA_EMPS.csv",
+                         Path(__file__).parents[2] / "shared" / "data" / "emps" / "DATA_EMPS.csv")
+             if p.is_file()), Path("datasets/emps/DATA_EMPS.csv"))
 PUBLISHED = {"mass_kg": 95.1089, "viscous_Ns_per_m": 203.5034, "coulomb_N": 20.3935,
              "offset_N": -3.1648}
 PUBLISHED_REL_ERROR_PERCENT = 4.0834
@@ -21,7 +37,8 @@ PUBLISHED_REL_ERROR_PERCENT = 4.0834
 
 def _patterns(n: int = 5000, *, noise_N: float = 0.0, seed: int = 0, mass: float = 20.0,
               fv: float = 800.0, fc: float = 200.0, off: float = 5.0, fc_neg: float | None = None,
-              stribeck: tuple[float, float] | None = None) -> pd.DataFrame:
+              stribeck: tuple[float, float] | None = None, lugre: bool = False
+              ) -> pd.DataFrame:
     rng = np.random.default_rng(seed)
     t = np.arange(n) * 1e-3
     v = 0.3 * np.sin(2 * np.pi * 0.7 * t) + 0.05 * np.sin(2 * np.pi * 3.1 * t)
@@ -29,7 +46,8 @@ def _patterns(n: int = 5000, *, noise_N: float = 0.0, seed: int = 0, mass: float
         + 0.05 * 2 * np.pi * 3.1 * np.cos(2 * np.pi * 3.1 * t)
     if stribeck is not None:
         fs, vs = stribeck
-        fr = (fc + (fs - fc) * np.exp(-(v / vs) ** 2)) * np.tanh(v / 1e-3) + fv * v + off
+        sign = np.sign(v) if lugre else np.tanh(v / 1e-3)
+        fr = (fc + (fs - fc) * np.exp(-(v / vs) ** 2)) * sign + fv * v + off
     elif fc_neg is not None:
         fr = fv * v + np.where(v > 0, fc, 0.0) - np.where(v < 0, fc_neg, 0.0)
     else:
@@ -90,8 +108,7 @@ def test_estimator_interface_and_json_round_trip(tmp_path: Path) -> None:
         arr = model.estimate_array(f, v)
         assert isinstance(model.estimate(0.0, 0.1), float)
         np.testing.assert_allclose(arr, [model.estimate(0.0, x) for x in v], rtol=1e-12)
-        path = tmp_path / f"{model.model}.json"
-        path.write_text(json.dumps(model.to_dict()))
+        path = model.save(tmp_path / f"{model.family}.json")
         again = baseline_from_dict(json.loads(path.read_text()))
         np.testing.assert_allclose(again.estimate_array(f, v), arr, rtol=1e-15)
         assert again.std == model.std
@@ -109,7 +126,8 @@ def emps_patterns():
 
 
 def test_emps_published_table(emps_patterns) -> None:
-    b = CoulombViscousBaseline(estimate_mass=True, decimate=10).fit(emps_patterns)
+    b = CoulombViscousBaseline(estimate_mass=True).fit(emps_patterns)
+    assert b.decimate_used == 10      # auto: 1 kHz filtered at 100 Hz
     # got: M 95.114, Fv 203.371, Fc 20.409, offset −3.1700, 4.0390 % (≤ 0.16 % off each)
     for key, value in PUBLISHED.items():
         assert getattr(b, key) == pytest.approx(value, rel=0.01), key
@@ -125,7 +143,7 @@ def test_emps_through_cli(tmp_path: Path, capsys: pytest.CaptureFixture[str]) ->
                  "y=qm_m", "--column", "force=force_N", "--method", "butter-central",
                  "--cutoff-hz", "100", "--no-plot"]) == 0
     out = tmp_path / "fit.json"
-    assert main(["fit-baseline", str(pat), "--estimate-mass", "--decimate", "10",
+    assert main(["fit-baseline", str(pat), "--estimate-mass",     # decimation by default
                  "--json", str(out), "--validate", str(pat)]) == 0
     d = json.loads(out.read_text())
     for key, value in PUBLISHED.items():
@@ -136,7 +154,9 @@ def test_emps_through_cli(tmp_path: Path, capsys: pytest.CaptureFixture[str]) ->
     for key in ("mass_kg_std", "viscous_Ns_per_m_std", "coulomb_N_std", "offset_N_std"):
         assert 0 < d[key] < 0.02 * abs(d[key.removesuffix("_std")])
     printed = capsys.readouterr().out
-    assert "95.11" in printed and "4.039" in printed
+    assert "95.11" in printed and "4.039" in printed and "decimated by 10 (auto)" in printed
+    assert "‖τ − τ̂‖/‖τ‖" in printed and d["target"] == "force" and d["decimate_used"] == 10
+    assert type(load_estimator(out)) is CoulombViscousBaseline
 
 
 def test_emps_validation_on_other_half(emps_patterns) -> None:
@@ -146,6 +166,139 @@ def test_emps_validation_on_other_half(emps_patterns) -> None:
                                 metadata=emps_patterns.metadata)
     second = type(emps_patterns)(frame=f.iloc[half:].reset_index(drop=True),
                                  metadata=emps_patterns.metadata)
-    b = CoulombViscousBaseline(estimate_mass=True, decimate=10).fit(first)
+    b = CoulombViscousBaseline(estimate_mass=True).fit(first)
     assert b.mass_kg == pytest.approx(PUBLISHED["mass_kg"], rel=0.03)
-    assert b.score(second) < 0.06  # the model generalises across halves of the run
+    assert b.error(second) < 0.06  # the model generalises across halves of the run
+    with pytest.warns(DeprecationWarning, match="use error"):
+        assert b.score(second) == b.error(second)
+
+
+def test_asymmetric_family_class() -> None:
+    pat = _patterns(fc=180.0, fc_neg=240.0)
+    a = AsymmetricCoulombBaseline().fit(pat)
+    b = CoulombViscousBaseline(asymmetric=True).fit(pat)
+    assert a.coulomb_pos_N == pytest.approx(180.0, rel=1e-10) == b.coulomb_pos_N
+    assert a.coulomb_neg_N == pytest.approx(240.0, rel=1e-10)
+    assert a.to_dict()["family"] == b.to_dict()["family"] == "asymmetric"
+
+
+def test_lugre_static_recovers_steady_state_lugre() -> None:
+    # the rig's LuGre steady state: gs(v)·sign(v) + σ2·v (docs/SPEC.md §4)
+    pat = _patterns(n=8000, stribeck=(320.0, 0.02), lugre=True, noise_N=2.0, off=0.0)
+    s = LuGreStaticBaseline().fit(pat)
+    assert s.coulomb_N == pytest.approx(200.0, rel=0.01)
+    assert s.static_N == pytest.approx(320.0, rel=0.02)
+    assert s.stribeck_velocity_m_per_s == pytest.approx(0.02, rel=0.03)
+    assert s.viscous_Ns_per_m == pytest.approx(800.0, rel=0.01)
+    assert abs(s.offset_N) < 0.5
+    assert s.estimate(0.0, 0.0) == pytest.approx(s.offset_N)      # exact sign: 0 at rest
+    v = 0.01
+    g = 200.0 + 120.0 * np.exp(-(v / 0.02) ** 2)
+    assert s.estimate(0.0, v) == pytest.approx(g + 800.0 * v, rel=0.01)
+    assert "cannot represent stick" in s.description
+    assert s.inputs == ("velocity",)
+
+
+def test_every_family_is_an_estimator(tmp_path: Path) -> None:
+    pat = _patterns(n=4000, stribeck=(320.0, 0.02), noise_N=1.0)
+    v = np.linspace(-0.4, 0.4, 41)
+    for cls in (CoulombViscousBaseline, AsymmetricCoulombBaseline, StribeckBaseline,
+                LuGreStaticBaseline):
+        m = cls().fit(pat)
+        assert isinstance(m, FrictionEstimator) and m.inputs == ("velocity",)
+        ref = m.estimate_array(velocity=v)
+        np.testing.assert_allclose(m.estimate_array(np.zeros_like(v), v), ref, rtol=1e-15)
+        np.testing.assert_allclose(m.estimate_array(pd.DataFrame({"velocity": v})), ref,
+                                   rtol=1e-15)
+        np.testing.assert_allclose([m.estimate_inputs(force=9.0, velocity=x, position=1.0)
+                                    for x in v], ref, rtol=1e-12)
+        # predict: one value per row, the friction target (no decimation)
+        assert m.predict(pat).shape == (len(pat),)
+        np.testing.assert_allclose(m.predict(pat), m.estimate_array(pat), rtol=1e-15)
+        assert m.error(pat) == pytest.approx(m.relative_error, rel=1e-12)
+        assert "cannot represent stick" in m.description
+        # the parametric estimator file
+        path = m.save(tmp_path / f"{cls.__name__}.json")
+        d = json.loads(path.read_text())
+        assert d["format"] == "frictionnet-estimator" and d["family"] == m.to_dict()["family"]
+        back = load_estimator(path)
+        assert type(back) is cls and back.std == m.std
+        np.testing.assert_allclose(back.estimate_array(velocity=v), ref, rtol=1e-15)
+
+
+@pytest.mark.parametrize("edit,fragment", [
+    ({"family": "magic"}, "key 'family': unknown family 'magic'"),
+    ({"coulomb_N": "200"}, "key 'coulomb_N': expected a finite number"),
+    ({"coulomb_N": None}, "key 'coulomb_N': expected a finite number"),
+    ({"static_N": 1e300}, "key 'static_N': expected a finite number"),
+    ({"stribeck_velocity_m_per_s": -0.01}, "key 'stribeck_velocity_m_per_s': expected a "
+                                           "positive"),
+    ({"format_version": 9}, "key 'format_version': unsupported version 9"),
+    ({"format": "other"}, "key 'format': expected 'frictionnet-weights'"),
+    ({"decimate": 0}, "key 'decimate'"),
+])
+def test_tampered_parametric_file_refused(tmp_path: Path, edit, fragment) -> None:
+    m = StribeckBaseline().fit(_patterns(n=3000, stribeck=(320.0, 0.02)))
+    d = m.to_dict()
+    d.update(edit)
+    p = tmp_path / "bad.json"
+    p.write_text(json.dumps(d))
+    with pytest.raises(InputError) as info:
+        load_estimator(p)
+    msg = str(info.value)
+    assert str(p) in msg and fragment in msg and "\n" not in msg
+
+
+def test_std_larger_than_value_warns(caplog: pytest.LogCaptureFixture) -> None:
+    # true offset 0: its estimate is noise, smaller than its standard deviation
+    pat = _patterns(n=2000, off=0.0, noise_N=30.0, seed=4)   # offset ≈ −0.18 σ
+    with caplog.at_level(logging.WARNING, logger="frictionnet"):
+        b = CoulombViscousBaseline().fit(pat)
+    assert abs(b.offset_N) < b.std["offset_N"]
+    assert len(b.warnings) == 1 and "offset_N" in b.warnings[0]
+    assert "standard deviation" in caplog.text and "offset_N" in caplog.text
+    clean = CoulombViscousBaseline().fit(_patterns(n=2000, noise_N=1.0))
+    assert clean.warnings == []
+
+
+def test_auto_decimation_from_patterns_metadata() -> None:
+    from frictionnet.data import Patterns
+
+    frame = _patterns(n=6000)
+    meta = {"sample_period_s": 1e-3, "params": {"cutoff_hz": 100.0}, "mass_kg": 20.0}
+    auto = CoulombViscousBaseline().fit(Patterns(frame=frame, metadata=meta))
+    assert auto.decimate_used == 10 and auto.n_samples == 600
+    assert CoulombViscousBaseline().fit(frame).decimate_used == 1        # no metadata
+    off = CoulombViscousBaseline(decimate=1).fit(Patterns(frame=frame, metadata=meta))
+    assert off.decimate_used == 1 and off.n_samples == 6000
+    savgol = {"sample_period_s": 1e-3, "params": {"window": 31, "polyorder": 3}}
+    assert CoulombViscousBaseline().fit(Patterns(frame=frame, metadata=savgol)
+                                        ).decimate_used == 1
+    few = Patterns(frame=frame.iloc[:450].reset_index(drop=True), metadata=meta)
+    assert CoulombViscousBaseline().fit(few).decimate_used == 4   # ≥ 100 samples remain
+    assert auto.viscous_Ns_per_m == pytest.approx(800.0, rel=1e-6)
+
+
+def test_fit_baseline_names_the_friction_error(tmp_path: Path, capsys) -> None:
+    from _synthlog import make_log
+
+    log = tmp_path / "log.csv"
+    make_log(log)
+    pat = tmp_path / "pat.csv"
+    assert main(["prepare", str(log), "--out", str(pat), "--no-plot"]) == 0
+    capsys.readouterr()
+    out = tmp_path / "fit.json"
+    assert main(["fit-baseline", str(pat), "--model", "lugre-static", "--json", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "‖F − F̂‖/‖F‖ (friction target FAc)" in printed and "τ" not in printed.split(
+        "relative error")[1]
+    d = json.loads(out.read_text())
+    assert d["target"] == "friction" and d["family"] == "lugre-static"
+    assert d["error_name"].startswith("‖F − F̂‖/‖F‖")
+    est = load_estimator(out)
+    assert type(est) is LuGreStaticBaseline
+    # the file drives the controller: simulate --controller ccnn --weights accepts it
+    sim = tmp_path / "sim.csv"
+    assert main(["simulate", "--controller", "ccnn", "--weights", str(out), "--out", str(sim),
+                 "--trajectory", "excitation", "--duration", "1"]) == 0
+    assert "rms tracking error" in capsys.readouterr().out and sim.is_file()
