@@ -17,7 +17,7 @@ import math
 import warnings
 from typing import Any
 
-__all__ = ["network_forward", "N_FLAT_WEIGHTS"]
+__all__ = ["network_forward", "N_FLAT_WEIGHTS"]  # noqa: F822 (module __getattr__)
 
 
 def _network_forward_v1(e1, e2, w):

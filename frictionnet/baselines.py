@@ -9,7 +9,7 @@ from __future__ import annotations
 import warnings
 from typing import Any
 
-__all__ = ["CoulombViscousBaseline", "StribeckBaseline", "baseline_from_dict"]
+__all__ = ["CoulombViscousBaseline", "StribeckBaseline", "baseline_from_dict"]  # noqa: F822 (module __getattr__)
 
 
 def __getattr__(name: str) -> Any:

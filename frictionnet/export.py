@@ -9,7 +9,7 @@ from __future__ import annotations
 import warnings
 from typing import Any
 
-__all__ = ["EXPORT_FORMATS", "to_c_header", "to_table", "export_weights"]
+__all__ = ["EXPORT_FORMATS", "to_c_header", "to_table", "export_weights"]  # noqa: F822 (module __getattr__)
 
 
 def __getattr__(name: str) -> Any:

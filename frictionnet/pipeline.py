@@ -109,8 +109,8 @@ def _run_stages(out: Path, *, training_duration_s: float, seed: int, decimate: i
     """The five stages of `run_demo` inside its (fresh) output folder."""
     from . import data
     from .control import CascadeController, stability_report
-    from .evaluation import ExperimentSettings, evaluate
     from .estimators import StribeckBaseline, export_weights
+    from .evaluation import ExperimentSettings, evaluate
     from .network import FrictionDataModule, train_network
     from .rig import simulate
     from .trajectory import excitation_trajectory

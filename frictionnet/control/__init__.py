@@ -27,9 +27,9 @@ FAULT_NONE, FAULT_MEASUREMENT, FAULT_ESTIMATE
 
 from __future__ import annotations
 
+from ..estimators import FrictionEstimator, OracleEstimator
 from ._controller import CascadeController, ControlOutput
 from ._deadzone import apply_valve_deadzone, compensate_deadzone
-from ..estimators import FrictionEstimator, OracleEstimator
 from ._gains import CascadeGains
 from ._law import FAULT_ESTIMATE, FAULT_MEASUREMENT, FAULT_NONE, LAW_PARAMS
 from ._stability import StabilityReport, stability_report

@@ -5,9 +5,9 @@ from __future__ import annotations
 import math
 from typing import Any, NamedTuple
 
+from ..estimators import FrictionEstimator
 from ..params import CylinderParams, ValveParams
 from ..trajectory import Trajectory
-from ..estimators import FrictionEstimator
 from ._gains import CascadeGains, _law_params
 from ._law import (
     FAULT_MEASUREMENT,

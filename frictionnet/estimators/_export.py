@@ -80,7 +80,9 @@ def to_c_header(estimator: NetworkEstimator, *, guard: str = "FRICTIONNET_WEIGHT
     src_line = _comment_safe(str(estimator.source))
     inputs_doc = ", ".join(f"x[{i}] = {name} [{INPUT_UNITS[name]}]"
                            for i, name in enumerate(spec.inputs))
-    io, sc = estimator.input_offset.tolist(), estimator.input_scale.tolist()
+    io_c = ", ".join(map(_d, estimator.input_offset.tolist()))
+    sc_c = ", ".join(map(_d, estimator.input_scale.tolist()))
+    sizes_c, codes_c = ", ".join(map(str, sizes)), ", ".join(map(str, codes))
     paper_fn = ""
     if set(spec.inputs) <= set(PAPER_INPUTS):
         args = {"force": "force_N", "velocity": "velocity_m_per_s"}
@@ -114,13 +116,13 @@ static inline double frictionnet_estimate(double force_N, double velocity_m_per_
 #define FRICTIONNET_N_WEIGHTS {n_layer_w}
 #define FRICTIONNET_MAX_WIDTH {max(sizes)}
 
-static const int frictionnet_layer_sizes[FRICTIONNET_N_LAYERS + 1] = {{{", ".join(map(str, sizes))}}};
-static const int frictionnet_activation[FRICTIONNET_N_LAYERS] = {{{", ".join(map(str, codes))}}};
+static const int frictionnet_layer_sizes[FRICTIONNET_N_LAYERS + 1] = {{{sizes_c}}};
+static const int frictionnet_activation[FRICTIONNET_N_LAYERS] = {{{codes_c}}};
 static const double frictionnet_weights[FRICTIONNET_N_WEIGHTS] = {{
 {_rows(flat[:n_layer_w])}
 }};
-static const double frictionnet_input_offset[FRICTIONNET_N_INPUTS] = {{{", ".join(map(_d, io))}}};
-static const double frictionnet_input_scale[FRICTIONNET_N_INPUTS] = {{{", ".join(map(_d, sc))}}};
+static const double frictionnet_input_offset[FRICTIONNET_N_INPUTS] = {{{io_c}}};
+static const double frictionnet_input_scale[FRICTIONNET_N_INPUTS] = {{{sc_c}}};
 static const double frictionnet_output_offset = {_d(estimator.output_offset)};
 static const double frictionnet_output_scale = {_d(estimator.output_scale)};
 
