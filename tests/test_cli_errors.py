@@ -19,7 +19,7 @@ import pytest
 from _synthlog import make_log
 
 from frictionnet.cli import main
-from frictionnet.estimator import TABLE1
+from frictionnet.estimators import TABLE1
 
 Setup = Callable[[Path], None] | None
 
@@ -215,14 +215,14 @@ CASES: list[tuple[str, Setup, list[str], list[str]]] = [
     ("export-npy-renamed-npz", lambda d: (np.save(d / "X.npy", np.zeros(3)),
                                           os.replace(d / "X.npy", d / "X.npz")),
      ["export", "@/X.npz", "--format", "table"], ["X.npz", "not a valid .npz"]),
-    ("export-huge-weights", _npz(hidden=np.full((4, 3), 1e308)),
-     ["export", "@/X.npz", "--format", "table"], ["X.npz", "'hidden'", "magnitude"]),
+    ("export-huge-weights", _npz(layer0_weight=np.full((4, 3), 1e308)),
+     ["export", "@/X.npz", "--format", "table"], ["X.npz", "'layer0_weight'", "magnitude"]),
     ("export-weights-is-folder", _mkdir("X.npz"), ["export", "@/X.npz", "--format", "table"],
      ["X.npz", "folder"]),
     ("export-json-string-number", _wjson(output_scale="400"),
      ["export", "@/X.json", "--format", "table"], ["X.json", "'output_scale'"]),
-    ("export-json-booleans", _wjson(hidden=[[True, False, True]] * 4),
-     ["export", "@/X.json", "--format", "table"], ["X.json", "'hidden'"]),
+    ("export-json-booleans", _wjson(layer0_weight=[[True, False, True]] * 4),
+     ["export", "@/X.json", "--format", "table"], ["X.json", "'layer0_weight'"]),
     ("export-json-huge-integer", _write("X.json", lambda d: (d / "W.json").read_text().replace(
         '"output_scale": 400.0', '"output_scale": 1' + "0" * 400)),
      ["export", "@/X.json", "--format", "table"], ["X.json", "'output_scale'"]),
@@ -237,10 +237,10 @@ CASES: list[tuple[str, Setup, list[str], list[str]]] = [
     ("export-unknown-format", None, ["export", "@/W.npz", "--format", "xml"],
      ["--format", "'xml'"]),
     # ---- evaluate: refused before the (slow) simulation
-    ("evaluate-weights-huge", _npz(output=np.full(5, -1e300)),
-     ["evaluate", "--weights", "@/X.npz"], ["X.npz", "'output'"]),
-    ("evaluate-weights-json-types", _wjson(hidden="abc"), ["evaluate", "--weights", "@/X.json"],
-     ["X.json", "'hidden'"]),
+    ("evaluate-weights-huge", _npz(layer1_weight=np.full((1, 5), -1e300)),
+     ["evaluate", "--weights", "@/X.npz"], ["X.npz", "'layer1_weight'"]),
+    ("evaluate-weights-json-types", _wjson(layer0_weight="abc"),
+     ["evaluate", "--weights", "@/X.json"], ["X.json", "'layer0_weight'"]),
     ("evaluate-ts-negative", None, [*EVAL, "--ts", "-1"], ["--ts", "> 0"]),
     ("evaluate-ts-too-long", None, [*EVAL, "--ts", "10"], ["--ts", "≤"]),
     ("evaluate-lambda-zero", None, [*EVAL, "--lambda", "0"], ["--lambda", "> 0"]),

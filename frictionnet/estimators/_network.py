@@ -51,6 +51,7 @@ from __future__ import annotations
 import json
 import os
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -169,6 +170,7 @@ def _version_from(value: Any, source: str) -> int:
     return value
 
 
+@dataclass(frozen=True, eq=False, init=False, repr=False)
 class NetworkEstimator(EstimatorBase):
     """A friction network (`NetSpec`) with its normalisation, NumPy only.
 
@@ -201,8 +203,17 @@ class NetworkEstimator(EstimatorBase):
     paths for control loops: pure Python floats through `scalar_forward`, bit-identical to
     `network_forward` on `flat_weights`. `estimate_array` is vectorised NumPy (agrees to
     ~1e-13 relative). `flat_weights`, `arch` and `input_codes` are what a compiled kernel
-    needs. Instances are immutable (read-only arrays).
+    needs. Instances are immutable (read-only arrays; ``dataclasses.replace`` works).
     """
+
+    spec: NetSpec
+    layers: tuple[np.ndarray, ...]
+    input_offset: np.ndarray
+    input_scale: np.ndarray
+    output_offset: float
+    output_scale: float
+    metadata: dict[str, Any]
+    source: str
 
     #: Weights-file format version that `save` writes, and the versions `load` reads.
     FORMAT_VERSION = FORMAT_VERSION
@@ -236,9 +247,10 @@ class NetworkEstimator(EstimatorBase):
         if len(layers) != len(spec.hidden) + 1:
             raise InputError(f"{src}: expected {len(spec.hidden) + 1} layers for "
                              f"{spec.name}, got {len(layers)}")
-        self._spec = spec
-        self._layers = tuple(_as_float_array(_layer_key(k), w, shapes[_layer_key(k)], src)
-                             for k, w in enumerate(layers))
+        put = object.__setattr__
+        put(self, "spec", spec)
+        put(self, "layers", tuple(_as_float_array(_layer_key(k), w, shapes[_layer_key(k)], src)
+                                  for k, w in enumerate(layers)))
         norm = {}
         for name, value in zip(_NORM_KEYS, (input_offset, input_scale, output_offset,
                                             output_scale), strict=True):
@@ -255,83 +267,54 @@ class NetworkEstimator(EstimatorBase):
             json.dumps(metadata, allow_nan=False)
         except (TypeError, ValueError, RecursionError) as exc:
             raise InputError(f"{src}: key 'metadata': not JSON-serialisable ({exc})") from None
-        self._input_offset = norm["input_offset"]
-        self._input_scale = norm["input_scale"]
-        self._output_offset = float(norm["output_offset"])
-        self._output_scale = float(norm["output_scale"])
-        self.metadata = metadata
-        self.source = src
-        flat = [v for w in self._layers for v in w.ravel().tolist()]
-        flat += [*self._input_offset.tolist(), *self._input_scale.tolist(),
-                 self._output_offset, self._output_scale]
-        self._flat = tuple(float(v) for v in flat)
+        put(self, "input_offset", norm["input_offset"])
+        put(self, "input_scale", norm["input_scale"])
+        put(self, "output_offset", float(norm["output_offset"]))
+        put(self, "output_scale", float(norm["output_scale"]))
+        put(self, "metadata", metadata)
+        put(self, "source", src)
+        flat = [v for w in self.layers for v in w.ravel().tolist()]
+        flat += [*self.input_offset.tolist(), *self.input_scale.tolist(),
+                 self.output_offset, self.output_scale]
+        put(self, "_flat", tuple(float(v) for v in flat))
         assert len(self._flat) == spec.n_flat
         if spec.n_flat <= _MAX_UNROLLED:
-            self._f = f = scalar_forward(spec, self._flat)
+            f = scalar_forward(spec, self._flat)
         else:  # unrolling a big net costs seconds and ~1.5 kB per weight: loop instead
-            self._f = f = _looped_forward(spec, self._flat)
+            f = _looped_forward(spec, self._flat)
+        put(self, "_f", f)
+        paper: Any = None
         if spec.inputs == PAPER_INPUTS:
-            self._paper = f
+            paper = f
         elif spec.inputs == ("velocity",):
-            self._paper = lambda force_N, velocity_m_per_s: f(velocity_m_per_s)
+            paper = lambda force_N, velocity_m_per_s: f(velocity_m_per_s)  # noqa: E731
         elif spec.inputs == ("force",):
-            self._paper = lambda force_N, velocity_m_per_s: f(force_N)
+            paper = lambda force_N, velocity_m_per_s: f(force_N)  # noqa: E731
         elif spec.inputs == ("velocity", "force"):
-            self._paper = lambda force_N, velocity_m_per_s: f(velocity_m_per_s, force_N)
-        else:
-            self._paper = None
+            paper = lambda force_N, velocity_m_per_s: f(velocity_m_per_s, force_N)  # noqa: E731
+        put(self, "_paper", paper)
 
     # ------------------------------------------------------------------ description
     @property
-    def spec(self) -> NetSpec:
-        """The network's architecture."""
-        return self._spec
-
-    @property
     def inputs(self) -> tuple[str, ...]:  # type: ignore[override]
         """Input names, in the order the network reads them (``spec.inputs``)."""
-        return self._spec.inputs
-
-    @property
-    def layers(self) -> tuple[np.ndarray, ...]:
-        """Read-only layer arrays, each (n_cur, n_prev + 1), first hidden layer first."""
-        return self._layers
-
-    @property
-    def input_offset(self) -> np.ndarray:
-        """Input offsets (n_in,), units of each input."""
-        return self._input_offset
-
-    @property
-    def input_scale(self) -> np.ndarray:
-        """Input scales (n_in,), units of each input."""
-        return self._input_scale
-
-    @property
-    def output_offset(self) -> float:
-        """Output offset [N]."""
-        return self._output_offset
-
-    @property
-    def output_scale(self) -> float:
-        """Output scale [N]."""
-        return self._output_scale
+        return self.spec.inputs
 
     @property
     def hidden(self) -> np.ndarray:
         """The hidden layer (h, n_in + 1) of a one-hidden-layer net (version-1 name)."""
-        if len(self._layers) != 2:
-            raise AttributeError(f"{self._spec.name} has {len(self._layers) - 1} hidden "
+        if len(self.layers) != 2:
+            raise AttributeError(f"{self.spec.name} has {len(self.layers) - 1} hidden "
                                  "layers; use .layers")
-        return self._layers[0]
+        return self.layers[0]
 
     @property
     def output(self) -> np.ndarray:
         """The output neuron's weights then bias (h + 1,) of a one-hidden-layer net."""
-        if len(self._layers) != 2:
-            raise AttributeError(f"{self._spec.name} has {len(self._layers) - 1} hidden "
+        if len(self.layers) != 2:
+            raise AttributeError(f"{self.spec.name} has {len(self.layers) - 1} hidden "
                                  "layers; use .layers")
-        return self._layers[1][0]
+        return self.layers[1][0]
 
     @property
     def flat_weights(self) -> tuple[float, ...]:
@@ -341,12 +324,12 @@ class NetworkEstimator(EstimatorBase):
     @property
     def arch(self) -> tuple[int, ...]:
         """`NetSpec.arch` (what `network_forward` takes)."""
-        return self._spec.arch
+        return self.spec.arch
 
     @property
     def input_codes(self) -> tuple[int, ...]:
         """`NetSpec.input_codes`: index in `INPUT_NAMES` of each input."""
-        return self._spec.input_codes
+        return self.spec.input_codes
 
     # ------------------------------------------------------------------ evaluation
     def estimate(self, force_N: float, velocity_m_per_s: float) -> float:
@@ -355,7 +338,7 @@ class NetworkEstimator(EstimatorBase):
         """
         paper = self._paper
         if paper is None:
-            raise InputError(f"NetworkEstimator: {self._spec.name} reads "
+            raise InputError(f"NetworkEstimator: {self.spec.name} reads "
                              f"{', '.join(self.inputs)}; use estimate_inputs(...) or "
                              "estimate_vector(...)")
         return paper(force_N, velocity_m_per_s)
@@ -365,22 +348,22 @@ class NetworkEstimator(EstimatorBase):
 
     def estimate_vector(self, x: Sequence[float]) -> float:
         """F̂A [N] from the inputs as one sequence, in ``spec.inputs`` order."""
-        if len(x) != self._spec.n_inputs:
-            raise InputError(f"NetworkEstimator: expected {self._spec.n_inputs} inputs "
+        if len(x) != self.spec.n_inputs:
+            raise InputError(f"NetworkEstimator: expected {self.spec.n_inputs} inputs "
                              f"({', '.join(self.inputs)}), got {len(x)}")
         return self._f(*x)
 
     def _columns(self, cols: list[np.ndarray]) -> np.ndarray:
         shape = cols[0].shape
         x = np.stack([c.ravel() for c in cols])
-        x = (x - self._input_offset[:, None]) / self._input_scale[:, None]
-        codes = self._spec.arch[:2]
-        last = len(self._layers) - 1
-        for k, w in enumerate(self._layers):
+        x = (x - self.input_offset[:, None]) / self.input_scale[:, None]
+        codes = self.spec.arch[:2]
+        last = len(self.layers) - 1
+        for k, w in enumerate(self.layers):
             x = w[:, :-1] @ x + w[:, -1:]
             if (codes[0] if k < last else codes[1]) == 0:
                 x = np.tanh(x)
-        return (self._output_offset + self._output_scale * x[0]).reshape(shape)
+        return (self.output_offset + self.output_scale * x[0]).reshape(shape)
 
     # ------------------------------------------------------------------ constructors
     @classmethod
@@ -437,15 +420,15 @@ class NetworkEstimator(EstimatorBase):
 
     # ------------------------------------------------------------------ files
     def _arrays(self) -> dict[str, Any]:
-        d: dict[str, Any] = {_layer_key(k): w for k, w in enumerate(self._layers)}
-        d.update({"input_offset": self._input_offset, "input_scale": self._input_scale,
-                  "output_offset": self._output_offset, "output_scale": self._output_scale})
+        d: dict[str, Any] = {_layer_key(k): w for k, w in enumerate(self.layers)}
+        d.update({"input_offset": self.input_offset, "input_scale": self.input_scale,
+                  "output_offset": self.output_offset, "output_scale": self.output_scale})
         return d
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dictionary (the ``.json`` weights format, version 2)."""
         d: dict[str, Any] = {"format": WEIGHTS_FORMAT, "format_version": FORMAT_VERSION,
-                             "spec": self._spec.to_dict()}
+                             "spec": self.spec.to_dict()}
         for k, v in self._arrays().items():
             d[k] = v.tolist() if isinstance(v, np.ndarray) else float(v)
         d["metadata"] = self.metadata
@@ -471,7 +454,7 @@ class NetworkEstimator(EstimatorBase):
                 arrays = {k: np.asarray(v, dtype=np.float64) for k, v in self._arrays().items()}
                 with open(tmp, "wb") as fh:
                     np.savez(fh, format_version=np.array(FORMAT_VERSION),
-                             spec=np.array(json.dumps(self._spec.to_dict())), **arrays,
+                             spec=np.array(json.dumps(self.spec.to_dict())), **arrays,
                              metadata=np.array(json.dumps(self.metadata, allow_nan=False)))
             else:
                 tmp.write_text(json.dumps(self.to_dict(), indent=2, allow_nan=False) + "\n")
@@ -571,8 +554,8 @@ class NetworkEstimator(EstimatorBase):
         return cls._build(spec, version, arrays, metadata, src)
 
     def __repr__(self) -> str:
-        return (f"NetworkEstimator(spec={self._spec.name!r}, source={self.source!r}, "
-                f"input_scale={self._input_scale.tolist()}, output_scale={self._output_scale})")
+        return (f"NetworkEstimator(spec={self.spec.name!r}, source={self.source!r}, "
+                f"input_scale={self.input_scale.tolist()}, output_scale={self.output_scale})")
 
 
 #: The paper's Table 1 weights with the default documented normalisation (see `table1`).
