@@ -11,7 +11,7 @@ import pytest
 import frictionnet
 
 SUBPACKAGES = ("frictionnet.control", "frictionnet.rig", "frictionnet.data",
-               "frictionnet.network", "frictionnet.evaluation")
+               "frictionnet.network", "frictionnet.evaluation", "frictionnet.estimators")
 
 
 def test_every_public_name_resolves_and_is_documented():
@@ -42,9 +42,10 @@ def _imported_after(statement: str) -> set[str]:
 @pytest.mark.parametrize("statement", [
     "import frictionnet",
     "import frictionnet.control",
-    "import frictionnet.estimator",
-    "from frictionnet.estimator import NetworkEstimator; NetworkEstimator.table1()",
-    "from frictionnet import CascadeController, NetworkEstimator",
+    "import frictionnet.estimators",
+    "from frictionnet.estimators import NetworkEstimator; NetworkEstimator.table1()",
+    "from frictionnet.estimators import load_estimator, StribeckBaseline, export_weights",
+    "from frictionnet import CascadeController, NetworkEstimator, OracleEstimator, NetSpec",
 ])
 def test_controller_and_estimator_import_numpy_only(statement):
     mods = _imported_after(statement)

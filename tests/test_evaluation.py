@@ -107,7 +107,7 @@ def test_demo_writes_report_figures_and_exports(demo):
 
 def test_ccnn_reaches_the_paper_claim_over_five_seeds(demo):
     """Median over 5 noise seeds: CCNN ≤ 0.35 × CC and ≤ 1.25 × oracle (issue 6)."""
-    from frictionnet.estimator import NetworkEstimator
+    from frictionnet.estimators import NetworkEstimator
     from frictionnet.evaluation import ExperimentSettings, run_comparison
 
     est = NetworkEstimator.load(demo.weights_path)
@@ -122,7 +122,7 @@ def test_ccnn_reaches_the_paper_claim_over_five_seeds(demo):
 
 def test_lambda30_improves_ccnn(demo):
     """The paper's second experiment (λ = 30 1/s, ts = 0.5 ms) improves CCNN over λ = 25."""
-    from frictionnet.estimator import NetworkEstimator
+    from frictionnet.estimators import NetworkEstimator
     from frictionnet.evaluation import ExperimentSettings, run_one
 
     est = NetworkEstimator.load(demo.weights_path)
@@ -146,7 +146,7 @@ def test_evaluate_cli_json_and_plots(demo, tmp_path):
 
 
 def test_evaluate_sweep_rows(demo, tmp_path):
-    from frictionnet.estimator import NetworkEstimator
+    from frictionnet.estimators import NetworkEstimator
     from frictionnet.evaluation import run_sweep
 
     rows = run_sweep(NetworkEstimator.load(demo.weights_path), progress=False)
