@@ -89,7 +89,7 @@ from IPython.display import Image, Markdown, display
 
 import frictionnet as fn
 from frictionnet.evaluation import metrics_table, second_experiment
-from frictionnet.export import export_weights, to_c_header, to_table
+from frictionnet.estimators import export_weights, to_c_header, to_table
 
 plt.rcParams.update({"figure.figsize": (9, 3.2), "axes.grid": True, "grid.alpha": 0.3})
 print(f"frictionnet {fn.__version__}, python {sys.executable}")
@@ -438,7 +438,7 @@ md(r"""
 ## 6. Export
 
 The trained weights are plain arrays; the controller needs only NumPy
-(`frictionnet.estimator.NetworkEstimator`) or, on a real-time target, the generated C header
+(`frictionnet.estimators.NetworkEstimator`) or, on a real-time target, the generated C header
 (one `static inline double frictionnet_estimate(double force_N, double velocity_m_per_s)`,
 `<math.h>` only). The Table 1 layout prints them as the paper does (rows $w^h_j$ = weight on
 $e_{1n}$, on $e_{2n}$, bias; $w^o$ = four hidden weights then the bias), with the normalisation
