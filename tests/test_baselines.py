@@ -268,6 +268,8 @@ def test_auto_decimation_from_patterns_metadata() -> None:
     meta = {"sample_period_s": 1e-3, "params": {"cutoff_hz": 100.0}, "mass_kg": 20.0}
     auto = CoulombViscousBaseline().fit(Patterns(frame=frame, metadata=meta))
     assert auto.decimate_used == 10 and auto.n_samples == 600
+    np.testing.assert_allclose(auto.estimate_array(Patterns(frame=frame, metadata=meta)),
+                               auto.estimate_array(velocity=frame["velocity"]), rtol=0)
     assert CoulombViscousBaseline().fit(frame).decimate_used == 1        # no metadata
     off = CoulombViscousBaseline(decimate=1).fit(Patterns(frame=frame, metadata=meta))
     assert off.decimate_used == 1 and off.n_samples == 6000

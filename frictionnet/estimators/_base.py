@@ -81,7 +81,8 @@ def _as_columns(inputs: tuple[str, ...], args: tuple[Any, ...], named: Mapping[s
     """
     source: Mapping[str, Any]
     if len(args) == 1 and not named and (isinstance(args[0], Mapping)
-                                         or hasattr(args[0], "columns")):
+                                         or hasattr(args[0], "columns")
+                                         or hasattr(args[0], "frame")):
         table = args[0]
         frame = getattr(table, "frame", table)  # a Patterns object
         source = {k: frame[k] for k in inputs if k in frame}

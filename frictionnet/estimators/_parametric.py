@@ -54,6 +54,7 @@ from __future__ import annotations
 import json
 import logging
 import math
+import numbers
 import os
 import warnings as _warnings
 from dataclasses import dataclass, field
@@ -84,7 +85,7 @@ _VELOCITY_ONLY = ("velocity-only static model: F̂ depends on ẏ alone, so it c
                   "read)")
 
 
-def _columns(patterns: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray,
+def _pattern_columns(patterns: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray,
                                      float | None]:
     frame = getattr(patterns, "frame", patterns)
     try:
@@ -126,7 +127,7 @@ def auto_decimation(patterns: Any, n_rows: int) -> int:
 def _check_decimate(q: Any) -> int | str:
     if q == "auto":
         return "auto"
-    if isinstance(q, bool) or not isinstance(q, int | float) or int(q) != q or q < 1:
+    if isinstance(q, bool) or not isinstance(q, numbers.Real) or int(q) != q or q < 1:
         raise ParameterError("decimate", f"must be an integer ≥ 1 or 'auto', got {q!r}")
     return int(q)
 
@@ -254,7 +255,7 @@ class ParametricBaseline(EstimatorBase):
         """Fit on patterns (a `Patterns` or a frame/mapping with force, velocity,
         acceleration and friction columns); returns self.
         """
-        f, *_rest, mass = _columns(patterns)
+        f, *_rest, mass = _pattern_columns(patterns)
         q = self._factor(patterns, f.size)
         design, y = self._design(patterns, q)
         names = self.fitted_params()
@@ -298,7 +299,7 @@ class ParametricBaseline(EstimatorBase):
         F̂(ẏ) [N], or with ``estimate_mass`` the force τ̂ = M·ÿ + F̂(ẏ) [N].
         """
         self._check_fitted()
-        _, v, a, _, _ = _columns(patterns)
+        _, v, a, _, _ = _pattern_columns(patterns)
         pred = self._curve(v)
         if self.estimate_mass:
             pred = pred + float(self.mass_kg) * a  # type: ignore[arg-type]
@@ -310,7 +311,7 @@ class ParametricBaseline(EstimatorBase):
         comparable with `relative_error` (`error_name` says what y is).
         """
         self._check_fitted()
-        q = self.decimate_used or self._factor(patterns, _columns(patterns)[0].size)
+        q = self.decimate_used or self._factor(patterns, _pattern_columns(patterns)[0].size)
         design, y = self._design(patterns, q)
         return _rel(y, y - self._predict_design(design))
 
@@ -480,7 +481,7 @@ class CoulombViscousBaseline(ParametricBaseline):
         return [v, np.sign(v), np.ones_like(v)]
 
     def _design(self, patterns: Any, q: int) -> tuple[Any, np.ndarray]:
-        f, v, a, fr, _ = _columns(patterns)
+        f, v, a, fr, _ = _pattern_columns(patterns)
         cols = ([a] if self.estimate_mass else []) + self._regressors(v)
         target = f if self.estimate_mass else fr
         vel_col = 1 if self.estimate_mass else 0  # index of ẏ among the regressors
@@ -598,7 +599,7 @@ class _StribeckCurveBaseline(ParametricBaseline):
                                  self.stribeck_velocity_m_per_s, self.offset_N)
 
     def _design(self, patterns: Any, q: int) -> tuple[Any, np.ndarray]:
-        f, v, a, fr, _ = _columns(patterns)
+        f, v, a, fr, _ = _pattern_columns(patterns)
         target = f if self.estimate_mass else fr
         # nonlinear in ẏ: decimate the inputs, evaluate the model on them
         v, a, target = _parallel_decimate([v, a, target], q)
