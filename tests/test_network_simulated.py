@@ -29,8 +29,8 @@ def _rms(a, b) -> float:
 
 
 def test_network_vs_stribeck_on_held_out_block(trained, capsys):
-    from frictionnet.estimators import StribeckBaseline
     from frictionnet.data import read_patterns
+    from frictionnet.estimators import StribeckBaseline
     from frictionnet.network import FrictionDataModule
 
     tmp, res = trained
