@@ -304,3 +304,7 @@ def test_fit_baseline_names_the_friction_error(tmp_path: Path, capsys) -> None:
     assert main(["simulate", "--controller", "ccnn", "--weights", str(out), "--out", str(sim),
                  "--trajectory", "excitation", "--duration", "1"]) == 0
     assert "rms tracking error" in capsys.readouterr().out and sim.is_file()
+    # … and so does evaluate --weights (the ccnn column uses the parametric model)
+    ev = tmp_path / "ev.json"
+    assert main(["evaluate", "--weights", str(out), "--no-second", "--json", str(ev)]) == 0
+    assert "RMS error / CC RMS error" in capsys.readouterr().out and ev.is_file()
