@@ -1,9 +1,11 @@
 """The paper's cascade controller (SPEC §3) with friction feed-forward, NumPy only.
 
-The control law itself lives in pure scalar functions (`_law`) that the real-time
-`CascadeController` calls with Python floats and the simulated rig compiles with numba;
-this package never imports torch, numba, pandas or matplotlib, so it can run inside a
-real-time loop.
+The control law itself lives in pure scalar functions (`cascade_law`, `cascade_step`,
+`deadzone_compensation`, `valve_deadzone`) that the real-time `CascadeController` calls with
+Python floats and the simulated rig compiles with numba; the controller
+describes itself for such a compiled loop with `CascadeController.kernel_spec` (a
+`KernelSpec`). This package never imports torch, numba, pandas or matplotlib, so it can run
+inside a real-time loop.
 
 Public API
 ----------
@@ -17,6 +19,11 @@ FrictionEstimator
     Protocol of a friction estimator (``estimate``, ``estimate_array``).
 OracleEstimator
     Feeds the simulator's true friction (upper bound of compensation).
+KernelSpec, ESTIMATOR_MODES
+    What a compiled closed loop needs: law parameters, dead zone, reference, feed-forward.
+cascade_law, cascade_step, deadzone_compensation, valve_deadzone, LAW_PARAMS
+    The pure scalar law (Eq. 5–9), one control period, Eq. 23 and the valve's dead zone;
+    ``LAW_PARAMS`` names the ``params`` tuple.
 compensate_deadzone, apply_valve_deadzone
     Array versions of the dead-zone compensation (Eq. 23) and of the valve dead zone.
 StabilityReport, stability_report
@@ -31,7 +38,17 @@ from ._controller import CascadeController, ControlOutput
 from ._deadzone import apply_valve_deadzone, compensate_deadzone
 from ._estimators import FrictionEstimator, OracleEstimator
 from ._gains import CascadeGains
-from ._law import FAULT_ESTIMATE, FAULT_MEASUREMENT, FAULT_NONE, LAW_PARAMS
+from ._kernel_spec import ESTIMATOR_MODES, KernelSpec
+from ._law import (
+    FAULT_ESTIMATE,
+    FAULT_MEASUREMENT,
+    FAULT_NONE,
+    LAW_PARAMS,
+    cascade_law,
+    cascade_step,
+    deadzone_compensation,
+    valve_deadzone,
+)
 from ._stability import StabilityReport, stability_report
 
 __all__ = [
@@ -44,6 +61,12 @@ __all__ = [
     "apply_valve_deadzone",
     "StabilityReport",
     "stability_report",
+    "KernelSpec",
+    "ESTIMATOR_MODES",
+    "cascade_law",
+    "cascade_step",
+    "deadzone_compensation",
+    "valve_deadzone",
     "LAW_PARAMS",
     "FAULT_NONE",
     "FAULT_MEASUREMENT",

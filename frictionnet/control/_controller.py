@@ -9,13 +9,8 @@ from ..params import CylinderParams, ValveParams
 from ..trajectory import Trajectory
 from ._estimators import FrictionEstimator
 from ._gains import CascadeGains, _law_params
-from ._law import (
-    FAULT_MEASUREMENT,
-    FAULT_NONE,
-    LAW_PARAMS,
-    cascade_law,
-    deadzone_compensation,
-)
+from ._kernel_spec import KernelSpec, network_description
+from ._law import FAULT_MEASUREMENT, LAW_PARAMS, cascade_step
 
 __all__ = ["ControlOutput", "CascadeController"]
 
@@ -46,13 +41,23 @@ class ControlOutput(NamedTuple):
     fault: int
 
 
+def _input_codes(estimator: Any) -> tuple[int, ...] | None:
+    """The estimator's input codes (0 force, 1 velocity, 2 position), None if it names none."""
+    codes = getattr(estimator, "input_codes", None)
+    if codes is None:
+        codes = getattr(getattr(estimator, "spec", None), "input_codes", None)
+    return None if codes is None else tuple(int(c) for c in codes)
+
+
 class CascadeController:
     """Cascade position controller of a hydraulic cylinder with friction feed-forward.
 
     Each `step` evaluates the desired trajectory, asks the estimator (if any) for F̂A from the
-    measured hydraulic force A·pΔ and velocity, runs the pure law `cascade_law` (the same
-    function the simulated rig compiles with numba) and the dead-zone compensation
-    `deadzone_compensation`. Plain Python floats throughout, NumPy is not touched.
+    measured hydraulic force A·pΔ and velocity (or, for a network whose spec names other
+    inputs, those inputs in the spec's order: force, velocity, position), and runs the pure
+    period `cascade_step` (law, fault rule, dead-zone compensation — the function the
+    simulated rig compiles with numba). Plain Python floats throughout, NumPy is not
+    touched. `kernel_spec` describes the controller for such a compiled loop.
 
     Parameters
     ----------
@@ -100,6 +105,9 @@ class CascadeController:
                           float(valve.u_max_V))
         self._area = float(cylinder.area_m2)
         self._estimate = None if estimator is None else estimator.estimate
+        codes = _input_codes(estimator)
+        # None: the two-argument call estimate(force_N, velocity_m_per_s) of the paper's net
+        self._codes = None if codes is None or codes == (0, 1) else codes
         self._p_delta_d_prev = 0.0
         self._first = True
 
@@ -187,20 +195,40 @@ class CascadeController:
         yd, vd, ad = self._trajectory(t_s)
         f_hat = 0.0
         if self._estimate is not None:
-            f_hat = self._estimate(self._area * p_delta_Pa, v_m_per_s)
-        u, p_dd, fault = cascade_law(yd, vd, ad, y_m, v_m_per_s, p_delta_Pa,
-                                     self._p_delta_d_prev, self._first, f_hat, self._params)
-        if fault == FAULT_NONE:
-            self._p_delta_d_prev = p_dd
-            self._first = False
-            ce, cd, lc, u_max = self._deadzone
-            uc = deadzone_compensation(u, ce, cd, lc, u_max)
-        else:
-            self._first = True
-            uc = 0.0
-            if not math.isfinite(f_hat):
-                f_hat = 0.0
+            if self._codes is None:
+                f_hat = self._estimate(self._area * p_delta_Pa, v_m_per_s)
+            else:
+                signals = (self._area * p_delta_Pa, v_m_per_s, y_m)
+                f_hat = self._estimate(*[signals[c] for c in self._codes])
+        u, uc, p_dd, self._first, fault = cascade_step(
+            yd, vd, ad, y_m, v_m_per_s, p_delta_Pa, self._p_delta_d_prev, self._first, f_hat,
+            self._params, self._deadzone)
+        self._p_delta_d_prev = p_dd
+        if fault and not math.isfinite(f_hat):
+            f_hat = 0.0
         return ControlOutput(u, uc, p_dd, f_hat, fault)
+
+    def kernel_spec(self) -> KernelSpec | None:
+        """Describe the controller for a compiled closed loop (None if it cannot be).
+
+        None when the estimator is neither absent, the oracle (``kind == "oracle"`` with
+        ``observe_truth``) nor a network (`network_description`): the caller then runs
+        `step` in Python.
+        """
+        est = self._estimator
+        common = {"trajectory": self._trajectory, "law_params": self._params,
+                  "deadzone": self._deadzone}
+        if est is None:
+            return KernelSpec(**common, estimator="none")
+        if getattr(est, "kind", None) == "oracle" and callable(getattr(est, "observe_truth",
+                                                                        None)):
+            return KernelSpec(**common, estimator="oracle")
+        net = network_description(est)
+        if net is None:
+            return None
+        w, arch, codes = net
+        return KernelSpec(**common, estimator="network", weights=w, arch=arch,
+                          input_codes=codes)
 
     def metadata(self) -> dict[str, Any]:
         """Settings for log metadata: type, gains, estimator, dead zone and law parameters."""

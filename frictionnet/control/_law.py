@@ -2,12 +2,18 @@
 
 They use only the ``math`` module and float arithmetic, so the same source runs in a
 Python real-time loop (via `CascadeController`) and, compiled with numba, inside the
-simulated rig's closed-loop kernel. Keep them free of calls to other Python functions.
+simulated rig's closed-loop kernel. `cascade_step` is the controller's whole period (law,
+fault handling, dead-zone compensation); it calls only the other functions of this module,
+so a compiler that is told about them (``numba.extending.register_jitable`` in the rig)
+compiles the very source the real-time controller runs.
 """
 
 from __future__ import annotations
 
 import math
+
+__all__ = ["LAW_PARAMS", "FAULT_NONE", "FAULT_MEASUREMENT", "FAULT_ESTIMATE", "cascade_law",
+           "cascade_step", "deadzone_compensation", "valve_deadzone"]
 
 # Order of the values in the ``params`` tuple of `cascade_law` (see `CascadeController`).
 LAW_PARAMS = (
@@ -137,6 +143,40 @@ def deadzone_compensation(u, ce, cd, lc, u_max):
     return uc
 
 
+def cascade_step(yd, vd, ad, y, v, p_delta, p_delta_d_prev, first_step, f_hat, params,
+                 deadzone):
+    """One control period of the cascade controller: `cascade_law`, then the dead-zone
+    compensation on a healthy step and the fault rule (0 V, keep pΔd, restart ṗΔd).
+
+    Parameters
+    ----------
+    yd, vd, ad, y, v, p_delta, p_delta_d_prev, first_step, f_hat, params
+        As for `cascade_law`.
+    deadzone : sequence of 4 floats
+        (ce [V], cd [V], lc [V], u_max [V]) for `deadzone_compensation`.
+
+    Returns
+    -------
+    u : float
+        Law command [V] (0 on a fault).
+    uc : float
+        Compensated valve command [V] (0 on a fault).
+    p_delta_d : float
+        Desired load pressure [Pa] to pass back as ``p_delta_d_prev`` (the previous value on
+        a fault).
+    first_next : bool
+        ``first_step`` for the next period (True after a fault).
+    fault : int
+        `FAULT_NONE`, `FAULT_MEASUREMENT` or `FAULT_ESTIMATE`.
+    """
+    u, p_dd, fault = cascade_law(yd, vd, ad, y, v, p_delta, p_delta_d_prev, first_step,
+                                 f_hat, params)
+    if fault == 0:
+        uc = deadzone_compensation(u, deadzone[0], deadzone[1], deadzone[2], deadzone[3])
+        return u, uc, p_dd, False, fault
+    return u, 0.0, p_dd, True, fault
+
+
 def valve_deadzone(uc, ce, cd):
     """The valve's dead zone (SPEC §2): the effective opening ue [V] for a command uc [V]."""
     if uc > cd:
@@ -144,3 +184,4 @@ def valve_deadzone(uc, ce, cd):
     if uc < ce:
         return uc - ce
     return 0.0
+
