@@ -1,7 +1,9 @@
 """The rig's plant (SPEC §2): mechanics, chamber pressures and valve flow, fixed-step RK4.
 
-State ``x = (y [m], ẏ [m/s], pa [Pa], pb [Pa], z)`` with z the friction model's internal
-state. Two hydraulic models share this layout:
+State ``x = (y [m], ẏ [m/s], pa [Pa], pb [Pa], z, xv [V], ẋv [V/s])`` with z the friction
+model's internal state and xv the valve spool's position in volts of effective command (see
+*Valve spool* below; xv = ẋv = 0 and unused for the paper's ideal valve). Two hydraulic
+models share this layout:
 
 * ``"two-chamber"`` (default): ṗa = β/va·(Qa − A·ẏ − QL), ṗb = β/vb·(−Qb + A·ẏ + QL) with
   the valve flows of SPEC §2 (``√2·Ks·ue·√Δp``);
@@ -15,6 +17,16 @@ Both agree exactly when pa + pb = ps + p0. The square root of a pressure drop Δ
 which would make the pressure equations infinitely stiff when a chamber approaches supply
 or return pressure. d0 = 1e4 Pa (0.1 % of ps) keeps RK4 at 0.1 ms stable at full opening.
 
+Valve spool
+-----------
+With ``ValveParams.spool_order`` 1 or 2 the flow sees the spool position xv instead of the
+effective command ue: ``ẋv = ωv·(ue − xv)`` or ``ẍv = ωv²·(ue − xv) − 2ζωv·ẋv``. ue is held
+over a control period, so the spool's path over each RK4 sub-step is known exactly,
+``(xv, ẋv)(t) = (ue, 0) + exp(A·t)·((xv, ẋv)(0) − (ue, 0))``; the RK4 stages read it at
+their times (0, dt/2, dt) from the matrix exponentials of `plant_params`. That is exact for
+the spool and stable at any bandwidth (a fast spool, ωv·dt ≫ 1, would make an explicit
+RK4 step on the spool state diverge).
+
 All functions are numba-compiled; the friction right-hand side is passed in as a function
 (see `frictionnet.rig._friction`).
 """
@@ -25,10 +37,17 @@ import math
 
 import numba
 import numpy as np
+from scipy.linalg import expm
 
-from ..params import CylinderParams
+from ..params import CylinderParams, ValveParams
 
-__all__ = ["SQRT_LINEAR_BELOW_PA", "HYDRAULICS", "plant_params"]
+__all__ = ["SQRT_LINEAR_BELOW_PA", "HYDRAULICS", "STATE_SIZE", "plant_params"]
+
+#: Length of the plant state (y, ẏ, pa, pb, z, xv, ẋv).
+STATE_SIZE = 7
+#: Index of the spool block in the plant parameters: order, then exp(A·dt/2) and exp(A·dt)
+#: row-major (2×2 each).
+_SPOOL = 11
 
 #: Below this pressure drop [Pa] the valve's √Δp is replaced by the linear secant Δp/√d0.
 SQRT_LINEAR_BELOW_PA = 1e4
@@ -39,13 +58,40 @@ HYDRAULICS = {"two-chamber": 0, "load-pressure": 1}
 _SQRT2 = math.sqrt(2.0)
 
 
-def plant_params(cylinder: CylinderParams, hydraulics: str) -> np.ndarray:
-    """Pack the plant parameters for the compiled functions (float64 array)."""
+def spool_transition(valve: ValveParams, t_s: float) -> np.ndarray:
+    """exp(A·t) of the spool's error dynamics (2×2) for ``valve`` over ``t_s`` [s].
+
+    Order 1: ``[[exp(−ωv·t), 0], [0, 0]]`` (ẋv is not a state); order 2: the matrix
+    exponential of ``A = [[0, 1], [−ωv², −2ζωv]]``; order 0: zeros (unused).
+    """
+    order = valve.spool_order
+    if order == 0:
+        return np.zeros((2, 2))
+    w = float(valve.spool_bandwidth_rad_per_s)
+    if order == 1:
+        return np.array([[math.exp(-w * t_s), 0.0], [0.0, 0.0]])
+    zeta = float(valve.spool_damping)
+    return expm(np.array([[0.0, 1.0], [-w * w, -2.0 * zeta * w]]) * t_s)
+
+
+def plant_params(cylinder: CylinderParams, hydraulics: str,
+                 valve: ValveParams | None = None, substep_s: float = 1e-4) -> np.ndarray:
+    """Pack the plant parameters for the compiled functions (float64 array).
+
+    ``valve`` (spool dynamics) and ``substep_s`` (the RK4 step [s], for the spool's exact
+    transition) matter only for a valve with ``spool_order`` > 0.
+    """
     c = cylinder
-    return np.array([c.mass_kg, c.area_m2, c.volume_m3, c.bulk_modulus_Pa,
-                     c.supply_pressure_Pa, c.return_pressure_Pa, c.valve_gain,
-                     c.leakage_m3_per_s_Pa, c.load_force_N, float(HYDRAULICS[hydraulics]),
-                     SQRT_LINEAR_BELOW_PA], dtype=np.float64)
+    head = [c.mass_kg, c.area_m2, c.volume_m3, c.bulk_modulus_Pa,
+            c.supply_pressure_Pa, c.return_pressure_Pa, c.valve_gain,
+            c.leakage_m3_per_s_Pa, c.load_force_N, float(HYDRAULICS[hydraulics]),
+            SQRT_LINEAR_BELOW_PA]
+    order = 0 if valve is None else valve.spool_order
+    spool = [float(order)]
+    for t in (0.5 * substep_s, substep_s):
+        spool += (spool_transition(valve, t).ravel().tolist() if order
+                  else [0.0, 0.0, 0.0, 0.0])
+    return np.array(head + spool, dtype=np.float64)
 
 
 @numba.njit(cache=True)
@@ -96,17 +142,35 @@ def _rhs(y, v, pa, pb, z, ue, pp, fric, fp):
 
 @numba.njit
 def _advance(x, ue, dt, n_sub, pp, fric, fp):
-    """Advance the state array ``x`` in place by ``n_sub`` RK4 steps of ``dt`` at opening ue."""
+    """Advance the state array ``x`` in place by ``n_sub`` RK4 steps of ``dt`` at command ue.
+
+    The valve opening the flow sees is ue itself (ideal valve) or the spool position, whose
+    exact path the stages read (module docstring).
+    """
     y, v, pa, pb, z = x[0], x[1], x[2], x[3], x[4]
+    xv, xvd = x[5], x[6]
+    spool = pp[_SPOOL] > 0.5
+    eh00, eh01 = pp[_SPOOL + 1], pp[_SPOOL + 2]
+    ef00, ef01, ef10, ef11 = pp[_SPOOL + 5], pp[_SPOOL + 6], pp[_SPOOL + 7], pp[_SPOOL + 8]
+    o1 = ue
+    oh = ue
+    of = ue
     h = 0.5 * dt
     for _ in range(n_sub):
-        k1y, k1v, k1a, k1b, k1z, _f = _rhs(y, v, pa, pb, z, ue, pp, fric, fp)
+        if spool:
+            e = xv - ue
+            o1 = xv
+            oh = ue + (eh00 * e + eh01 * xvd)
+            of = ue + (ef00 * e + ef01 * xvd)
+            xvd = ef10 * e + ef11 * xvd
+            xv = of
+        k1y, k1v, k1a, k1b, k1z, _f = _rhs(y, v, pa, pb, z, o1, pp, fric, fp)
         k2y, k2v, k2a, k2b, k2z, _f = _rhs(y + h * k1y, v + h * k1v, pa + h * k1a,
-                                           pb + h * k1b, z + h * k1z, ue, pp, fric, fp)
+                                           pb + h * k1b, z + h * k1z, oh, pp, fric, fp)
         k3y, k3v, k3a, k3b, k3z, _f = _rhs(y + h * k2y, v + h * k2v, pa + h * k2a,
-                                           pb + h * k2b, z + h * k2z, ue, pp, fric, fp)
+                                           pb + h * k2b, z + h * k2z, oh, pp, fric, fp)
         k4y, k4v, k4a, k4b, k4z, _f = _rhs(y + dt * k3y, v + dt * k3v, pa + dt * k3a,
-                                           pb + dt * k3b, z + dt * k3z, ue, pp, fric, fp)
+                                           pb + dt * k3b, z + dt * k3z, of, pp, fric, fp)
         c = dt / 6.0
         y += c * (k1y + 2.0 * (k2y + k3y) + k4y)
         v += c * (k1v + 2.0 * (k2v + k3v) + k4v)
@@ -118,6 +182,8 @@ def _advance(x, ue, dt, n_sub, pp, fric, fp):
     x[2] = pa
     x[3] = pb
     x[4] = z
+    x[5] = xv
+    x[6] = xvd
 
 
 @numba.njit
@@ -135,7 +201,7 @@ def _plant_period(x, ue, dt, n_sub, pp, fric, fp, y_limit):
     if n_sub > 0:
         _advance(x, ue, dt, n_sub, pp, fric, fp)
     ok = True
-    for i in range(5):
+    for i in range(x.size):
         if not math.isfinite(x[i]):
             ok = False
     if ok and abs(x[0]) >= y_limit:

@@ -9,14 +9,15 @@ import numpy as np
 import pandas as pd
 
 from .._version import __version__
-from ..control._law import LAW_PARAMS, valve_deadzone
+from ..control import LAW_PARAMS
 from ..errors import InputError, ParameterError
 from ..params import CylinderParams, ValveParams
 from ..trajectory import Trajectory
 from ._friction import FrictionModel, LuGreFriction
 from ._log import LOG_COLUMNS, LOG_FORMAT, LOG_FORMAT_VERSION, SimulationLog
-from ._plant import HYDRAULICS, SQRT_LINEAR_BELOW_PA, plant_params
-from ._sensors import SENSOR_STATE_SIZE, SensorParams, _quantise, _sensor_step
+from ._loop import OUT_COLUMNS, _record, _sense, _valve_opening
+from ._plant import HYDRAULICS, SQRT_LINEAR_BELOW_PA, STATE_SIZE, plant_params
+from ._sensors import SENSOR_STATE_SIZE, SensorParams
 
 __all__ = ["simulate", "MAX_SUBSTEP_S", "STROKE_FRACTION"]
 
@@ -48,13 +49,15 @@ def simulate(
     hydraulics: str = "two-chamber",
     duration_s: float | None = None,
     fast: bool | None = None,
+    delay_samples: int = 0,
 ) -> SimulationLog:
     """Run the simulated rig in closed loop with a controller and log every control period.
 
     Each period of ``ts_s`` the rig samples its true state (adding sensor noise, see
     `SensorParams`), gives the controller its position, velocity and filtered load pressure,
     holds the returned command uc (zero-order hold) through the valve card (saturation
-    ±u_max, dead zone) and integrates the plant with ``substeps`` fixed RK4 steps.
+    ±u_max, dead zone; optionally a spool lag and a computation delay) and integrates the
+    plant with ``substeps`` fixed RK4 steps.
 
     Parameters
     ----------
@@ -63,17 +66,18 @@ def simulate(
         `ControlOutput` (fields ``u_V``, ``uc_V``, ``fault``) or a float (taken as uc [V]).
         If the controller, or its ``estimator``, has ``observe_truth(friction_N)`` it is
         called every period with the true friction force just before ``step``.
-        A `CascadeController` with no estimator, an `OracleEstimator`, or an estimator that
-        exposes ``flat_weights`` (23 floats, the layout of `frictionnet._network_math`) runs in
-        the compiled kernel; an estimator exposing ``flat_weights`` promises that its
-        ``estimate`` is `network_forward` with those weights. Anything else runs the same
-        loop in Python (identical results, slower).
+        A controller whose ``kernel_spec()`` returns a `frictionnet.control.KernelSpec`
+        (`CascadeController` without estimator, with the oracle, or with a network estimator
+        of any `NetSpec`) runs in the compiled kernel, which compiles the same law; anything
+        else runs the loop in Python, calling ``step`` (identical results, slower).
     trajectory : Trajectory
         Desired trajectory: sets the duration, the initial position and the ``yd`` column.
     cylinder : CylinderParams
         The rig's true cylinder and valve-flow parameters.
     valve : ValveParams
-        The rig's valve dead zone (ce, cd) and saturation.
+        The rig's valve dead zone (ce, cd), saturation and spool dynamics (``spool_order``
+        0: ideal, the paper's; 1 or 2: the flow sees the spool position, see
+        `frictionnet.rig._plant`).
     friction : FrictionModel
         The rig's friction (`LuGreFriction` by default, `StribeckFriction`, or your own).
     sensors : SensorParams
@@ -93,10 +97,13 @@ def simulate(
         Length of the run [s]; default the trajectory's duration. The log holds
         round(duration/ts) + 1 samples, t = 0 … duration.
     fast : bool, optional
-        None (default): use the compiled closed-loop kernel when the controller is a
-        `CascadeController` without estimator, with a network estimator (``flat_weights``)
-        or with an `OracleEstimator`, else the Python loop. False forces the Python loop;
-        True requires the kernel.
+        None (default): use the compiled closed-loop kernel when the controller offers a
+        ``kernel_spec()``, else the Python loop. False forces the Python loop; True requires
+        the kernel.
+    delay_samples : int
+        Computation delay in whole samples (≥ 0): the command computed at sample k reaches
+        the valve at sample k + N (the valve gets 0 V before that). 0 (default) is the
+        paper's rig.
 
     Returns
     -------
@@ -118,6 +125,10 @@ def simulate(
                                            f"got {hydraulics!r}")
     if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
         raise ParameterError("seed", f"must be a non-negative integer, got {seed!r}")
+    if isinstance(delay_samples, bool) or not isinstance(delay_samples, int | np.integer) \
+            or delay_samples < 0:
+        raise ParameterError("delay_samples", f"must be an integer ≥ 0, got {delay_samples!r}")
+    delay_samples = int(delay_samples)
     if not callable(getattr(controller, "step", None)):
         raise ParameterError("controller", "must have step(t_s, y_m, v_m_per_s, p_delta_Pa)")
     stroke = STROKE_FRACTION * cylinder.singular_position_m
@@ -136,34 +147,36 @@ def simulate(
     if np.max(np.abs(yd)) >= stroke:
         raise ParameterError("trajectory", f"reaches |y| = {np.max(np.abs(yd)):.4g} m, outside"
                                            f" the usable stroke ±{stroke:.4g} m")
-    _check_controller(controller, trajectory, ts_s)
+    spec_fn = getattr(controller, "kernel_spec", None) if fast is not False else None
+    spec = spec_fn() if callable(spec_fn) else None
+    if fast and spec is None:
+        raise ParameterError("fast", "the compiled kernel needs a controller whose "
+                                     "kernel_spec() describes it (a CascadeController without "
+                                     "estimator, with the oracle or a network estimator)")
+    _check_controller(controller, spec, trajectory, ts_s)
 
-    pp = plant_params(cylinder, hydraulics)
+    pp = plant_params(cylinder, hydraulics, valve, ts_s / n_sub)
     fp = np.ascontiguousarray(friction.params_array(), dtype=np.float64)
     p_mid = 0.5 * (cylinder.supply_pressure_Pa + cylinder.return_pressure_Pa)
     dp0 = cylinder.load_force_N / cylinder.area_m2
-    x = np.array([y0, 0.0, p_mid + 0.5 * dp0, p_mid - 0.5 * dp0, 0.0])
+    x = np.zeros(STATE_SIZE)
+    x[:4] = (y0, 0.0, p_mid + 0.5 * dp0, p_mid - 0.5 * dp0)
     noise = sensors._noise(n, int(seed))
     sp = sensors._config(ts_s)
     y_limit = _CRASH_FRACTION * cylinder.singular_position_m
     plant = (n_sub, ts_s / n_sub, pp, friction.rhs, fp, y_limit)
-
-    kind = _fast_path_kind(controller) if fast is not False else None
-    if fast and kind is None:
-        raise ParameterError("fast", "the compiled kernel needs a CascadeController without "
-                                     "estimator, with flat_weights or with OracleEstimator")
-    if kind is not None:
-        out, bad = _run_compiled(controller, kind, x, noise, sp, plant, valve, ts_s, n)
+    card = (float(valve.ce_V), float(valve.cd_V), float(valve.u_max_V))
+    if spec is not None:
+        ref = np.ascontiguousarray(np.column_stack((yd, vd, ad)))
+        out, bad = _run_compiled(spec, ref, x, noise, sp, plant, card, delay_samples, n)
     else:
-        out, bad = _run_python(controller, x, noise, sp, plant, valve, ts_s, n)
+        out, bad = _run_python(controller, x, noise, sp, plant, card, delay_samples, ts_s, n)
     if bad >= 0:
         raise InputError(f"simulation: the piston left the stroke (|y| ≥ {y_limit:.3g} m) or "
                          f"the state diverged at t = {bad * ts_s:.4g} s; check the controller "
                          f"gains and the rig parameters")
 
     data = {"t": t}
-    from ._kernel import OUT_COLUMNS
-
     for j, name in enumerate(OUT_COLUMNS):
         data[name] = out[:, j]
     data["yd"] = yd
@@ -180,7 +193,8 @@ def simulate(
         "rig": {**cylinder.to_dict(), "hydraulics": hydraulics, "integrator": "rk4",
                 "substeps": n_sub, "substep_s": ts_s / n_sub,
                 "sqrt_linear_below_Pa": SQRT_LINEAR_BELOW_PA, "y0_m": y0,
-                "runner": "compiled" if kind is not None else "python"},
+                "runner": "compiled" if spec is not None else "python",
+                "delay_samples": delay_samples},
         "valve": valve.to_dict(),
         "friction": friction.to_dict(),
         "sensors": sensors.to_dict(),
@@ -197,29 +211,25 @@ def simulate(
 
 # -- the two runners ----------------------------------------------------------------------
 
-def _run_compiled(controller: Any, kind: int, x: np.ndarray, noise: np.ndarray,
-                  sp: np.ndarray, plant: tuple, valve: ValveParams, ts_s: float,
+def _run_compiled(spec: Any, ref: np.ndarray, x: np.ndarray, noise: np.ndarray,
+                  sp: np.ndarray, plant: tuple, card: tuple, delay_samples: int,
                   n: int) -> tuple[np.ndarray, int]:
-    from ._kernel import OUT_COLUMNS, kernel
+    from ._kernel import kernel
 
     n_sub, dt, pp, fric, fp, y_limit = plant
-    traj = controller.trajectory
-    ref = np.ascontiguousarray(np.column_stack(traj.sample(np.arange(n) * ts_s)))
-    w = np.zeros(23)
-    if kind == 1:
-        w = np.ascontiguousarray(controller.estimator.flat_weights, dtype=np.float64)
-    law = tuple(float(p) for p in controller.law_params)
-    dzp = np.array(controller.deadzone_params, dtype=np.float64)
-    vp = np.array([valve.ce_V, valve.cd_V, valve.u_max_V], dtype=np.float64)
     st = np.zeros(SENSOR_STATE_SIZE)
+    xin = np.zeros(spec.input_codes.size)
+    buf = np.zeros(spec.buffer_size)
+    delay = np.zeros(delay_samples)
     out = np.full((n, len(OUT_COLUMNS)), np.nan)
-    bad = kernel()(n, n_sub, dt, pp, fric, fp, x, noise, sp, st, ref, law, dzp, vp, kind, w,
-                   y_limit, out)
+    bad = kernel()(n, n_sub, dt, pp, fric, fp, x, noise, sp, st, ref, spec.law_params,
+                   spec.deadzone, np.array(card), spec.estimator_code, spec.weights,
+                   spec.arch, spec.input_codes, xin, buf, delay, y_limit, out)
     return out, int(bad)
 
 
 def _run_python(controller: Any, x: np.ndarray, noise: np.ndarray, sp: np.ndarray,
-                plant: tuple, valve: ValveParams, ts_s: float,
+                plant: tuple, card: tuple, delay_samples: int, ts_s: float,
                 n: int) -> tuple[np.ndarray, int]:
     from ._plant import _plant_period
 
@@ -231,20 +241,15 @@ def _run_python(controller: Any, x: np.ndarray, noise: np.ndarray, sp: np.ndarra
     if callable(reset):
         reset()
     step = controller.step
-    v_ce, v_cd, v_umax = float(valve.ce_V), float(valve.cd_V), float(valve.u_max_V)
-    qy, qp = float(sp[7]), float(sp[8])
     sp_list = [float(v) for v in sp]
     st = [0.0] * SENSOR_STATE_SIZE
+    delay = [0.0] * delay_samples
     noise_rows = noise.tolist()
-    out = np.full((n, 13), np.nan)
+    out = np.full((n, len(OUT_COLUMNS)), np.nan)
     ok, acc, fa = _plant_period(x, 0.0, dt, 0, pp, fric, fp, y_limit)
     for k in range(n):
-        y, v, pa, pb = float(x[0]), float(x[1]), float(x[2]), float(x[3])
-        ny, npa, npb = noise_rows[k]
-        ym = _quantise(y + ny, qy)
-        pam = _quantise(pa + npa, qp)
-        pbm = _quantise(pb + npb, qp)
-        yc, vc, p_delta = _sensor_step(k == 0, ym, pam, pbm, sp_list, st)
+        xs = x.tolist()
+        ym, pam, pbm, yc, vc, p_delta = _sense(k == 0, xs, noise_rows[k], sp_list, st)
         if observe is not None:
             observe(fa)
         res = step(k * ts_s, yc, vc, p_delta)
@@ -254,31 +259,13 @@ def _run_python(controller: Any, x: np.ndarray, noise: np.ndarray, sp: np.ndarra
         else:
             u, uc, fault = float(res.u_V), float(res.uc_V), int(res.fault)
             f_hat = float(getattr(res, "friction_estimate_N", math.nan))
-        ucs = min(max(uc, -v_umax), v_umax)
-        ue = valve_deadzone(ucs, v_ce, v_cd)
-        out[k] = (ym, pam, pbm, u, uc, 1.0 if fault else 0.0, y, v, acc, pa, pb, fa, f_hat)
+        ue = _valve_opening(uc, card, delay, k)
+        _record(out[k], ym, pam, pbm, u, uc, fault, xs, acc, fa, f_hat)
         if k + 1 < n:
             ok, acc, fa = _plant_period(x, ue, dt, n_sub, pp, fric, fp, y_limit)
             if not ok:
                 return out, k + 1
     return out, -1
-
-
-def _fast_path_kind(controller: Any) -> int | None:
-    """Kernel estimator mode (0 none, 1 network, 2 oracle) or None for the Python loop."""
-    from ..control import CascadeController, OracleEstimator
-
-    if type(controller) is not CascadeController:
-        return None
-    est = controller.estimator
-    if est is None:
-        return 0
-    if type(est) is OracleEstimator:
-        return 2
-    w = getattr(est, "flat_weights", None)
-    if w is not None and len(w) == 23 and all(math.isfinite(float(v)) for v in w):
-        return 1
-    return None
 
 
 # -- validation ---------------------------------------------------------------------------
@@ -326,9 +313,20 @@ def _check_friction(friction: Any) -> Any:
     return friction
 
 
-def _check_controller(controller: Any, trajectory: Trajectory, ts_s: float) -> None:
+def _check_controller(controller: Any, spec: Any, trajectory: Trajectory,
+                      ts_s: float) -> None:
+    if spec is None:
+        spec_fn = getattr(controller, "kernel_spec", None)
+        spec = spec_fn() if callable(spec_fn) else None
+    if spec is not None:
+        if abs(spec.ts_s - ts_s) > 1e-12 * ts_s:
+            raise ParameterError("ts_s", f"{ts_s} s differs from the controller's control "
+                                         f"period {spec.ts_s} s (CascadeGains.ts_s)")
+        if spec.trajectory != trajectory:
+            raise ParameterError("trajectory", "differs from the controller's trajectory")
+        return
     law = getattr(controller, "law_params", None)
-    if law is not None:
+    if law is not None and len(law) == len(LAW_PARAMS):
         ts_ctrl = float(law[LAW_PARAMS.index("ts_s")])
         if abs(ts_ctrl - ts_s) > 1e-12 * ts_s:
             raise ParameterError("ts_s", f"{ts_s} s differs from the controller's control "
