@@ -21,10 +21,11 @@ from frictionnet.control import (
     FrictionEstimator,
     OracleEstimator,
     apply_valve_deadzone,
+    cascade_law,
     compensate_deadzone,
+    deadzone_compensation,
     stability_report,
 )
-from frictionnet.control._law import cascade_law, deadzone_compensation
 from frictionnet.errors import ParameterError
 from frictionnet.params import CylinderParams, ValveParams
 from frictionnet.trajectory import paper_trajectory

@@ -11,9 +11,9 @@ import pytest
 from scipy import signal
 from scipy.integrate import solve_ivp
 
-from frictionnet._network_math import network_forward
 from frictionnet.control import CascadeController, CascadeGains, OracleEstimator
 from frictionnet.errors import InputError, ParameterError
+from frictionnet.estimators import NetSpec, scalar_forward
 from frictionnet.params import CylinderParams
 from frictionnet.rig import (
     LOG_COLUMNS,
@@ -62,15 +62,14 @@ class Pulse:
 
 
 class TinyNet:
-    """NetworkEstimator-like object: flat_weights + estimate through network_forward."""
+    """NetworkEstimator-like object: spec + flat_weights, estimate = network_forward."""
 
     def __init__(self) -> None:
         rng = np.random.default_rng(3)
         w = list(rng.normal(0.0, 1.0, 17))
+        self.spec = NetSpec()
         self.flat_weights = tuple(w + [0.0, 0.0, 7657.6, 0.7, 0.0, 400.0])
-
-    def estimate(self, force_N, velocity_m_per_s):
-        return network_forward(force_N, velocity_m_per_s, self.flat_weights)
+        self.estimate = scalar_forward(self.spec, self.flat_weights)
 
     def estimate_array(self, force_N, velocity_m_per_s):
         return np.array([self.estimate(f, v) for f, v in zip(force_N, velocity_m_per_s,
@@ -299,8 +298,7 @@ def test_fast_path_equals_generic_python_loop(estimator):
     assert slow.metadata["rig"]["runner"] == "python"
     a = fast.frame.to_numpy(dtype=float)
     b = slow.frame.to_numpy(dtype=float)
-    scale = np.max(np.abs(b), axis=0) + 1e-300
-    assert np.max(np.abs(a - b) / scale) < 1e-9
+    assert np.array_equal(a, b)  # bit-identical: the kernel compiles the same law
     if estimator is not None:  # the feed-forward did something
         assert fast.tracking_error_rms_m() != pytest.approx(
             simulate(CascadeController(PAPER), PAPER, seed=4).tracking_error_rms_m(), rel=1e-3)

@@ -45,11 +45,15 @@ class ExperimentSettings:
     controller_cylinder : CylinderParams or None
         The parameters the controller believes (``None``: the rig's; differ for a mismatch study).
     valve : ValveParams
-        Valve dead zone and saturation.
+        The rig's valve: dead zone, saturation and spool dynamics (``spool_order`` 0, the
+        paper's ideal valve, by default). The controller compensates this valve's dead zone.
     friction : object
         The rig's friction model (LuGre with the SPEC defaults).
     sensors : SensorParams
         Sensor noise and filters.
+    delay_samples : int
+        Computation delay of the rig in whole samples (`frictionnet.rig.simulate`); 0, the
+        paper's, by default.
     """
 
     lambda_per_s: float = 25.0
@@ -63,8 +67,13 @@ class ExperimentSettings:
     valve: ValveParams = field(default_factory=ValveParams)
     friction: Any = field(default_factory=LuGreFriction)
     sensors: SensorParams = field(default_factory=SensorParams)
+    delay_samples: int = 0
 
     def __post_init__(self) -> None:
+        d = self.delay_samples
+        if isinstance(d, bool) or not isinstance(d, int) or d < 0:
+            raise ParameterError("ExperimentSettings.delay_samples",
+                                 f"must be an integer ≥ 0, got {d!r}")
         for name in ("lambda_per_s", "ts_s", "kp_per_s", "kd_N_s_per_m", "amplitude_m"):
             value = getattr(self, name)
             if not value > 0:
@@ -102,6 +111,7 @@ class ExperimentSettings:
             "friction": {"model": type(fr).__name__, **dataclasses.asdict(fr)}
             if dataclasses.is_dataclass(fr) else {"model": type(fr).__name__},
             "sensors": dataclasses.asdict(self.sensors),
+            "delay_samples": self.delay_samples,
         }
 
 
@@ -163,6 +173,7 @@ def run_one(kind: str, settings: ExperimentSettings, estimator: Any = None) -> S
         sensors=settings.sensors,
         ts_s=settings.ts_s,
         seed=settings.seed,
+        delay_samples=settings.delay_samples,
     )
 
 

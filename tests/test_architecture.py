@@ -1,0 +1,196 @@
+"""Package boundaries, checked on the source's syntax trees (not a text search).
+
+* No package imports another package's private module or private name: inside
+  ``frictionnet/rig/`` neither ``from ..control._law import cascade_law`` nor
+  ``from frictionnet.control import _law_params`` nor ``import frictionnet.control._law``
+  (nor ``importlib.import_module("frictionnet.control._law")``) is allowed; a package uses
+  what another package re-exports from its ``__init__``. A package's own private modules,
+  and the private helper modules of the packages that contain it (``frictionnet._io``,
+  ``frictionnet._version``, shared by the whole library), are fine.
+* The rig reads no private attribute of the controller (``controller._x``,
+  ``getattr(controller, "_x")``) and never checks its type (``type(controller)``,
+  ``isinstance(controller, ...)``): it asks ``controller.kernel_spec()``.
+"""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1] / "frictionnet"
+
+
+def _module_name(path: Path) -> tuple[str, ...]:
+    parts = ("frictionnet", *path.relative_to(ROOT).with_suffix("").parts)
+    return parts[:-1] if parts[-1] == "__init__" else parts
+
+
+def _package_of(path: Path) -> tuple[str, ...]:
+    """The package a file belongs to (the folder holding it)."""
+    return ("frictionnet", *path.relative_to(ROOT).parent.parts)
+
+
+def _private(part: str) -> bool:
+    return part.startswith("_") and not (part.startswith("__") and part.endswith("__"))
+
+
+def _resolve(path: Path, node: ast.ImportFrom) -> tuple[str, ...]:
+    """Absolute module of a ``from X import ...`` (relative levels resolved)."""
+    mod = tuple(node.module.split(".")) if node.module else ()
+    if node.level == 0:
+        return mod
+    base = _package_of(path)
+    if node.level > 1:
+        base = base[: len(base) - (node.level - 1)]
+    return (*base, *mod)
+
+
+def _violation(importer: Path, target: tuple[str, ...]) -> str | None:
+    """Why importing ``target`` (a module path, maybe ending in a name) breaks the rule."""
+    if not target or target[0] != "frictionnet":
+        return None
+    own = _package_of(importer)
+    common = 0
+    while common < min(len(own), len(target)) and own[common] == target[common]:
+        common += 1
+    below = target[common:]  # the path from the nearest package enclosing both
+    if not below or _private(below[0]):
+        return None  # that package itself, or one of its private helper modules
+    if not ROOT.joinpath(*target[1:common], below[0]).is_dir() and common == len(own):
+        return None  # a module of one's own package
+    if any(_private(part) for part in below[1:]):
+        return ".".join(target)  # another package's private module, or a private name
+    return None
+
+
+def _python_files() -> list[Path]:
+    return sorted(p for p in ROOT.rglob("*.py") if "__pycache__" not in p.parts)
+
+
+def import_violations(path: Path, tree: ast.AST) -> list[str]:
+    """Imports in ``tree`` (the file at ``path``) of another package's private parts."""
+    found = []
+    for node in ast.walk(tree):
+        targets: list[tuple[str, ...]] = []
+        if isinstance(node, ast.Import):
+            targets = [tuple(alias.name.split(".")) for alias in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            mod = _resolve(path, node)
+            targets = [(*mod, alias.name) for alias in node.names if alias.name != "*"]
+        elif (isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute | ast.Name)
+              and (getattr(node.func, "attr", None) == "import_module"
+                   or getattr(node.func, "id", None) == "import_module")
+              and node.args and isinstance(node.args[0], ast.Constant)
+              and isinstance(node.args[0].value, str)):
+            targets = [tuple(node.args[0].value.split("."))]
+        for target in targets:
+            why = _violation(path, target)
+            if why:
+                found.append(f"{path.relative_to(ROOT.parent)}:{node.lineno}: imports {why}")
+    # string constants naming a private module of another package (a lazy-import table)
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Constant) and isinstance(node.value, str) \
+                and node.value.startswith("frictionnet.") and " " not in node.value:
+            why = _violation(path, tuple(node.value.split(".")))
+            if why:
+                found.append(f"{path.relative_to(ROOT.parent)}:{node.lineno}: names module "
+                             f"{why}")
+    return sorted(set(found))
+
+
+def _is_controller(node: ast.AST) -> bool:
+    return isinstance(node, ast.Name) and "controller" in node.id.lower()
+
+
+def controller_violations(path: Path, tree: ast.AST) -> list[str]:
+    """Private attribute reads and type checks of a controller in ``tree``."""
+    found = []
+    for node in ast.walk(tree):
+        where = f"{path.relative_to(ROOT.parent)}:{getattr(node, 'lineno', 0)}"
+        if isinstance(node, ast.Attribute) and _is_controller(node.value) \
+                and _private(node.attr):
+            found.append(f"{where}: reads {node.value.id}.{node.attr}")
+        if isinstance(node, ast.Call) and isinstance(node.func, ast.Name):
+            name = node.func.id
+            if name in ("getattr", "hasattr") and len(node.args) >= 2 \
+                    and _is_controller(node.args[0]) and isinstance(node.args[1], ast.Constant) \
+                    and isinstance(node.args[1].value, str) and _private(node.args[1].value):
+                found.append(f"{where}: {name}(controller, {node.args[1].value!r})")
+            if name in ("isinstance", "issubclass") and node.args \
+                    and _is_controller(node.args[0]):
+                found.append(f"{where}: checks the controller's type with {name}()")
+        if isinstance(node, ast.Compare):
+            for side in (node.left, *node.comparators):
+                if isinstance(side, ast.Call) and isinstance(side.func, ast.Name) \
+                        and side.func.id == "type" and side.args \
+                        and _is_controller(side.args[0]):
+                    found.append(f"{where}: compares type(controller)")
+    return found
+
+
+def _all_import_violations() -> list[str]:
+    out = []
+    for path in _python_files():
+        out += import_violations(path, ast.parse(path.read_text(encoding="utf-8")))
+    return out
+
+
+def test_no_package_imports_another_packages_private_parts():
+    assert _all_import_violations() == []
+
+
+def test_rig_reads_no_private_controller_attribute_and_checks_no_type():
+    found = []
+    for path in sorted((ROOT / "rig").rglob("*.py")):
+        found += controller_violations(path, ast.parse(path.read_text(encoding="utf-8")))
+    assert found == []
+
+
+# -- the checker itself: it must catch what it is meant to catch -------------------------
+_RIG_FILE = ROOT / "rig" / "_example.py"
+
+
+@pytest.mark.parametrize("source", [
+    "from ..control._law import cascade_law",
+    "from ..control import _law_params",
+    "from frictionnet.control._law import cascade_law",
+    "import frictionnet.control._law",
+    "import frictionnet.control._law as law",
+    "from frictionnet.control import _law",
+    "from .. import control\nfrom ..control import _law as x",
+    "import importlib\nimportlib.import_module('frictionnet.control._law')",
+    "STAGES = (('x', 'frictionnet.control._bench', 'f'),)",
+    "from ..estimators._netspec import NetSpec",
+    "from ..estimator import _as_float_array",  # a private name of the library's module
+])
+def test_checker_flags_private_imports_of_another_package(source):
+    assert import_violations(_RIG_FILE, ast.parse(source)), source
+
+
+@pytest.mark.parametrize("source", [
+    "from ..control import cascade_law, LAW_PARAMS",
+    "from frictionnet.control import CascadeController",
+    "from ._plant import _advance",             # the rig's own private module
+    "from .friction import _helper",            # a module of one's own package
+    "from .._io import atomic_path",            # the library's shared private helpers
+    "from .._version import __version__",
+    "from ..estimators import network_forward",
+    "import numpy as np",
+])
+def test_checker_accepts_public_and_own_imports(source):
+    assert import_violations(_RIG_FILE, ast.parse(source)) == [], source
+
+
+@pytest.mark.parametrize("source,bad", [
+    ("w = controller.estimator.flat_weights", False),
+    ("w = controller._params", True),
+    ("w = getattr(controller, '_estimator', None)", True),
+    ("ok = type(controller) is CascadeController", True),
+    ("name = type(controller).__name__", False),
+    ("ok = isinstance(controller, CascadeController)", True),
+    ("spec = controller.kernel_spec()", False),
+])
+def test_checker_flags_private_controller_reads(source, bad):
+    assert bool(controller_violations(_RIG_FILE, ast.parse(source))) == bad, source
