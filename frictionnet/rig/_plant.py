@@ -49,6 +49,7 @@ STATE_SIZE = 7
 #: row-major (2×2 each).
 _SPOOL = 11
 
+
 #: Below this pressure drop [Pa] the valve's √Δp is replaced by the linear secant Δp/√d0.
 SQRT_LINEAR_BELOW_PA = 1e4
 
@@ -104,7 +105,7 @@ def _signed_sqrt(d, d0):
     return d / math.sqrt(d0)
 
 
-@numba.njit
+@numba.njit(inline="always")
 def _rhs(y, v, pa, pb, z, ue, pp, fric, fp):
     """Time derivatives of the state; also returns the friction force FA [N]."""
     mass, area, volume, beta = pp[0], pp[1], pp[2], pp[3]
@@ -147,31 +148,54 @@ def _advance(x, ue, dt, n_sub, pp, fric, fp):
     The valve opening the flow sees is ue itself (ideal valve) or the spool position, whose
     exact path the stages read (module docstring).
     """
+    if pp[_SPOOL] > 0.5:
+        _advance_spool(x, ue, dt, n_sub, pp, fric, fp)
+        return
+    y, v, pa, pb, z = x[0], x[1], x[2], x[3], x[4]
+    h = 0.5 * dt
+    c = dt / 6.0
+    for _ in range(n_sub):
+        k1y, k1v, k1a, k1b, k1z, _f = _rhs(y, v, pa, pb, z, ue, pp, fric, fp)
+        k2y, k2v, k2a, k2b, k2z, _f = _rhs(y + h * k1y, v + h * k1v, pa + h * k1a,
+                                           pb + h * k1b, z + h * k1z, ue, pp, fric, fp)
+        k3y, k3v, k3a, k3b, k3z, _f = _rhs(y + h * k2y, v + h * k2v, pa + h * k2a,
+                                           pb + h * k2b, z + h * k2z, ue, pp, fric, fp)
+        k4y, k4v, k4a, k4b, k4z, _f = _rhs(y + dt * k3y, v + dt * k3v, pa + dt * k3a,
+                                           pb + dt * k3b, z + dt * k3z, ue, pp, fric, fp)
+        y += c * (k1y + 2.0 * (k2y + k3y) + k4y)
+        v += c * (k1v + 2.0 * (k2v + k3v) + k4v)
+        pa += c * (k1a + 2.0 * (k2a + k3a) + k4a)
+        pb += c * (k1b + 2.0 * (k2b + k3b) + k4b)
+        z += c * (k1z + 2.0 * (k2z + k3z) + k4z)
+    x[0] = y
+    x[1] = v
+    x[2] = pa
+    x[3] = pb
+    x[4] = z
+
+
+@numba.njit
+def _advance_spool(x, ue, dt, n_sub, pp, fric, fp):
+    """`_advance` for a valve with spool dynamics: the stages see the spool's exact path."""
     y, v, pa, pb, z = x[0], x[1], x[2], x[3], x[4]
     xv, xvd = x[5], x[6]
-    spool = pp[_SPOOL] > 0.5
     eh00, eh01 = pp[_SPOOL + 1], pp[_SPOOL + 2]
     ef00, ef01, ef10, ef11 = pp[_SPOOL + 5], pp[_SPOOL + 6], pp[_SPOOL + 7], pp[_SPOOL + 8]
-    o1 = ue
-    oh = ue
-    of = ue
     h = 0.5 * dt
+    c = dt / 6.0
     for _ in range(n_sub):
-        if spool:
-            e = xv - ue
-            o1 = xv
-            oh = ue + (eh00 * e + eh01 * xvd)
-            of = ue + (ef00 * e + ef01 * xvd)
-            xvd = ef10 * e + ef11 * xvd
-            xv = of
+        e = xv - ue
+        o1 = xv
+        oh = ue + (eh00 * e + eh01 * xvd)
+        xv = ue + (ef00 * e + ef01 * xvd)
+        xvd = ef10 * e + ef11 * xvd
         k1y, k1v, k1a, k1b, k1z, _f = _rhs(y, v, pa, pb, z, o1, pp, fric, fp)
         k2y, k2v, k2a, k2b, k2z, _f = _rhs(y + h * k1y, v + h * k1v, pa + h * k1a,
                                            pb + h * k1b, z + h * k1z, oh, pp, fric, fp)
         k3y, k3v, k3a, k3b, k3z, _f = _rhs(y + h * k2y, v + h * k2v, pa + h * k2a,
                                            pb + h * k2b, z + h * k2z, oh, pp, fric, fp)
         k4y, k4v, k4a, k4b, k4z, _f = _rhs(y + dt * k3y, v + dt * k3v, pa + dt * k3a,
-                                           pb + dt * k3b, z + dt * k3z, of, pp, fric, fp)
-        c = dt / 6.0
+                                           pb + dt * k3b, z + dt * k3z, xv, pp, fric, fp)
         y += c * (k1y + 2.0 * (k2y + k3y) + k4y)
         v += c * (k1v + 2.0 * (k2v + k3v) + k4v)
         pa += c * (k1a + 2.0 * (k2a + k3a) + k4a)
