@@ -87,12 +87,26 @@ class FrictionModel(Protocol):
         ...
 
 
+#: exp(−x) is exactly 0.0 in float64 for x above this (the smallest subnormal is exp(−744.4)).
+_EXP_ZERO_ABOVE = 746.0
+
+
+@numba.njit(cache=True, inline="always")
+def _stribeck(fc, fs, rr):
+    """Stribeck curve gs = Fc + (Fs − Fc)·exp(−rr) with rr = (v/vs)²; exp's underflow
+    (fast sliding: rr is thousands) skipped, which leaves the result bit for bit the same.
+    """
+    if rr > _EXP_ZERO_ABOVE:
+        return fc + (fs - fc) * 0.0
+    return fc + (fs - fc) * math.exp(-rr)
+
+
 @numba.njit(cache=True)
 def _lugre_rhs(v, z, f_applied, p):
     """LuGre with Stribeck curve: FA = σ0·z + σ1·ż + σ2·v, ż = v − σ0·|v|·z/gs(v)."""
     fc, fs, vs, s0, s1, s2 = p[0], p[1], p[2], p[3], p[4], p[5]
     r = v / vs
-    gs = fc + (fs - fc) * math.exp(-r * r)
+    gs = _stribeck(fc, fs, r * r)
     dz = v - s0 * abs(v) * z / gs
     return s0 * z + s1 * dz + s2 * v, dz
 
@@ -108,7 +122,7 @@ def _stribeck_rhs(v, z, f_applied, p):
         # breaking away (Karnopp): the full static friction opposes the applied force
         return math.copysign(fs, f_applied) + s2 * v, 0.0
     r = v / vs
-    gs = fc + (fs - fc) * math.exp(-r * r)
+    gs = _stribeck(fc, fs, r * r)
     return gs * math.tanh(v / eps) + s2 * v, 0.0
 
 
