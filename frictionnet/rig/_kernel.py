@@ -54,7 +54,7 @@ _SIGNATURE = _i8(
     types.UniTuple(_f8, 4), _vec,           # dead-zone compensation, valve card (ce, cd, umax)
     _i8, _ro_vec, _ro_ivec, _ro_ivec,       # estimator mode, weights, arch, input codes
     _vec, _vec, _vec,                       # network inputs and scratch, delay line
-    _f8, _mat,                              # |y| limit, output (n, len(OUT_COLUMNS))
+    _f8, _mat,                              # |y| limit, output (len(OUT_COLUMNS), n)
 )
 
 
@@ -83,7 +83,7 @@ def _closed_loop(n, n_sub, dt, pp, fric, fp, x, noise, sp, st, ref, law, dz, val
         if fault != 0 and not math.isfinite(f_hat):  # as ControlOutput: non-finite -> 0
             f_hat = 0.0
         ue = _valve_opening(uc, valve, delay, k)
-        _record(out[k], ym, pam, pbm, u, uc, fault, x, acc, fa, f_hat)
+        _record(out, k, ym, pam, pbm, u, uc, fault, x, acc, fa, f_hat)
         if k + 1 < n:
             ok, acc, fa = _plant_period(x, ue, dt, n_sub, pp, fric, fp, y_limit)
             if not ok:
@@ -92,7 +92,8 @@ def _closed_loop(n, n_sub, dt, pp, fric, fp, x, noise, sp, st, ref, law, dz, val
 
 
 _DEPENDENCIES = ("control/_law.py", "estimators/_netspec.py", "rig/_friction.py",
-                 "rig/_plant.py", "rig/_sensors.py", "rig/_loop.py", "rig/_kernel.py")
+                 "rig/_plant.py", "rig/_sensors.py", "rig/_loop.py", "rig/_log.py",
+                 "rig/_kernel.py")
 _LOCK = threading.Lock()
 _KERNEL: list[Any] = []
 

@@ -12,13 +12,19 @@ from __future__ import annotations
 from numba.extending import register_jitable
 
 from ..control import valve_deadzone
+from ._log import LOG_COLUMNS
 from ._sensors import _quantise, _sensor_step
 
 __all__ = ["OUT_COLUMNS"]
 
-#: Columns of the loops' output array, in order.
-OUT_COLUMNS = ("y", "pa", "pb", "u", "uc", "fault", "true_y", "true_v", "true_a",
-               "true_pa", "true_pb", "true_friction", "friction_estimate")
+#: Rows of the loops' output array (one row per log column, one column per sample): the
+#: `LOG_COLUMNS` order, so the log's frame takes the rows without copying. The loops fill
+#: every row but ``t`` and ``yd``.
+OUT_COLUMNS = tuple(LOG_COLUMNS)
+_Y, _PA, _PB, _U, _UC, _FAULT, _FHAT, _TY, _TV, _TA, _TPA, _TPB, _TF = (
+    OUT_COLUMNS.index(name) for name in ("y", "pa", "pb", "u", "uc", "fault",
+                                         "friction_estimate", "true_y", "true_v", "true_a",
+                                         "true_pa", "true_pb", "true_friction"))
 
 register_jitable(valve_deadzone)
 register_jitable(_quantise)
@@ -60,18 +66,18 @@ def _valve_opening(uc, valve, delay, k):
 
 
 @register_jitable
-def _record(row, ym, pam, pbm, u, uc, fault, x, acc, fa, f_hat):
-    """Write one output row (`OUT_COLUMNS`)."""
-    row[0] = ym
-    row[1] = pam
-    row[2] = pbm
-    row[3] = u
-    row[4] = uc
-    row[5] = 1.0 if fault != 0 else 0.0
-    row[6] = x[0]
-    row[7] = x[1]
-    row[8] = acc
-    row[9] = x[2]
-    row[10] = x[3]
-    row[11] = fa
-    row[12] = f_hat
+def _record(out, k, ym, pam, pbm, u, uc, fault, x, acc, fa, f_hat):
+    """Write sample ``k`` into the output array (rows `OUT_COLUMNS`)."""
+    out[_Y, k] = ym
+    out[_PA, k] = pam
+    out[_PB, k] = pbm
+    out[_U, k] = u
+    out[_UC, k] = uc
+    out[_FAULT, k] = 1.0 if fault != 0 else 0.0
+    out[_FHAT, k] = f_hat
+    out[_TY, k] = x[0]
+    out[_TV, k] = x[1]
+    out[_TA, k] = acc
+    out[_TPA, k] = x[2]
+    out[_TPB, k] = x[3]
+    out[_TF, k] = fa

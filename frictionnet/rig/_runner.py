@@ -176,12 +176,11 @@ def simulate(
                          f"the state diverged at t = {bad * ts_s:.4g} s; check the controller "
                          f"gains and the rig parameters")
 
-    data = {"t": t}
-    for j, name in enumerate(OUT_COLUMNS):
-        data[name] = out[:, j]
-    data["yd"] = yd
-    frame = pd.DataFrame({name: data[name] for name in LOG_COLUMNS})
-    frame["fault"] = frame["fault"].astype(np.int64)
+    out[OUT_COLUMNS.index("t")] = t
+    out[OUT_COLUMNS.index("yd")] = yd
+    data = dict(zip(OUT_COLUMNS, out, strict=True))
+    data["fault"] = data["fault"].astype(np.int64)
+    frame = pd.DataFrame(data, columns=list(LOG_COLUMNS), copy=False)
     meta_fn = getattr(controller, "metadata", None)
     controller_meta = meta_fn() if callable(meta_fn) else {"type": type(controller).__name__}
     metadata = {
@@ -221,7 +220,7 @@ def _run_compiled(spec: Any, ref: np.ndarray, x: np.ndarray, noise: np.ndarray,
     xin = np.zeros(spec.input_codes.size)
     buf = np.zeros(spec.buffer_size)
     delay = np.zeros(delay_samples)
-    out = np.full((n, len(OUT_COLUMNS)), np.nan)
+    out = np.empty((len(OUT_COLUMNS), n))
     bad = kernel()(n, n_sub, dt, pp, fric, fp, x, noise, sp, st, ref, spec.law_params,
                    spec.deadzone, np.array(card), spec.estimator_code, spec.weights,
                    spec.arch, spec.input_codes, xin, buf, delay, y_limit, out)
@@ -245,7 +244,7 @@ def _run_python(controller: Any, x: np.ndarray, noise: np.ndarray, sp: np.ndarra
     st = [0.0] * SENSOR_STATE_SIZE
     delay = [0.0] * delay_samples
     noise_rows = noise.tolist()
-    out = np.full((n, len(OUT_COLUMNS)), np.nan)
+    out = np.empty((len(OUT_COLUMNS), n))
     ok, acc, fa = _plant_period(x, 0.0, dt, 0, pp, fric, fp, y_limit)
     for k in range(n):
         xs = x.tolist()
@@ -260,7 +259,7 @@ def _run_python(controller: Any, x: np.ndarray, noise: np.ndarray, sp: np.ndarra
             u, uc, fault = float(res.u_V), float(res.uc_V), int(res.fault)
             f_hat = float(getattr(res, "friction_estimate_N", math.nan))
         ue = _valve_opening(uc, card, delay, k)
-        _record(out[k], ym, pam, pbm, u, uc, fault, xs, acc, fa, f_hat)
+        _record(out, k, ym, pam, pbm, u, uc, fault, xs, acc, fa, f_hat)
         if k + 1 < n:
             ok, acc, fa = _plant_period(x, ue, dt, n_sub, pp, fric, fp, y_limit)
             if not ok:
