@@ -48,6 +48,8 @@ STATE_SIZE = 7
 #: Index of the spool block in the plant parameters: order, then exp(A·dt/2) and exp(A·dt)
 #: row-major (2×2 each).
 _SPOOL = 11
+#: Index of 1/M [1/kg] (the acceleration multiplies by it rather than dividing by M).
+_INV_MASS = 20
 
 
 #: Below this pressure drop [Pa] the valve's √Δp is replaced by the linear secant Δp/√d0.
@@ -92,7 +94,7 @@ def plant_params(cylinder: CylinderParams, hydraulics: str,
     for t in (0.5 * substep_s, substep_s):
         spool += (spool_transition(valve, t).ravel().tolist() if order
                   else [0.0, 0.0, 0.0, 0.0])
-    return np.array(head + spool, dtype=np.float64)
+    return np.array(head + spool + [1.0 / c.mass_kg], dtype=np.float64)
 
 
 @numba.njit(cache=True)
@@ -108,11 +110,11 @@ def _signed_sqrt(d, d0):
 @numba.njit(inline="always")
 def _rhs(y, v, pa, pb, z, ue, pp, fric, fp):
     """Time derivatives of the state; also returns the friction force FA [N]."""
-    mass, area, volume, beta = pp[0], pp[1], pp[2], pp[3]
+    area, volume, beta = pp[1], pp[2], pp[3]
     ps, p0, ks, cl, load, d0 = pp[4], pp[5], pp[6], pp[7], pp[8], pp[10]
     f_applied = area * (pa - pb) - load
     fa, dz = fric(v, z, f_applied, fp)
-    acc = (f_applied - fa) / mass
+    acc = (f_applied - fa) * pp[_INV_MASS]
     ql = cl * (pa - pb)
     if pp[9] < 0.5:  # two chambers
         va = 0.5 * volume + area * y
