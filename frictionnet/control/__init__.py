@@ -34,9 +34,9 @@ FAULT_NONE, FAULT_MEASUREMENT, FAULT_ESTIMATE
 
 from __future__ import annotations
 
+from ..estimators import FrictionEstimator, OracleEstimator
 from ._controller import CascadeController, ControlOutput
 from ._deadzone import apply_valve_deadzone, compensate_deadzone
-from ._estimators import FrictionEstimator, OracleEstimator
 from ._gains import CascadeGains
 from ._kernel_spec import ESTIMATOR_MODES, KernelSpec
 from ._law import (
