@@ -11,7 +11,7 @@ import pytest
 
 from frictionnet.control import CascadeController, KernelSpec, OracleEstimator
 from frictionnet.errors import ParameterError
-from frictionnet.estimators import NetSpec, network_forward, scalar_forward
+from frictionnet.estimators import NetSpec, NetworkEstimator, network_forward, scalar_forward
 from frictionnet.evaluation import ExperimentSettings, run_comparison
 from frictionnet.params import CylinderParams, ValveParams
 from frictionnet.rig import LuGreFriction, simulate
@@ -36,7 +36,18 @@ class SpecNet:
         self.flat_weights = tuple(layers + offsets + scales + [0.0, 400.0])
         self.arch = spec.arch
         self.input_codes = spec.input_codes
-        self.estimate = scalar_forward(spec, self.flat_weights)
+        self._f = scalar_forward(spec, self.flat_weights)
+
+    def estimate(self, force_N, velocity_m_per_s):
+        return self._f(force_N, velocity_m_per_s)
+
+    def estimate_vector(self, x):
+        return self._f(*x)
+
+
+def _network(spec: NetSpec, seed: int = 3) -> NetworkEstimator:
+    """The library's NetworkEstimator with SpecNet's random weights."""
+    return NetworkEstimator.from_flat(spec, SpecNet(spec, seed).flat_weights)
 
 
 SPECS = {
@@ -61,7 +72,7 @@ def test_kernel_spec_describes_cc_oracle_and_network():
     assert cc.deadzone == (-0.5, 0.9, 0.05, 10.0)
     assert CascadeController(PAPER, estimator=OracleEstimator()).kernel_spec().estimator \
         == "oracle"
-    net = SpecNet(SPECS["2-8-8-1"])
+    net = _network(SPECS["2-8-8-1"])
     spec = CascadeController(PAPER, estimator=net).kernel_spec()
     assert spec.estimator == "network" and spec.estimator_code == 1
     assert spec.arch.tolist() == [0, 0, 2, 8, 8, 1]
@@ -99,10 +110,11 @@ def test_kernel_spec_rejects_inconsistent_network_description():
 
 
 # ------------------------------------------------------------------ compiled == Python, bitwise
-@pytest.mark.parametrize("name", ["cc", "oracle", *SPECS])
+@pytest.mark.parametrize("name", ["cc", "oracle", *SPECS, "stand-in 2-8-8-1"])
 def test_compiled_loop_is_bit_identical_to_python_loop(name):
-    est = {"cc": None, "oracle": OracleEstimator()}.get(name) or (
-        SpecNet(SPECS[name]) if name in SPECS else None)
+    est = {"cc": None, "oracle": OracleEstimator(),
+           "stand-in 2-8-8-1": SpecNet(SPECS["2-8-8-1"])}.get(name) or (
+        _network(SPECS[name]) if name in SPECS else None)
     c = CascadeController(PAPER, estimator=est)
     fast = simulate(c, PAPER, seed=4, fast=True)
     slow = simulate(c, PAPER, seed=4, fast=False)
@@ -121,7 +133,7 @@ def test_compiled_loop_is_bit_identical_to_python_loop(name):
     (ValveParams(), 2),
 ])
 def test_compiled_equals_python_with_spool_and_delay(valve, delay):
-    c = CascadeController(PAPER, estimator=SpecNet(SPECS["velocity-6-1"]))
+    c = CascadeController(PAPER, estimator=_network(SPECS["velocity,position-5-1"]))
     fast = simulate(c, PAPER, seed=2, valve=valve, delay_samples=delay, duration_s=3.0)
     slow = simulate(c, PAPER, seed=2, valve=valve, delay_samples=delay, duration_s=3.0,
                     fast=False)

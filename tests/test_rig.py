@@ -305,12 +305,13 @@ def test_fast_path_equals_generic_python_loop(estimator):
 
 
 def test_fast_path_with_real_network_estimator():
-    est_mod = pytest.importorskip("frictionnet.estimator")
-    c = CascadeController(PAPER, estimator=est_mod.NetworkEstimator.table1())
+    from frictionnet.estimators import NetworkEstimator
+
+    c = CascadeController(PAPER, estimator=NetworkEstimator.table1())
     fast = simulate(c, PAPER, duration_s=3.0, fast=True)
     slow = simulate(c, PAPER, duration_s=3.0, fast=False)
-    a, b = fast.frame.to_numpy(dtype=float), slow.frame.to_numpy(dtype=float)
-    assert np.max(np.abs(a - b) / (np.max(np.abs(b), axis=0) + 1e-300)) < 1e-9
+    assert fast.metadata["rig"]["runner"] == "compiled"
+    assert np.array_equal(fast.frame.to_numpy(dtype=float), slow.frame.to_numpy(dtype=float))
 
 
 def test_load_pressure_hydraulics_gives_same_closed_loop():

@@ -53,8 +53,9 @@ class CascadeController:
     """Cascade position controller of a hydraulic cylinder with friction feed-forward.
 
     Each `step` evaluates the desired trajectory, asks the estimator (if any) for F̂A from the
-    measured hydraulic force A·pΔ and velocity (or, for a network whose spec names other
-    inputs, those inputs in the spec's order: force, velocity, position), and runs the pure
+    measured hydraulic force A·pΔ and velocity (or, for an estimator whose ``input_codes`` /
+    ``spec`` name other inputs, those inputs in the spec's order through
+    ``estimate_vector``: force A·pΔ [N], velocity [m/s], position [m]), and runs the pure
     period `cascade_step` (law, fault rule, dead-zone compensation — the function the
     simulated rig compiles with numba). Plain Python floats throughout, NumPy is not
     touched. `kernel_spec` describes the controller for such a compiled loop.
@@ -106,8 +107,14 @@ class CascadeController:
         self._area = float(cylinder.area_m2)
         self._estimate = None if estimator is None else estimator.estimate
         codes = _input_codes(estimator)
-        # None: the two-argument call estimate(force_N, velocity_m_per_s) of the paper's net
+        # None: the two-argument call estimate(force_N, velocity_m_per_s) of the paper's net;
+        # other inputs go in the spec's order to estimate_vector (or estimate(*x))
         self._codes = None if codes is None or codes == (0, 1) else codes
+        if self._codes is not None:
+            self._estimate = getattr(estimator, "estimate_vector", None)
+            if not callable(self._estimate):
+                est_fn = estimator.estimate
+                self._estimate = lambda x: est_fn(*x)
         self._p_delta_d_prev = 0.0
         self._first = True
 
@@ -199,7 +206,7 @@ class CascadeController:
                 f_hat = self._estimate(self._area * p_delta_Pa, v_m_per_s)
             else:
                 signals = (self._area * p_delta_Pa, v_m_per_s, y_m)
-                f_hat = self._estimate(*[signals[c] for c in self._codes])
+                f_hat = self._estimate([signals[c] for c in self._codes])
         u, uc, p_dd, self._first, fault = cascade_step(
             yd, vd, ad, y_m, v_m_per_s, p_delta_Pa, self._p_delta_d_prev, self._first, f_hat,
             self._params, self._deadzone)

@@ -136,8 +136,8 @@ def network_description(estimator: Any) -> tuple[Any, Any, Any] | None:
 
     An estimator is a network for a compiled loop when it exposes ``flat_weights`` (finite)
     and either ``spec`` (a `NetSpec`) or ``arch`` and ``input_codes``; it thereby promises
-    that its ``estimate`` is `network_forward` on those weights. A bare 23-float
-    ``flat_weights`` without a spec is the paper's 2-4-1 net (weights format 1).
+    that its estimate is `network_forward` on those weights, bit for bit (as
+    `NetworkEstimator` and `scalar_forward` are).
     """
     w = getattr(estimator, "flat_weights", None)
     if w is None:
@@ -146,11 +146,7 @@ def network_description(estimator: Any) -> tuple[Any, Any, Any] | None:
     arch = getattr(estimator, "arch", None)
     codes = getattr(estimator, "input_codes", None)
     if spec is None and (arch is None or codes is None):
-        from ..estimators import NetSpec
-
-        spec = NetSpec()
-        if len(w) != spec.n_flat:
-            return None
+        return None
     if arch is None:
         arch = spec.arch
     if codes is None:
