@@ -3,7 +3,11 @@
 Public API
 ----------
 simulate
-    Run a controller in closed loop on the simulated rig; returns a `SimulationLog`.
+    Run a controller in closed loop on the simulated rig; returns a `SimulationLog`. A
+    controller with ``kernel_spec()`` (`frictionnet.control.KernelSpec`) runs in one compiled
+    kernel, any other one in the Python loop, with bit-identical results; the valve may have
+    spool dynamics (`frictionnet.params.ValveParams.spool_order`) and the loop a computation
+    delay of whole samples (``delay_samples``).
 SimulationLog, read_log_file
     A run's samples (DataFrame) and metadata; written as ``LOG.csv`` + ``LOG.json``.
 LuGreFriction, StribeckFriction, FrictionModel
