@@ -32,8 +32,8 @@ def bench_controller(n_steps: int = 40_000, repeats: int = 3) -> dict[str, float
         ``controller_step_us`` (median µs per step) and ``controller_step_p99_us``, with the
         NumPy `NetworkEstimator` holding the paper's Table 1 weights.
     """
-    from .. import NetworkEstimator
     from ..control import CascadeController
+    from ..estimators import NetworkEstimator
     from ..trajectory import paper_trajectory
 
     traj = paper_trajectory()
