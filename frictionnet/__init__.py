@@ -58,6 +58,7 @@ _EXPORTS = {
     "ExperimentSettings": ".evaluation",
     "evaluate": ".evaluation",
     "run_comparison": ".evaluation",
+    "compare_models": ".evaluation",
     "run_demo": ".pipeline",
 }
 

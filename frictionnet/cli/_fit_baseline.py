@@ -81,7 +81,7 @@ def _sidecar(path: str) -> str:
 def run(args: argparse.Namespace) -> int:
     """Execute ``fit-baseline``."""
     from .._io import check_output_file, write_json
-    from ..data import read_patterns
+    from ..data import data_warnings, extrapolation_fraction, extrapolation_warning, read_patterns
     from ..errors import InputError, ParameterError
     from ..estimators import BASELINE_FAMILIES
 
@@ -112,13 +112,22 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"{args.patterns}: {exc}".replace(": patterns:", ":")) from None
     d = model.to_dict()
     d["patterns"] = str(args.patterns)
+    # data that cannot identify a friction curve, and extrapolation on --validate
+    warns = [*d.get("warnings", []), *data_warnings(patterns.frame)]
     if other is not None:
         try:
             err = model.error(other)
         except InputError as exc:
             raise InputError(f"{args.validate}: {exc}".replace(": patterns:", ":")) from None
+        inputs = list(model.inputs)
+        frac = extrapolation_fraction(patterns.frame[inputs], other.frame[inputs])
         d["validate"] = {"patterns": str(args.validate), "relative_error": err,
-                         "relative_error_percent": 100.0 * err}
+                         "relative_error_percent": 100.0 * err,
+                         "extrapolation_fraction": frac}
+        text = extrapolation_warning(frac, what="validation")
+        if text:
+            warns.append(text)
+    d["warnings"] = warns
     target = "force τ" if args.estimate_mass else "friction FAc"
     q = model.decimate_used
     how = ("auto" if args.decimate == "auto" else "--decimate")
@@ -135,7 +144,11 @@ def run(args: argparse.Namespace) -> int:
     rel_s = f"{100 * rel:.4f} %" if math.isfinite(rel) else "n/a"
     print(f"  relative error {model.error_name} = {rel_s}")
     if other is not None:
-        print(f"  validation on {args.validate}: {d['validate']['relative_error_percent']:.4f} %")
+        print(f"  validation on {args.validate}: {d['validate']['relative_error_percent']:.4f} %"
+              f", extrapolation {100 * d['validate']['extrapolation_fraction']:.1f} % of the "
+              "samples")
+    for w in warns:
+        print(f"warning: {w}")
     if args.json:
         write_json(args.json, {k: (None if isinstance(v, float) and not math.isfinite(v)
                                    else v) for k, v in d.items()})
