@@ -11,7 +11,8 @@ from ..errors import InputError, ParameterError
 __all__ = ["add_parser", "run"]
 
 # parameter name in library errors -> the option a user of this command wrote
-_OPTION_OF = {"mass_kg": "--mass", "area_m2": "--area", "decimate": "--decimate",
+_OPTION_OF = {"mass_kg": "--mass", "area_m2": "--area", "area_a_m2": "--area-a",
+              "area_b_m2": "--area-b", "decimate": "--decimate",
               "window": "--window", "polyorder": "--polyorder", "cutoff_hz": "--cutoff-hz",
               "order": "--filter-order", "edge": "--edge"}
 
@@ -35,32 +36,50 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
                     "FAc = e1 − M·ÿ, with PATTERNS.json settings and a figure "
                     "(force, velocity, friction vs time). Row numbers in errors are file "
                     "lines (header = line 1).")
-    p.add_argument("log", metavar="LOG.csv", help="the log (a LOG.json beside it is read)")
+    p.add_argument("log", metavar="LOG.csv",
+                   help="the log: comma-delimited CSV (quoted names/numbers, spaces around "
+                        "fields, UTF-8 BOM, CRLF accepted) or .parquet; a LOG.json beside it "
+                        "is read")
     p.add_argument("--out", required=True, metavar="PATTERNS.csv",
                    help="patterns file (.csv, or .parquet when pyarrow is installed)")
     p.add_argument("--mass", type=float, metavar="KG",
-                   help="moving mass M [kg] (default: log metadata, else 20.66)")
+                   help="moving mass M [kg] (default: the log's metadata; without it, give "
+                        "--mass or --estimate-mass)")
+    p.add_argument("--estimate-mass", action="store_true",
+                   help="estimate M by inverse-dynamics least squares (force = M·a + Fv·v + "
+                        "Fc·sign(v) + offset), recorded with its standard deviation")
     p.add_argument("--area", type=float, metavar="M2",
-                   help="piston area A [m²] (default: log metadata, else 7.6576e-4)")
+                   help="piston area A [m²] of a double-rod cylinder, pressure logs only "
+                        "(default: the log's metadata)")
+    p.add_argument("--area-a", type=float, metavar="M2",
+                   help="single-rod cylinder: piston-side area Aa [m²] (with --area-b; "
+                        "force = pa·Aa − pb·Ab)")
+    p.add_argument("--area-b", type=float, metavar="M2",
+                   help="single-rod cylinder: rod-side (annulus) area Ab [m²]")
     p.add_argument("--column", action="append", metavar="NAME=SOURCE",
-                   help="map canonical column NAME (t, y, pa, pb, force, true_friction, "
-                        "true_v) to the log's SOURCE column; repeatable")
+                   help="map canonical column NAME (t, y, pa, pb, force, v = a measured "
+                        "velocity, true_friction, true_v) to the log's SOURCE column; "
+                        "repeatable")
     p.add_argument("--unit", action="append", metavar="NAME=UNIT",
                    help="unit of canonical column NAME in the log (m, mm, um; Pa, kPa, bar, "
                         "MPa, psi; N, kN; s, ms; m/s, mm/s); repeatable")
     p.add_argument("--method", default=None, metavar="NAME",
-                   help="differentiation: savgol (default) or butter-central")
+                   help="differentiation: butter-central (default: Butterworth + "
+                        "sosfiltfilt + central differences, cut-off chosen from the position "
+                        "spectrum's noise floor) or savgol")
     p.add_argument("--window", type=int, help="savgol window [samples, odd] (default 41)")
     p.add_argument("--polyorder", type=int, help="savgol polynomial order (default 3)")
     p.add_argument("--cutoff-hz", type=float,
-                   help="butter-central cut-off frequency [Hz] (default 100)")
+                   help="butter-central cut-off frequency [Hz] (default: from the data)")
     p.add_argument("--filter-order", type=int, help="butter-central Butterworth order (default 4)")
     p.add_argument("--edge", type=int,
-                   help="butter-central samples dropped at each end (default 50)")
+                   help="butter-central samples dropped at each end (default 50, or one "
+                        "cut-off period if longer)")
     p.add_argument("--decimate", type=int, default=1, metavar="N",
                    help="keep one sample in N after filtering (default 1)")
     p.add_argument("--drop-invalid", action="store_true",
-                   help="drop rows with NaN/inf values (counted) instead of failing")
+                   help="drop rows with NaN/inf or implausible values (counted) instead of "
+                        "failing; the gaps are filled by interpolation")
     p.add_argument("--resample", action="store_true",
                    help="interpolate irregular sampling onto a uniform grid instead of failing")
     p.add_argument("--plot", metavar="PNG",
@@ -96,15 +115,27 @@ def run(args: argparse.Namespace) -> int:
         patterns = prepare(log, out, columns=_pairs(args.column, "--column"),
                            units=_pairs(args.unit, "--unit"), drop_invalid=args.drop_invalid,
                            resample=args.resample, method=method, params=params,
-                           mass_kg=args.mass, area_m2=args.area, decimate=args.decimate,
-                           plot_path=plot)
+                           mass_kg=args.mass, area_m2=args.area, area_a_m2=args.area_a,
+                           area_b_m2=args.area_b, estimate_mass=args.estimate_mass,
+                           decimate=args.decimate, plot_path=plot)
     except ParameterError as exc:
         option = _OPTION_OF.get(exc.name)
         if option is None:
             raise
         raise InputError(f"{option} ({exc})") from None
     md = patterns.metadata
-    print(f"{out}: {md['n_patterns']} patterns from {log} ({md['method']} {md['params']}, "
-          f"M = {md['mass_kg']:g} kg, A = {md['area_m2']:g} m², dropped "
-          f"{md['rows_dropped_invalid']} invalid + {md['rows_dropped_edges']} edge rows)")
+    params_text = ", ".join(f"{k} {v:.4g}" if isinstance(v, float) else f"{k} {v}"
+                            for k, v in md["params"].items())
+    mass = f"M = {md['mass_kg']:.6g} kg"
+    if "mass_std_kg" in md:
+        mass += f" ± {md['mass_std_kg']:.2g} (estimated)"
+    elif md["mass_source"] != "option":
+        mass += " (log metadata)"
+    if "area_a_m2" in md:
+        mass += f", Aa = {md['area_a_m2']:g} m², Ab = {md['area_b_m2']:g} m²"
+    elif "area_m2" in md:
+        mass += f", A = {md['area_m2']:g} m²"
+    print(f"{out}: {md['n_patterns']} patterns from {log} ({md['method']}: {params_text}; "
+          f"{mass}; dropped {md['rows_dropped_invalid']} invalid + "
+          f"{md['rows_dropped_edges']} edge rows)")
     return 0

@@ -19,7 +19,7 @@ import numpy as np
 from ..errors import ParameterError
 
 __all__ = ["Differentiator", "register_differentiator", "get_differentiator",
-           "differentiator_names"]
+           "differentiator_names", "noise_floor_cutoff_hz"]
 
 
 class Differentiator(Protocol):
@@ -43,6 +43,9 @@ class Differentiator(Protocol):
     def smooth(self, x: np.ndarray, sample_period_s: float) -> np.ndarray:
         """The same zero-phase low-pass applied to a force or pressure channel."""
         ...
+
+    # optional: ``fit_to(y, sample_period_s) -> Differentiator`` resolves parameters chosen
+    # from the data (e.g. a cut-off); `make_patterns` calls it before differentiating.
 
 
 _REGISTRY: dict[str, Callable[..., Differentiator]] = {}
@@ -137,49 +140,95 @@ class SavgolDifferentiator:
         return savgol_filter(x, self.window, self.polyorder, mode="interp")
 
 
+def noise_floor_cutoff_hz(y: np.ndarray, sample_period_s: float, *, factor: float = 10.0
+                          ) -> float:
+    """A low-pass cut-off [Hz] read off the position spectrum's noise floor (SPEC §5).
+
+    The power spectral density of the (detrended) position is estimated by Welch's method
+    (scipy.signal.welch); its upper half band (above fs/4) is taken as the measurement-noise
+    floor (white noise is flat there, while motion has died out). The cut-off is the first
+    frequency where the spectrum, smoothed by a running median over 5 bins, falls below
+    ``factor`` × that floor: above it the signal is mostly noise. The result is clamped to
+    [fs/2000, 0.4·fs/2].
+    """
+    from scipy.ndimage import median_filter
+    from scipy.signal import welch
+
+    fs = 1.0 / sample_period_s
+    n = y.size
+    nperseg = int(min(2048, max(64, n // 8)))
+    f, pxx = welch(y, fs=fs, nperseg=min(nperseg, n), detrend="linear")
+    pxx = median_filter(pxx, size=5, mode="nearest")
+    top = f >= 0.25 * fs
+    floor = float(np.median(pxx[top])) if np.any(top) else float(np.min(pxx))
+    lo, hi = fs / 2000.0, 0.4 * 0.5 * fs
+    below = np.flatnonzero((f > lo) & (pxx < factor * floor))
+    cutoff = float(f[below[0]]) if below.size else hi
+    return float(min(max(cutoff, lo), hi))
+
+
 @register_differentiator("butter-central")
 @dataclass(frozen=True)
 class ButterCentralDifferentiator:
     """Butterworth low-pass run forward and backward (scipy.signal.sosfiltfilt) on position,
     then central differences (numpy.gradient) for velocity and acceleration — the IDIM-LS
-    practice (Janot, Gautier et al.; the EMPS benchmark's processing, SPEC §7).
+    practice (Janot, Gautier et al.; the EMPS benchmark's processing, SPEC §7). The default
+    method of `make_patterns`.
 
     Parameters
     ----------
-    cutoff_hz : float
-        Cut-off frequency [Hz] of the low-pass (default 100 Hz); must be below Nyquist.
+    cutoff_hz : float, optional
+        Cut-off frequency [Hz] of the low-pass; must be below Nyquist. Default (None): chosen
+        from the data, where the position spectrum meets its noise floor
+        (`noise_floor_cutoff_hz`; ~17 Hz on the simulated rig, ~110 Hz on EMPS).
     order : int
         Butterworth order (default 4; zero-phase filtering doubles it in effect).
-    edge : int
-        Samples dropped at each end (default 50, as in the EMPS processing).
+    edge : int, optional
+        Samples dropped at each end; default (None): 50 (as in the EMPS processing), or one
+        period of the cut-off if that is longer.
     """
 
-    cutoff_hz: float = 100.0
+    cutoff_hz: float | None = None
     order: int = 4
-    edge: int = 50
+    edge: int | None = None
 
     def __post_init__(self) -> None:
-        if not (math.isfinite(self.cutoff_hz) and self.cutoff_hz > 0):
+        if self.cutoff_hz is not None and not (math.isfinite(self.cutoff_hz)
+                                               and self.cutoff_hz > 0):
             raise ParameterError("cutoff_hz", f"must be > 0, got {self.cutoff_hz}")
         if int(self.order) != self.order or not 1 <= self.order <= 12:
             raise ParameterError("order", f"must be an integer in 1…12, got {self.order}")
-        if int(self.edge) != self.edge or self.edge < 1:
+        if self.edge is not None and (int(self.edge) != self.edge or self.edge < 1):
             raise ParameterError("edge", f"must be an integer ≥ 1, got {self.edge}")
-        object.__setattr__(self, "cutoff_hz", float(self.cutoff_hz))
+        if self.cutoff_hz is not None:
+            object.__setattr__(self, "cutoff_hz", float(self.cutoff_hz))
         object.__setattr__(self, "order", int(self.order))
-        object.__setattr__(self, "edge", int(self.edge))
+        if self.edge is not None:
+            object.__setattr__(self, "edge", int(self.edge))
 
     def params(self) -> dict[str, Any]:
         """The method's parameters."""
         return asdict(self)
 
+    def fit_to(self, y: np.ndarray, sample_period_s: float) -> ButterCentralDifferentiator:
+        """The same method with every automatic parameter resolved on position ``y``."""
+        cutoff = self.cutoff_hz
+        if cutoff is None:
+            cutoff = noise_floor_cutoff_hz(y, sample_period_s)
+        edge = self.edge
+        if edge is None:
+            edge = max(50, int(math.ceil(1.0 / (cutoff * sample_period_s))))
+        return ButterCentralDifferentiator(cutoff_hz=cutoff, order=self.order, edge=edge)
+
     def edge_samples(self, sample_period_s: float) -> int:
-        """The ``edge`` parameter."""
-        return self.edge
+        """The ``edge`` parameter (50 while unresolved)."""
+        return self.edge if self.edge is not None else 50
 
     def _sos(self, sample_period_s: float) -> np.ndarray:
         from scipy.signal import butter
 
+        if self.cutoff_hz is None:
+            raise ParameterError("cutoff_hz", "unresolved: call fit_to(y, dt) first")
         nyquist = 0.5 / sample_period_s
         if not self.cutoff_hz < nyquist:
             raise ParameterError("cutoff_hz", f"must be below the Nyquist frequency "

@@ -2,9 +2,8 @@
 
 from __future__ import annotations
 
-import io
+import csv
 import math
-import os
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -14,8 +13,9 @@ import numpy as np
 import pandas as pd
 
 from .._io import read_json, sidecar_json
+from ..bounds import check_bounds
 from ..errors import InputError
-from ._units import DIMENSIONS, to_si_factor
+from ._units import DIMENSIONS, QUANTITIES, to_si_factor
 
 __all__ = ["LogData", "read_log", "CANONICAL_COLUMNS"]
 
@@ -31,11 +31,12 @@ class LogData:
 
     Attributes
     ----------
-    path : Path
-        The file read.
+    path : Path or None
+        The file read (None for a log given in memory).
     frame : pandas.DataFrame
         Canonical columns in SI: ``t`` [s], ``y`` [m], either ``pa``, ``pb`` [Pa] or
-        ``force`` [N], and ``true_friction`` [N], ``true_v`` [m/s] when the log has them.
+        ``force`` [N], a measured velocity ``v`` [m/s] when mapped, and ``true_friction``
+        [N], ``true_v`` [m/s] when the log has them.
     sample_period_s : float
         Sampling period [s] (median step; the exact step after resampling).
     metadata : dict
@@ -44,11 +45,16 @@ class LogData:
         How the log was read: column mapping, units, dropped rows, resampling.
     """
 
-    path: Path
+    path: Path | None
     frame: pd.DataFrame
     sample_period_s: float
     metadata: dict[str, Any] = field(default_factory=dict)
     info: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def source(self) -> str:
+        """How errors name this log: its path, or ``info["source"]`` for an in-memory log."""
+        return str(self.path) if self.path is not None else str(self.info.get("source", "log"))
 
     @property
     def input_kind(self) -> str:
@@ -56,23 +62,7 @@ class LogData:
         return "pressures" if "pa" in self.frame.columns else "force"
 
 
-def _header(path: Path) -> list[str]:
-    try:
-        with open(path, encoding="utf-8-sig", newline="") as fh:
-            first = fh.readline()
-    except FileNotFoundError:
-        raise InputError(f"{path}: file not found") from None
-    except IsADirectoryError:
-        raise InputError(f"{path}: is a directory, expected a CSV log") from None
-    except UnicodeDecodeError:
-        raise InputError(f"{path}: line 1: not a UTF-8 text header") from None
-    names = [c.strip() for c in first.rstrip("\r\n").split(",")]
-    if not first.strip():
-        raise InputError(f"{path}: empty file (expected a CSV header and data rows)")
-    return names
-
-
-def _resolve_columns(path: Path, header: list[str], columns: Mapping[str, str]
+def _resolve_columns(path: str, header: list[str], columns: Mapping[str, str]
                      ) -> dict[str, str]:
     """Canonical name -> source column, for the columns that will be read."""
     for name in columns:
@@ -106,6 +96,9 @@ def _resolve_columns(path: Path, header: list[str], columns: Mapping[str, str]
         kind = ("pa", "pb")
     used = {"t": src["t"], "y": src["y"]}
     used.update({k: src[k] for k in kind})
+    if "v" in columns:
+        need("v", "the measured velocity (--column v=...)")
+        used["v"] = src["v"]
     for k in _TRUTH:
         if src[k] in present:
             used[k] = src[k]
@@ -121,80 +114,209 @@ def _resolve_columns(path: Path, header: list[str], columns: Mapping[str, str]
     return used
 
 
-def _check_field_counts(path: Path, data: bytes, n_lines: int, thorough: bool) -> None:
-    """Refuse data lines with more fields than the header (pandas ignores them with usecols).
-
-    ``data`` is the file's content and ``n_lines`` its number of lines (header + rows). Lines
-    with fewer fields show up as empty cells and are reported by the NaN check. The per-line
-    scan runs only when the total comma count is off (or ``thorough``: with --drop-invalid a
-    short row could hide a long one in the total); files with quoted fields are then left to
-    pandas (a quoted comma is not a separator).
-    """
-    end = data.find(b"\n")
-    header_commas = data[:end if end >= 0 else len(data)].count(b",")
-    a = np.frombuffer(data, dtype=np.uint8)
-    commas = a == 44  # a vectorised compare counts ~3× faster than bytes.count
-    if not thorough and int(np.count_nonzero(commas)) == header_commas * n_lines:
-        return
-    if b'"' in data:
-        return
-    newlines = np.flatnonzero(a == 10)
-    ends = np.append(newlines, a.size)
-    commas_before = np.searchsorted(np.flatnonzero(commas), ends)
-    per_line = np.diff(commas_before, prepend=0)
-    bad = np.flatnonzero(per_line > per_line[0])
-    if bad.size:
-        k = int(bad[0])
-        raise InputError(f"{path}: line {k + 1}: {int(per_line[k]) + 1} fields, the header "
-                         f"(line 1) has {int(per_line[0]) + 1}")
-
-
-def _find_non_numeric(path: Path, used: dict[str, str]) -> InputError:
-    """Slow path after a failed float parse: locate the first non-numeric cell."""
-    raw = pd.read_csv(path, usecols=list(used.values()), dtype=str, engine="c",
-                      skip_blank_lines=False, keep_default_na=False, encoding="utf-8-sig")
-    best: tuple[int, str, str, str] | None = None
-    for name, col in used.items():
-        s = raw[col].str.strip()
-        num = pd.to_numeric(s, errors="coerce")
-        nan_words = s.str.lower().isin({"", "nan", "na", "n/a", "null", "none", "-nan",
-                                        "inf", "-inf", "+inf", "infinity", "-infinity"})
-        bad = np.flatnonzero(num.isna().to_numpy() & ~nan_words.to_numpy())
-        if bad.size and (best is None or bad[0] < best[0]):
-            best = (int(bad[0]), name, col, str(raw[col].iloc[bad[0]]))
-    if best is None:
-        return InputError(f"{path}: could not parse the numeric columns "
-                          f"{', '.join(used.values())}")
-    i, name, col, val = best
-    label = f"column {col!r}" + (f" ({name})" if col != name else "")
-    return InputError(f"{path}: line {i + 2}: {label}: non-numeric value {val!r}")
-
-
 def _label(name: str, col: str) -> str:
     return f"column {col!r}" + (f" ({name})" if col != name else "")
 
 
-def read_log(path: str | os.PathLike[str], *, columns: Mapping[str, str] | None = None,
+
+
+_DELIMITERS = ((";", "semicolon"), ("\t", "tab"), ("|", "vertical bar"))
+_SI_UNIT = {"time": "s", "length": "m", "pressure": "Pa", "force": "N", "velocity": "m/s"}
+
+
+def _unquote(name: str) -> str:
+    name = name.strip()
+    if len(name) >= 2 and name[0] == name[-1] == '"':
+        name = name[1:-1].replace('""', '"').strip()
+    return name
+
+
+def _csv_header(label: str, data: bytes) -> tuple[list[str], int]:
+    """Column names of the header line and the offset of the first data line.
+
+    Accepted: comma-delimited, names optionally double-quoted, whitespace around them, a
+    UTF-8 byte-order mark, LF or CR LF. Refused with a hint: another delimiter.
+    """
+    if not data.strip():
+        raise InputError(f"{label}: empty file (expected a CSV header and data rows)")
+    end = data.find(b"\n")
+    start = len(data) if end < 0 else end + 1
+    raw = data[:start]
+    try:
+        text = raw.decode("utf-8-sig").rstrip("\r\n")
+    except UnicodeDecodeError:
+        raise InputError(f"{label}: line 1: not a UTF-8 text header (expected a CSV log)"
+                         ) from None
+    if "," not in text:
+        for delim, word in _DELIMITERS:
+            if delim in text:
+                raise InputError(
+                    f"{label}: line 1: the header is {word}-delimited ({delim!r}); this reader "
+                    "needs comma-delimited CSV with '.' as the decimal mark (convert it, e.g. "
+                    f"pandas.read_csv(path, sep={delim!r}, decimal=',').to_csv(out, "
+                    "index=False))")
+    names = [_unquote(n) for n in next(csv.reader([text], skipinitialspace=True), [])]
+    if not names or not any(names):
+        raise InputError(f"{label}: line 1: empty header (expected column names)")
+    return names, start
+
+
+def _field_text(data: bytes, a: int, b: int) -> str:
+    return data[a:b].decode("utf-8", errors="replace")
+
+
+def _parse_csv(label: str, data: bytes, header: list[str], start: int, used: dict[str, str]
+               ) -> dict[str, np.ndarray]:
+    """The used columns of a CSV buffer as float arrays (data line k is file line k + 2)."""
+    from ._fastcsv import parse_numeric_csv
+
+    names = list(used)
+    index = {col: j for j, col in enumerate(used.values())}
+    out_col = np.array([index.get(h, -1) for h in header], dtype=np.int64)
+    buf = np.frombuffer(data, dtype=np.uint8)
+    values, err = parse_numeric_csv(buf, start, len(header), out_col, len(names))
+    if err is not None:
+        code, row, fld, a, b = err
+        line = row + 2
+        if code == 1:
+            raise InputError(f"{label}: line {line}: {fld} fields, the header (line 1) has "
+                             f"{len(header)} (a decimal comma splits a number in two: this "
+                             "reader needs '.' as the decimal mark and ',' between fields)")
+        col = header[fld]
+        name = names[out_col[fld]] if out_col[fld] >= 0 else col
+        text = _field_text(data, a, b)
+        if code == 3:
+            raise InputError(f"{label}: line {line}: {_label(name, col)}: unbalanced double "
+                             f"quote in {text!r}")
+        hint = ""
+        for delim, word in _DELIMITERS:
+            if delim in text:
+                hint = f" (a {word} inside a field: this reader needs ',' between fields)"
+                break
+        else:
+            if "," in text:
+                hint = " (a decimal comma: this reader needs '.' as the decimal mark)"
+        raise InputError(f"{label}: line {line}: {_label(name, col)}: non-numeric value "
+                         f"{text!r}{hint}")
+    return {name: values[:, j] for j, name in enumerate(names)}
+
+
+def _read_source(source: Any, columns: Mapping[str, str]
+                 ) -> tuple[str, Path | None, list[str], Any, dict[str, Any], Path | None, str]:
+    """Locate the table: ``(label, path, header, loader, metadata, sidecar, row_word)``.
+
+    ``loader(used)`` returns the used columns as float arrays.
+    """
+    if isinstance(source, pd.DataFrame) or hasattr(source, "frame"):
+        frame = source if isinstance(source, pd.DataFrame) else source.frame
+        if not isinstance(frame, pd.DataFrame):
+            raise InputError(f"log: expected a pandas DataFrame, got {type(frame).__name__}")
+        meta = getattr(source, "metadata", None)
+        meta = dict(meta) if isinstance(meta, Mapping) else {}
+        label = "SimulationLog" if not isinstance(source, pd.DataFrame) else "DataFrame"
+        header = [str(c) for c in frame.columns]
+
+        def load(used: dict[str, str]) -> dict[str, np.ndarray]:
+            out = {}
+            for name, col in used.items():
+                s = frame[col]
+                try:
+                    out[name] = s.to_numpy(dtype=np.float64, copy=True)
+                except (TypeError, ValueError):
+                    num = pd.to_numeric(s, errors="coerce").to_numpy(dtype=float)
+                    bad = int(np.argmax(np.isnan(num) & s.notna().to_numpy()))
+                    raise InputError(f"{label}: row {bad}: {_label(name, col)}: non-numeric "
+                                     f"value {s.iloc[bad]!r}") from None
+            return out
+
+        return label, None, header, load, meta, None, "row"
+    p = Path(source)
+    label = str(p)
+    if p.is_dir():
+        raise InputError(f"{p}: is a directory, expected a CSV log")
+    side = sidecar_json(p)
+    metadata: dict[str, Any] = {}
+    if side != p and side.is_file():
+        try:
+            loaded = read_json(side)
+        except UnicodeDecodeError:
+            raise InputError(f"{side}: not a UTF-8 JSON file (the log's metadata sidecar)"
+                             ) from None
+        except RecursionError:
+            raise InputError(f"{side}: JSON nested too deeply (the log's metadata sidecar)"
+                             ) from None
+        except OSError as exc:
+            raise InputError(f"{side}: cannot read the log's metadata sidecar "
+                             f"({exc.strerror})") from None
+        if isinstance(loaded, dict) and loaded.get("format", _LOG_FORMAT) == _LOG_FORMAT:
+            metadata = loaded
+    if p.suffix.lower() == ".parquet":
+        import importlib.util
+
+        if importlib.util.find_spec("pyarrow") is None:
+            raise InputError(f"{p}: reading Parquet needs the pyarrow package (pip install "
+                             "'frictionnet[parquet]')")
+        try:
+            import pyarrow.parquet as pq
+
+            schema = pq.read_schema(p)
+        except FileNotFoundError:
+            raise InputError(f"{p}: file not found") from None
+        except Exception as exc:  # pyarrow raises its own ArrowInvalid for a corrupt file
+            raise InputError(f"{p}: not a readable Parquet file ({type(exc).__name__})"
+                             ) from None
+        header = list(schema.names)
+
+        def load_parquet(used: dict[str, str]) -> dict[str, np.ndarray]:
+            frame = pd.read_parquet(p, columns=list(used.values()))
+            for name, col in used.items():
+                if not pd.api.types.is_numeric_dtype(frame[col]):
+                    raise InputError(f"{p}: {_label(name, col)}: not a numeric column "
+                                     f"({frame[col].dtype})")
+            return {name: frame[col].to_numpy(dtype=np.float64) for name, col in used.items()}
+
+        return label, p, header, load_parquet, metadata, side, "row"
+    try:
+        data = p.read_bytes()  # read once (a pipe cannot be read twice)
+    except FileNotFoundError:
+        raise InputError(f"{p}: file not found") from None
+    except OSError as exc:
+        raise InputError(f"{p}: cannot read the log ({exc.strerror})") from None
+    header, start = _csv_header(label, data)
+    if start >= len(data) or not data[start:].strip():
+        raise InputError(f"{p}: header only, no data rows")
+    return (label, p, header, lambda used: _parse_csv(label, data, header, start, used),
+            metadata, side, "line")
+
+
+def read_log(source: Any, *, columns: Mapping[str, str] | None = None,
              units: Mapping[str, str] | None = None, drop_invalid: bool = False,
              resample: bool = False,
              sampling_tolerance: float = _DEFAULT_SAMPLING_TOLERANCE) -> LogData:
-    """Read a CSV log, map its columns to canonical names, convert to SI and validate it.
+    """Read a log, map its columns to canonical names, convert to SI and validate it.
 
     Parameters
     ----------
-    path : path-like
-        The CSV file (header row, one row per sample). A ``LOG.json`` sidecar beside it
-        (SPEC §8) is read when present: its ``columns`` units are the default units.
+    source : path-like, pandas.DataFrame or SimulationLog
+        A CSV file (header row, one row per sample; comma-delimited, names and numbers
+        optionally double-quoted, whitespace around fields, UTF-8 with or without a BOM, LF or
+        CR LF line ends, blank lines at the end), a ``.parquet`` file (optional ``parquet``
+        extra), or a log in memory: a DataFrame, or an object with ``frame`` and ``metadata``
+        (a `frictionnet.rig.SimulationLog`). A ``LOG.json`` sidecar beside a file (SPEC §8)
+        is read when present: its ``columns`` units are the default units.
     columns : mapping, optional
         Canonical name -> source column, e.g. ``{"t": "t_s", "y": "qm_m",
-        "force": "force_N"}``. Canonical names: ``t, y, pa, pb, force, true_friction,
+        "force": "force_N"}``. Canonical names: ``t, y, pa, pb, force, v, true_friction,
         true_v``; unmapped ones are looked up under their own name. Mapping ``force`` selects
-        the (y, force) input; otherwise (y, pa, pb) is used when present.
+        the (y, force) input; otherwise (y, pa, pb) is used when present. ``v`` (a measured
+        velocity) is read only when mapped.
     units : mapping, optional
         Canonical name -> unit of the source column (``m, mm, um; Pa, kPa, bar, MPa, psi;
         N, kN; s, ms; m/s, mm/s``). Default: the sidecar's units, else SI.
     drop_invalid : bool
-        Drop rows with NaN/inf in a used column (counted in ``info``) instead of failing.
+        Drop rows with NaN/inf or physically implausible values (`frictionnet.bounds`) in a
+        used column (counted in ``info``) instead of failing. The gaps they leave in the time
+        grid are filled by cubic-spline interpolation (as with ``resample``).
     resample : bool
         Interpolate onto a uniform grid (cubic spline, the median step) instead of failing
         when the sampling is irregular.
@@ -209,131 +331,115 @@ def read_log(path: str | os.PathLike[str], *, columns: Mapping[str, str] | None 
     ------
     InputError
         One line naming the file and the line (1-based file line; the header is line 1)
-        or the column.
+        or the column; for a Parquet file or a frame, the row.
     """
-    p = Path(path)
     columns = dict(columns or {})
     units = dict(units or {})
-    header = _header(p)
-    side = sidecar_json(p)
-    metadata: dict[str, Any] = {}
-    if side.is_file() and side != p:
-        try:
-            loaded = read_json(side)
-        except UnicodeDecodeError:
-            raise InputError(f"{side}: not a UTF-8 JSON file (the log's metadata sidecar)"
-                             ) from None
-        except OSError as exc:
-            raise InputError(f"{side}: cannot read the log's metadata sidecar "
-                             f"({exc.strerror})") from None
-        if isinstance(loaded, dict) and loaded.get("format", _LOG_FORMAT) == _LOG_FORMAT:
-            metadata = loaded
+    label, p, header, load, metadata, side, row_word = _read_source(source, columns)
     meta_units = metadata.get("columns", {}) if isinstance(metadata.get("columns"), dict) else {}
-    used = _resolve_columns(p, header, columns)
+    used = _resolve_columns(label, header, columns)
     for name in units:
         if name not in CANONICAL_COLUMNS:
-            raise InputError(f"{p}: --unit: unknown column name {name!r} "
+            raise InputError(f"{label}: --unit: unknown column name {name!r} "
                              f"(known: {', '.join(CANONICAL_COLUMNS)})")
         if name not in used:
-            raise InputError(f"{p}: --unit {name}={units[name]}: column {name!r} is not read "
-                             f"from this log (read: {', '.join(used)})")
+            raise InputError(f"{label}: --unit {name}={units[name]}: column {name!r} is not "
+                             f"read from this log (read: {', '.join(used)})")
     factors: dict[str, float] = {}
     unit_used: dict[str, str] = {}
     for name, col in used.items():
         if name in units:
             unit, origin = units[name], "option"
         elif col in meta_units and isinstance(meta_units[col], str):
-            unit, origin = meta_units[col], str(side)
+            unit, origin = meta_units[col], str(side) if side is not None else label
         else:
             unit, origin = None, "SI"
         if unit is None:
             factors[name] = 1.0
-            unit_used[name] = {"time": "s", "length": "m", "pressure": "Pa", "force": "N",
-                               "velocity": "m/s"}[DIMENSIONS[name]]
+            unit_used[name] = _SI_UNIT[DIMENSIONS[name]]
             continue
         try:
             factors[name] = to_si_factor(name, unit)
         except KeyError as exc:
-            where = f"{side}: " if origin != "option" else f"{p}: --unit: "
+            where = f"{origin}: " if origin != "option" else f"{label}: --unit: "
             raise InputError(f"{where}{exc.args[0]}") from None
         unit_used[name] = unit
 
-    data = p.read_bytes()  # read once: parsed from memory, then checked for long rows
-    try:
-        df = pd.read_csv(io.BytesIO(data), usecols=list(used.values()),
-                         dtype=dict.fromkeys(used.values(), np.float64), engine="c",
-                         skip_blank_lines=False, encoding="utf-8-sig")
-    except pd.errors.EmptyDataError:
-        raise InputError(f"{p}: empty file (expected a CSV header and data rows)") from None
-    except pd.errors.ParserError as exc:
-        msg = str(exc).strip().splitlines()[-1].replace("Error tokenizing data. C error: ", "")
-        raise InputError(f"{p}: {msg}") from None
-    except (ValueError, TypeError):
-        raise _find_non_numeric(p, used) from None
-    if len(df) == 0:
-        raise InputError(f"{p}: header only, no data rows")
-    _check_field_counts(p, data, len(df) + 1, thorough=drop_invalid)
-    del data
-
-    arrays = {name: df[col].to_numpy(dtype=np.float64) for name, col in used.items()}
+    arrays = load(used)
+    first = 2 if row_word == "line" else (0 if p is None else 1)
+    n_read = len(next(iter(arrays.values())))
+    if n_read == 0:
+        raise InputError(f"{label}: header only, no data rows")
     # blank lines at the end of the file (an editor's or spreadsheet's) are not data rows
-    empty = np.ones(len(df), dtype=bool)
+    empty = np.ones(n_read, dtype=bool)
     for v in arrays.values():
         empty &= np.isnan(v)
-    n_rows = len(df) - (int(np.argmin(empty[::-1])) if not empty.all() else len(df))
+    n_rows = n_read - (int(np.argmin(empty[::-1])) if not empty.all() else n_read)
     if n_rows == 0:
-        raise InputError(f"{p}: header only, no data rows")
-    if n_rows < len(df):
+        raise InputError(f"{label}: header only, no data rows")
+    if n_rows < n_read:
         arrays = {k: v[:n_rows] for k, v in arrays.items()}
-        df = df.iloc[:n_rows]
         empty = empty[:n_rows]
-    line = None  # file line of each kept row, only built when rows are dropped
-    finite = np.ones(len(df), dtype=bool)
-    for name in used:
-        finite &= np.isfinite(arrays[name])
-    n_invalid = int(len(df) - np.count_nonzero(finite))
-    if n_invalid:
-        if not drop_invalid:
-            i = int(np.argmin(finite))
-            if empty[i]:
-                raise InputError(f"{p}: line {i + 2}: empty row (expected numbers in "
-                                 f"{', '.join(used.values())}; use drop_invalid / "
-                                 "--drop-invalid to drop such rows)")
-            name = next(n for n in used if not math.isfinite(arrays[n][i]))
-            raise InputError(f"{p}: line {i + 2}: {_label(name, used[name])}: "
-                             f"{float(arrays[name][i])!r} is not a finite number "
-                             "(use drop_invalid / --drop-invalid to drop such rows)")
-        keep = np.flatnonzero(finite)
-        line = keep + 2
-        arrays = {k: v[keep] for k, v in arrays.items()}
-        if keep.size == 0:
-            raise InputError(f"{p}: all {len(df)} data rows have NaN/inf values")
-
     for name, f in factors.items():
         if f != 1.0:
             arrays[name] = arrays[name] * f
+    # finite and within the physical bounds (frictionnet.bounds; NaN is outside)
+    valid = np.ones(n_rows, dtype=bool)
+    plausible = {name: _plausible(name, arrays[name]) for name in used}
+    for ok in plausible.values():
+        valid &= ok
+    n_invalid = int(n_rows - np.count_nonzero(valid))
+    line = None  # row number of each kept row, only built when rows are dropped
+    if n_invalid:
+        if not drop_invalid:
+            i = int(np.argmin(valid))
+            if empty[i]:
+                raise InputError(f"{label}: {row_word} {i + first}: empty row (expected "
+                                 f"numbers in {', '.join(used.values())}; use drop_invalid / "
+                                 "--drop-invalid to drop such rows)")
+            name = next(n for n in used if not plausible[n][i])
+            x = float(arrays[name][i])
+            if not math.isfinite(x):
+                raise InputError(f"{label}: {row_word} {i + first}: {_label(name, used[name])}"
+                                 f": {x!r} is not a finite number (use drop_invalid / "
+                                 "--drop-invalid to drop such rows)")
+            check_bounds(QUANTITIES[name], arrays[name][i:i + 1], source=label,
+                         column=used[name], first_row=i + first, row_word=row_word)
+        keep = np.flatnonzero(valid)
+        if keep.size == 0:
+            raise InputError(f"{label}: all {n_rows} data rows have NaN/inf or implausible "
+                             "values")
+        line = keep + first
+        arrays = {k: v[keep] for k, v in arrays.items()}
+
     t = arrays["t"]
     if t.size < 2:
-        raise InputError(f"{p}: only {t.size} valid data row; need a time series")
+        raise InputError(f"{label}: only {t.size} valid data row; need a time series")
     dt = np.diff(t)
     if not np.all(dt > 0):
         k = int(np.argmax(~(dt > 0))) + 1
-        ln = int(line[k]) if line is not None else k + 2
-        prev = int(line[k - 1]) if line is not None else k + 1
+        ln = int(line[k]) if line is not None else k + first
+        prev = int(line[k - 1]) if line is not None else k - 1 + first
         what = "duplicate time stamp" if dt[k - 1] == 0 else "time goes backwards"
-        raise InputError(f"{p}: line {ln}: {_label('t', used['t'])}: {what} "
-                         f"({float(t[k])!r} s after {float(t[k - 1])!r} s on line {prev}); "
-                         "time must strictly increase")
+        raise InputError(f"{label}: {row_word} {ln}: {_label('t', used['t'])}: {what} "
+                         f"({float(t[k])!r} s after {float(t[k - 1])!r} s on {row_word} "
+                         f"{prev}); time must strictly increase")
     period = float(np.median(dt))
+    check_bounds("time_step_s", period, source=label, column=used["t"])
     dev = np.abs(dt - period) > sampling_tolerance * period
     resampled = None
     if np.any(dev):
         k = int(np.argmax(dev)) + 1
-        if not resample:
-            ln = int(line[k]) if line is not None else k + 2
-            raise InputError(f"{p}: line {ln}: {_label('t', used['t'])}: irregular sampling "
-                             f"(step {dt[k - 1]:.6g} s, median {period:.6g} s, tolerance "
-                             f"{sampling_tolerance:.3g} relative); use resample / --resample")
+        # gaps left by dropped rows are whole multiples of the period: fill them
+        gaps_only = line is not None and bool(np.all(
+            np.abs(dt[dev] / period - np.round(dt[dev] / period))
+            <= sampling_tolerance * np.round(dt[dev] / period)))
+        if not (resample or (drop_invalid and gaps_only)):
+            ln = int(line[k]) if line is not None else k + first
+            raise InputError(f"{label}: {row_word} {ln}: {_label('t', used['t'])}: irregular "
+                             f"sampling (step {dt[k - 1]:.6g} s, median {period:.6g} s, "
+                             f"tolerance {sampling_tolerance:.3g} relative); use resample / "
+                             "--resample")
         from scipy.interpolate import make_interp_spline
 
         n_new = int(math.floor((t[-1] - t[0]) / period + 1e-9)) + 1
@@ -345,11 +451,18 @@ def read_log(path: str | os.PathLike[str], *, columns: Mapping[str, str] | None 
         arrays = {k: values[:, j] for j, k in enumerate(names)}
         arrays["t"] = grid
         resampled = {"method": "cubic spline (scipy.interpolate.make_interp_spline)",
+                     "reason": "resample" if resample else "gaps left by dropped rows",
                      "rows_before": int(t.size), "rows_after": int(n_new),
                      "period_s": period}
     frame = pd.DataFrame(arrays, copy=False)
-    info = {"source": str(p), "sidecar": str(side) if metadata else None,
-            "columns": used, "units": unit_used, "rows_read": int(len(df)),
+    info = {"source": label, "sidecar": str(side) if metadata and side is not None else None,
+            "columns": used, "units": unit_used, "rows_read": int(n_rows),
             "rows_dropped_invalid": n_invalid, "resampled": resampled,
             "sampling_tolerance": sampling_tolerance}
     return LogData(path=p, frame=frame, sample_period_s=period, metadata=metadata, info=info)
+
+
+def _plausible(name: str, values: np.ndarray) -> np.ndarray:
+    from ..bounds import bound_of
+
+    return bound_of(QUANTITIES[name]).contains(values)

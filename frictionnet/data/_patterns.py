@@ -5,7 +5,6 @@ from __future__ import annotations
 import contextlib
 import importlib.util
 import json
-import math
 import os
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
@@ -17,8 +16,8 @@ import pandas as pd
 
 from .._io import read_json, sidecar_json
 from .._version import __version__
+from ..bounds import check_bounds
 from ..errors import InputError, ParameterError
-from ..params import CylinderParams
 from ._diff import get_differentiator
 from ._fastcsv import write_csv
 from ._log import LogData
@@ -26,9 +25,11 @@ from ._log import LogData
 __all__ = ["Patterns", "make_patterns", "read_patterns", "PATTERN_COLUMNS",
            "DEFAULT_METHOD", "DEFAULT_PARAMS"]
 
-PATTERN_COLUMNS = ("t", "force", "velocity", "acceleration", "friction")
+PATTERN_COLUMNS = ("t", "force", "velocity", "acceleration", "friction", "position")
+# columns a patterns file must have (files written before `position` existed still load)
+_REQUIRED = ("force", "velocity", "acceleration", "friction")
 _TRUTH = ("true_friction", "true_v")
-DEFAULT_METHOD = "savgol"
+DEFAULT_METHOD = "butter-central"
 DEFAULT_PARAMS: dict[str, dict[str, Any]] = {"savgol": {}, "butter-central": {}}
 _FORMAT = "frictionnet-patterns"
 _DECIMATION_EDGE = 10  # output samples spoiled at each end by scipy.signal.decimate's FIR
@@ -43,7 +44,8 @@ class Patterns:
     frame : pandas.DataFrame
         Columns ``t`` [s], ``force`` [N] (e1 = A·(pa − pb) or the logged force, filtered),
         ``velocity`` [m/s] (e2 = ẏ), ``acceleration`` [m/s²] (ÿ), ``friction`` [N]
-        (FAc = e1 − M·ÿ), plus ``true_friction`` [N] and ``true_v`` [m/s] from a simulated log.
+        (FAc = e1 − M·ÿ), ``position`` [m] (filtered y), plus ``true_friction`` [N] and
+        ``true_v`` [m/s] from a simulated log.
     metadata : dict
         Settings: method and parameters, mass, area, source log, mapping, units, counts.
     """
@@ -95,7 +97,7 @@ def check_output_path(path: str | os.PathLike[str]) -> Path:
     return p
 
 
-def check_prepare_outputs(log: str | os.PathLike[str], out: str | os.PathLike[str],
+def check_prepare_outputs(log: str | os.PathLike[str] | None, out: str | os.PathLike[str],
                           plot: str | os.PathLike[str] | None) -> None:
     """Before any work: the patterns file, its ``.json`` and the figure can be written, are
     distinct files, and none of them is the log or the log's ``LOG.json`` (SPEC §8).
@@ -103,7 +105,7 @@ def check_prepare_outputs(log: str | os.PathLike[str], out: str | os.PathLike[st
     from .._io import check_output_file
 
     check_output_path(out)
-    inputs = (log, sidecar_json(log))
+    inputs = (log, sidecar_json(log)) if log is not None else ()
     outputs = [("--out", Path(out)), ("--out (its .json sidecar)", sidecar_json(out))]
     if plot is not None:
         if Path(plot).suffix.lower() != ".png":
@@ -196,47 +198,84 @@ def _rig_value(metadata: Mapping[str, Any], key: str) -> float | None:
     return None
 
 
-def _choose(name: str, option: float | None, log: LogData, default: float
-            ) -> tuple[float, str]:
-    if option is not None:
-        if not (math.isfinite(option) and option > 0):
-            raise ParameterError(name, f"must be a finite number > 0, got {option}")
-        return float(option), "option"
+def _option(name: str, quantity: str, value: float | None, log: LogData
+            ) -> tuple[float | None, str | None]:
+    """An option's value (checked against `frictionnet.bounds`), else the log metadata's."""
+    if value is not None:
+        check_bounds(quantity, float(value), source=_OPTION_NAMES.get(name, name))
+        return float(value), "option"
     meta = _rig_value(log.metadata, name)
-    if meta is not None and math.isfinite(meta) and meta > 0:
-        return meta, f"log metadata ({log.info.get('sidecar')})"
-    return default, "CylinderParams default"
+    if meta is not None:
+        where = log.info.get("sidecar") or log.source
+        check_bounds(quantity, meta, source=str(where), column=f"rig.{name}")
+        return meta, f"log metadata ({where})"
+    return None, None
+
+
+_OPTION_NAMES = {"mass_kg": "--mass", "area_m2": "--area", "area_a_m2": "--area-a",
+                 "area_b_m2": "--area-b"}
+
+
+def _estimate_mass(out: dict[str, np.ndarray], dt: float) -> tuple[float, float, int]:
+    """Inverse-dynamics least squares force = M·ÿ + Fv·ẏ + Fc·sign(ẏ) + offset (SPEC §7)
+    on the filtered signals, with the regressors decimated in parallel (IDIM-LS practice,
+    `frictionnet.baselines.CoulombViscousBaseline`); returns (M [kg], its std [kg], q).
+    """
+    from ..baselines import CoulombViscousBaseline
+
+    n = out["force"].size
+    q = 10 if n > 27 * 10 * 4 else 1
+    frame = pd.DataFrame({"force": out["force"], "velocity": out["velocity"],
+                          "acceleration": out["acceleration"], "friction": out["force"]})
+    fit = CoulombViscousBaseline(estimate_mass=True, decimate=q).fit(frame)
+    return float(fit.mass_kg), float(fit.std["mass_kg"]), q
 
 
 def make_patterns(log: LogData, *, method: str = DEFAULT_METHOD,
                   params: Mapping[str, Any] | None = None, mass_kg: float | None = None,
-                  area_m2: float | None = None, decimate: int = 1,
-                  filter_force: bool = True) -> Patterns:
+                  area_m2: float | None = None, area_a_m2: float | None = None,
+                  area_b_m2: float | None = None, estimate_mass: bool = False,
+                  decimate: int = 1, filter_force: bool = True) -> Patterns:
     """Turn a validated log into training patterns (SPEC §5, Eq. 13).
 
-    e1 = A·(pa − pb) (or the logged force), e2 = ẏ, FAc = e1 − M·ÿ. Position is filtered and
-    differentiated by a zero-phase method (``method``); the force channel goes through the
-    same zero-phase low-pass (``filter_force``), so that e1 and M·ÿ see identical filtering.
-    The samples the filter spoils at both ends are dropped; optional decimation follows
-    (IDIM-LS style, after filtering: scipy.signal.decimate with its zero-phase FIR anti-alias
-    filter — unity DC gain, unlike the Chebyshev IIR whose −0.05 dB ripple would scale every
-    channel by 0.989 — on the force, velocity, acceleration and friction; ``t`` and truth
-    columns are subsampled; 10 decimated samples are dropped at each end). For an IDIM-LS
-    identification with parallel filtering of the regressors (the EMPS table), decimate in the
-    baseline fit instead (`frictionnet.baselines`, ``decimate=``).
+    e1 = A·(pa − pb) (or pa·Aa − pb·Ab for a single-rod cylinder, or the logged force),
+    e2 = ẏ, FAc = e1 − M·ÿ. Position is filtered and differentiated by a zero-phase method
+    (``method``); the force channel goes through the same zero-phase low-pass
+    (``filter_force``), so that e1 and M·ÿ see identical filtering. A measured velocity
+    column (``v`` in the log) replaces the differentiated one (it is smoothed by the same
+    low-pass, and ÿ is its central difference). The samples the filter spoils at both ends
+    are dropped; optional decimation follows (IDIM-LS style, after filtering:
+    scipy.signal.decimate with its zero-phase FIR anti-alias filter — unity DC gain, unlike
+    the Chebyshev IIR whose −0.05 dB ripple would scale every channel by 0.989 — on the
+    force, velocity, acceleration and friction; ``t``, position and truth columns are
+    subsampled; 10 decimated samples are dropped at each end). For an IDIM-LS
+    identification with parallel filtering of the regressors (the EMPS table), decimate in
+    the baseline fit instead (`frictionnet.baselines`, ``decimate=``).
 
     Parameters
     ----------
     log : LogData
         From `read_log`.
     method : str
-        A registered differentiator: ``"savgol"`` (default) or ``"butter-central"``.
+        A registered differentiator: ``"butter-central"`` (default: Butterworth +
+        sosfiltfilt + central differences, cut-off chosen from the position spectrum's noise
+        floor unless ``params`` gives ``cutoff_hz``) or ``"savgol"``.
     params : mapping, optional
-        The method's parameters (``window``, ``polyorder`` / ``cutoff_hz``, ``order``,
-        ``edge``); defaults are tuned for the simulated 1 kHz rig.
-    mass_kg, area_m2 : float, optional
-        Moving mass M [kg] and piston area A [m²]; default: the log metadata's rig section,
-        else `CylinderParams` defaults.
+        The method's parameters (``cutoff_hz``, ``order``, ``edge`` / ``window``,
+        ``polyorder``).
+    mass_kg : float, optional
+        Moving mass M [kg]. Default: the log metadata's rig section (a simulated log);
+        without either, ``estimate_mass`` must be set.
+    area_m2 : float, optional
+        Piston area A [m²] of a double-rod cylinder (pressure logs only). Default: the log
+        metadata's.
+    area_a_m2, area_b_m2 : float, optional
+        Piston-side and rod-side areas [m²] of a single-rod cylinder (pressure logs only):
+        e1 = pa·Aa − pb·Ab. Both or neither; not with ``area_m2``.
+    estimate_mass : bool
+        Estimate M by inverse-dynamics least squares (force = M·ÿ + Fv·ẏ + Fc·sign(ẏ) +
+        offset) when neither ``mass_kg`` nor the metadata gives it; recorded with its
+        standard deviation (``mass_std_kg``).
     decimate : int
         Keep one sample in ``decimate`` (after filtering); 1 = none.
     filter_force : bool
@@ -245,29 +284,76 @@ def make_patterns(log: LogData, *, method: str = DEFAULT_METHOD,
     Returns
     -------
     Patterns
+
+    Raises
+    ------
+    InputError
+        No mass, no area for a pressure log, an implausible mass or area
+        (`frictionnet.bounds`), too few samples.
     """
     if int(decimate) != decimate or decimate < 1:
         raise ParameterError("decimate", f"must be an integer ≥ 1, got {decimate}")
     decimate = int(decimate)
     diff = get_differentiator(method, **dict(params or {}))
-    defaults = CylinderParams()
-    mass, mass_src = _choose("mass_kg", mass_kg, log, defaults.mass_kg)
-    area, area_src = _choose("area_m2", area_m2, log, defaults.area_m2)
+    src = log.source
+    pressures = log.input_kind == "pressures"
+    if (area_a_m2 is None) != (area_b_m2 is None):
+        raise InputError(f"{src}: --area-a and --area-b go together (piston and rod side)")
+    if area_a_m2 is not None and area_m2 is not None:
+        raise InputError(f"{src}: --area is for a double-rod cylinder, --area-a/--area-b for "
+                         "a single-rod one; give one or the other")
+    if not pressures:
+        for name, val in (("--area", area_m2), ("--area-a", area_a_m2)):
+            if val is not None:
+                raise InputError(f"{src}: {name}: this log has a force column, the area is "
+                                 "not used (map pa/pb to use pressures)")
+    mass, mass_src = _option("mass_kg", "mass_kg", mass_kg, log)
+    if mass is not None and estimate_mass and mass_src == "option":
+        raise InputError(f"{src}: --mass and --estimate-mass: give one or the other")
+    if mass is None and not estimate_mass:
+        raise InputError(f"{src}: no moving mass: the log's metadata does not give one; pass "
+                         "--mass KG (mass_kg=) or --estimate-mass (estimate_mass=True)")
+    areas: dict[str, Any] = {}
     frame = log.frame
+    if pressures:
+        if area_a_m2 is not None:
+            aa, _ = _option("area_a_m2", "area_m2", area_a_m2, log)
+            ab, _ = _option("area_b_m2", "area_m2", area_b_m2, log)
+            areas = {"area_a_m2": aa, "area_b_m2": ab, "area_source": "option"}
+        else:
+            area, area_src = _option("area_m2", "area_m2", area_m2, log)
+            if area is None:
+                raise InputError(f"{src}: no piston area: the log's metadata does not give "
+                                 "one; pass --area M2 (double-rod) or --area-a A1 --area-b A2 "
+                                 "(single-rod)")
+            areas = {"area_m2": area, "area_source": area_src}
     dt = log.sample_period_s
     n = len(frame)
+    y = frame["y"].to_numpy()
+    fit_to = getattr(diff, "fit_to", None)
+    if fit_to is not None:
+        diff = fit_to(y, dt)
     edge = diff.edge_samples(dt)
     need = 2 * edge + (decimate * (2 * _DECIMATION_EDGE + 2) if decimate > 1 else 2)
     if hasattr(diff, "window"):
         need = max(need, diff.window)
     if n < need:
-        raise InputError(f"{log.path}: {n} samples, too few for method {method!r} "
+        raise InputError(f"{src}: {n} samples, too few for method {method!r} "
                          f"({diff.params()}): need at least {need} "
                          f"({edge} edge samples dropped at each end)")
-    y = frame["y"].to_numpy()
-    _, vel, acc = diff.differentiate(y, dt)
-    if log.input_kind == "pressures":
-        force = area * (frame["pa"].to_numpy() - frame["pb"].to_numpy())
+    pos, vel, acc = diff.differentiate(y, dt)
+    if "v" in frame.columns:
+        vel = diff.smooth(frame["v"].to_numpy(), dt)
+        acc = np.gradient(vel, dt)
+        vel_src = f"measured column {log.info['columns']['v']!r} (low-passed)"
+    else:
+        vel_src = "differentiated position"
+    if pressures and "area_a_m2" in areas:
+        force = (areas["area_a_m2"] * frame["pa"].to_numpy()
+                 - areas["area_b_m2"] * frame["pb"].to_numpy())
+        force_src = "pa·Aa − pb·Ab"
+    elif pressures:
+        force = areas["area_m2"] * (frame["pa"].to_numpy() - frame["pb"].to_numpy())
         force_src = "A·(pa − pb)"
     else:
         force = frame["force"].to_numpy()
@@ -276,7 +362,14 @@ def make_patterns(log: LogData, *, method: str = DEFAULT_METHOD,
         force = diff.smooth(force, dt)
     sl = slice(edge, n - edge)
     out = {"t": frame["t"].to_numpy()[sl], "force": force[sl], "velocity": vel[sl],
-           "acceleration": acc[sl]}
+           "acceleration": acc[sl], "position": pos[sl]}
+    mass_std = None
+    mass_q = None
+    if mass is None:
+        mass, mass_std, mass_q = _estimate_mass(out, dt)
+        check_bounds("mass_kg", mass, source=src, column="estimated mass")
+        mass_src = ("estimated: inverse-dynamics least squares force = M·a + Fv·v + "
+                    f"Fc·sign(v) + offset (decimated by {mass_q})")
     out["friction"] = out["force"] - mass * out["acceleration"]
     truth = [k for k in _TRUTH if k in frame.columns]
     for k in truth:
@@ -292,20 +385,28 @@ def make_patterns(log: LogData, *, method: str = DEFAULT_METHOD,
         keep = slice(dec_edge, -dec_edge)
         for k in ("force", "velocity", "acceleration", "friction"):
             out[k] = _decimate(out[k], decimate, ftype="fir", zero_phase=True)[keep]
-        for k in ("t", *truth):
+        for k in ("t", "position", *truth):
             out[k] = out[k][::decimate][keep]
     patterns = pd.DataFrame({k: out[k] for k in (*PATTERN_COLUMNS, *truth)}, copy=False)
+    params_out = diff.params()
     metadata = {
         "format": _FORMAT, "format_version": 1, "software_version": __version__,
-        "source_log": str(log.path), "log_format": log.metadata.get("format"),
-        "input": log.input_kind, "force_source": force_src,
+        "source_log": src, "log_format": log.metadata.get("format"),
+        "input": log.input_kind, "force_source": force_src, "velocity_source": vel_src,
         "columns_mapping": log.info.get("columns"), "units": log.info.get("units"),
-        "method": method, "params": diff.params(), "filter_force": bool(filter_force),
-        "mass_kg": mass, "mass_source": mass_src, "area_m2": area, "area_source": area_src,
+        "method": method, "params": params_out,
+        "cutoff_source": (("chosen from the data: position spectrum's noise floor "
+                           "(noise_floor_cutoff_hz)") if "cutoff_hz" in params_out
+                          and not (params or {}).get("cutoff_hz") else
+                          "option" if "cutoff_hz" in params_out else None),
+        "filter_force": bool(filter_force),
+        "mass_kg": mass, "mass_source": mass_src,
+        **({"mass_std_kg": mass_std} if mass_std is not None else {}),
+        **areas,
         "sample_period_s": dt * decimate, "log_sample_period_s": dt,
         "decimate": decimate,
         "decimation": ("scipy.signal.decimate(ftype='fir', zero_phase=True) on force, "
-                       "velocity, acceleration, friction; t and truth subsampled; "
+                       "velocity, acceleration, friction; t, position and truth subsampled; "
                        f"{dec_edge} decimated samples dropped at each end")
         if decimate > 1 else None,
         "rows_read": log.info.get("rows_read"),
@@ -316,7 +417,8 @@ def make_patterns(log: LogData, *, method: str = DEFAULT_METHOD,
         "resampled": log.info.get("resampled"),
         "n_patterns": int(len(patterns)), "columns": {
             "t": "s", "force": "N", "velocity": "m/s", "acceleration": "m/s^2",
-            "friction": "N", **{k: ("N" if k == "true_friction" else "m/s") for k in truth}},
+            "friction": "N", "position": "m",
+            **{k: ("N" if k == "true_friction" else "m/s") for k in truth}},
     }
     return Patterns(frame=patterns, metadata=metadata)
 
@@ -326,63 +428,97 @@ def _cell(value: Any) -> Any:
     return float(value) if isinstance(value, np.floating) else value
 
 
-def read_patterns(path: str | os.PathLike[str], *,
-                  required: tuple[str, ...] = PATTERN_COLUMNS[1:]) -> Patterns:
-    """Read a patterns file (CSV or Parquet) and its ``PATTERNS.json`` (if present).
+_QUANTITY = {"t": "time_s", "force": "force_N", "friction": "force_N",
+             "true_friction": "force_N", "velocity": "velocity_m_per_s",
+             "true_v": "velocity_m_per_s", "acceleration": "acceleration_m_per_s2",
+             "position": "position_m"}
+
+
+def read_patterns(path: str | os.PathLike[str] | Patterns | pd.DataFrame, *,
+                  required: tuple[str, ...] = _REQUIRED) -> Patterns:
+    """Read a patterns file (CSV or Parquet) and its ``PATTERNS.json`` (if present), and
+    validate it: every known column finite and within its physical bounds
+    (`frictionnet.bounds`), so that no later stage overflows on a corrupt file.
 
     Parameters
     ----------
-    path : path-like
-        The patterns file.
+    path : path-like, Patterns or pandas.DataFrame
+        The patterns file, or patterns in memory (validated the same way).
     required : tuple of str
-        Columns that must be present (default: all of `PATTERN_COLUMNS` but ``t``; training
-        needs only ``force``, ``velocity`` and ``friction``).
+        Columns that must be present (default: ``force, velocity, acceleration, friction``;
+        training needs only ``force``, ``velocity`` and ``friction``).
 
     Raises
     ------
     InputError
-        Missing file or column, non-numeric or non-finite value (naming the line), too few rows.
+        Missing file or column, non-numeric, non-finite or implausible value (naming the
+        line), too few rows.
     """
-    p = Path(path)
+    metadata: Any = {}
+    if isinstance(path, Patterns | pd.DataFrame):
+        label, row_word, first = "patterns", "row", 0
+        frame = (path.frame if isinstance(path, Patterns) else path).copy()
+        metadata = dict(path.metadata) if isinstance(path, Patterns) else {}
+        p = None
+    else:
+        p = Path(path)
+        label = str(p)
+        row_word, first = ("row", 1) if p.suffix.lower() == ".parquet" else ("line", 2)
+        frame = _read_pattern_frame(p)
+    dup = [c for c in frame.columns if isinstance(c, str) and "." in c
+           and c.rsplit(".", 1)[0] in frame.columns and c.rsplit(".", 1)[1].isdigit()]
+    if dup:
+        raise InputError(f"{label}: line 1: duplicate column name {dup[0].rsplit('.', 1)[0]!r}")
+    missing = [c for c in required if c not in frame.columns]
+    if missing:
+        raise InputError(f"{label}: missing column {missing[0]!r} (a patterns file has "
+                         f"{', '.join(PATTERN_COLUMNS)})")
+    if len(frame) == 0:
+        raise InputError(f"{label}: header only, no patterns")
+    for col in frame.columns:
+        if col not in _QUANTITY:
+            continue
+        vals = pd.to_numeric(frame[col], errors="coerce").to_numpy(dtype=float)
+        bad = np.flatnonzero(~np.isfinite(vals))
+        if bad.size:
+            raise InputError(f"{label}: {row_word} {bad[0] + first}: column {col!r}: "
+                             f"{_cell(frame[col].iloc[bad[0]])!r} is not a finite number")
+        check_bounds(_QUANTITY[col], vals, source=label, column=col, first_row=first,
+                     row_word=row_word)
+        frame[col] = vals
+    if p is not None:
+        side = sidecar_json(p)
+        try:
+            metadata = read_json(side) if side.is_file() else {}
+        except UnicodeDecodeError:
+            raise InputError(f"{side}: not a UTF-8 JSON file (the patterns' settings)"
+                             ) from None
+        except RecursionError:
+            raise InputError(f"{side}: JSON nested too deeply (the patterns' settings)"
+                             ) from None
+    return Patterns(frame=frame, metadata=metadata if isinstance(metadata, dict) else {})
+
+
+def _read_pattern_frame(p: Path) -> pd.DataFrame:
     if p.is_dir():
         raise InputError(f"{p}: is a folder, expected a patterns file")
     if not p.is_file():
         raise InputError(f"{p}: file not found")
     if p.suffix.lower() == ".parquet":
         if importlib.util.find_spec("pyarrow") is None:
-            raise InputError(f"{p}: reading Parquet needs the pyarrow package (not installed)")
-        frame = pd.read_parquet(p)
-    else:
+            raise InputError(f"{p}: reading Parquet needs the pyarrow package (pip install "
+                             "'frictionnet[parquet]')")
         try:
-            frame = pd.read_csv(p, engine="c", skip_blank_lines=False)
-        except pd.errors.EmptyDataError:
-            raise InputError(f"{p}: empty file (expected a patterns CSV)") from None
-        except pd.errors.ParserError as exc:
-            raise InputError(f"{p}: {str(exc).strip().splitlines()[-1]}") from None
-        except UnicodeDecodeError:
-            raise InputError(f"{p}: not a UTF-8 text CSV (expected a patterns CSV)") from None
-    dup = [c for c in frame.columns if isinstance(c, str) and "." in c
-           and c.rsplit(".", 1)[0] in frame.columns and c.rsplit(".", 1)[1].isdigit()]
-    if dup:
-        raise InputError(f"{p}: line 1: duplicate column name {dup[0].rsplit('.', 1)[0]!r}")
-    missing = [c for c in required if c not in frame.columns]
-    if missing:
-        raise InputError(f"{p}: missing column {missing[0]!r} (a patterns file has "
-                         f"{', '.join(PATTERN_COLUMNS)})")
-    if len(frame) == 0:
-        raise InputError(f"{p}: header only, no patterns")
-    for col in frame.columns:
-        if col not in (*PATTERN_COLUMNS, *_TRUTH):
-            continue
-        vals = pd.to_numeric(frame[col], errors="coerce").to_numpy(dtype=float)
-        bad = np.flatnonzero(~np.isfinite(vals))
-        if bad.size:
-            raise InputError(f"{p}: line {bad[0] + 2}: column {col!r}: "
-                             f"{_cell(frame[col].iloc[bad[0]])!r} is not a finite number")
-        frame[col] = vals
-    side = sidecar_json(p)
+            return pd.read_parquet(p)
+        except Exception as exc:  # pyarrow's ArrowInvalid and friends
+            raise InputError(f"{p}: not a readable Parquet file ({type(exc).__name__})"
+                             ) from None
     try:
-        metadata = read_json(side) if side.is_file() else {}
+        return pd.read_csv(p, engine="c", skip_blank_lines=False, skipinitialspace=True,
+                           encoding="utf-8-sig")
+    except pd.errors.EmptyDataError:
+        raise InputError(f"{p}: empty file (expected a patterns CSV)") from None
+    except pd.errors.ParserError as exc:
+        raise InputError(f"{p}: {str(exc).strip().splitlines()[-1]}") from None
     except UnicodeDecodeError:
-        raise InputError(f"{side}: not a UTF-8 JSON file (the patterns' settings)") from None
-    return Patterns(frame=frame, metadata=metadata if isinstance(metadata, dict) else {})
+        raise InputError(f"{p}: not a UTF-8 text CSV (expected a patterns CSV)") from None

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-__all__ = ["DIMENSIONS", "UNITS", "to_si_factor"]
+__all__ = ["DIMENSIONS", "QUANTITIES", "UNITS", "to_si_factor"]
 
 _PSI_PA = 6894.757293168361  # 1 lbf/in² [Pa]
 
@@ -28,7 +28,14 @@ UNITS: dict[str, tuple[str, float]] = {
 # canonical log column -> dimension
 DIMENSIONS: dict[str, str] = {
     "t": "time", "y": "length", "pa": "pressure", "pb": "pressure", "force": "force",
-    "true_friction": "force", "true_v": "velocity",
+    "v": "velocity", "true_friction": "force", "true_v": "velocity",
+}
+
+# canonical log column -> quantity of `frictionnet.bounds.BOUNDS`
+QUANTITIES: dict[str, str] = {
+    "t": "time_s", "y": "position_m", "pa": "pressure_Pa", "pb": "pressure_Pa",
+    "force": "force_N", "v": "velocity_m_per_s", "true_friction": "force_N",
+    "true_v": "velocity_m_per_s",
 }
 
 
