@@ -11,9 +11,10 @@ import pytest
 
 from frictionnet.baselines import CoulombViscousBaseline, StribeckBaseline, baseline_from_dict
 from frictionnet.cli import main
+from frictionnet.datasets import emps
 from frictionnet.data import make_patterns, read_log
 
-EMPS = Path(__file__).parents[2] / "shared" / "data" / "emps" / "DATA_EMPS.csv"
+EMPS = emps()  # the record bundled as package data (datasets/emps in a clone)
 PUBLISHED = {"mass_kg": 95.1089, "viscous_Ns_per_m": 203.5034, "coulomb_N": 20.3935,
              "offset_N": -3.1648}
 PUBLISHED_REL_ERROR_PERCENT = 4.0834
@@ -99,8 +100,6 @@ def test_estimator_interface_and_json_round_trip(tmp_path: Path) -> None:
 
 @pytest.fixture(scope="module")
 def emps_patterns():
-    if not EMPS.is_file():
-        pytest.skip("EMPS data not available")
     log = read_log(EMPS, columns={"t": "t_s", "y": "qm_m", "force": "force_N"})
     # the published processing: Butterworth 4th order 100 Hz, filtfilt, central differences,
     # 50 border samples dropped; decimation by 10 is IDIM-LS parallel filtering in the fit
@@ -118,12 +117,10 @@ def test_emps_published_table(emps_patterns) -> None:
 
 
 def test_emps_through_cli(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    if not EMPS.is_file():
-        pytest.skip("EMPS data not available")
     pat = tmp_path / "emps_patterns.csv"
     assert main(["prepare", str(EMPS), "--out", str(pat), "--column", "t=t_s", "--column",
                  "y=qm_m", "--column", "force=force_N", "--method", "butter-central",
-                 "--cutoff-hz", "100", "--no-plot"]) == 0
+                 "--cutoff-hz", "100", "--mass", "95.1089", "--no-plot"]) == 0
     out = tmp_path / "fit.json"
     assert main(["fit-baseline", str(pat), "--estimate-mass", "--decimate", "10",
                  "--json", str(out), "--validate", str(pat)]) == 0

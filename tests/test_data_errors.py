@@ -15,7 +15,7 @@ from frictionnet.cli import main
 
 
 def _good(path: Path, n: int = 400) -> None:
-    make_log(path, n=n, sidecar=False)
+    make_log(path, n=n)  # with its LOG.json: the mass and area come from the metadata
 
 
 def _edit_cell(row: int, col: int, value: str) -> Callable[[Path], None]:
@@ -106,12 +106,12 @@ CASES = [
     ("unknown-unit-in-sidecar", _with_sidecar(json.dumps({"columns": {"y": "furlong"}})), [],
      ["LOG.json", "unknown unit 'furlong'", "column 'y'"]),
     ("invalid-sidecar", _with_sidecar("{not json"), [], ["LOG.json", "invalid JSON", "line 1"]),
-    ("bad-window", _good, ["--window", "40"], ["window", "odd"]),
-    ("option-of-other-method", _good, ["--cutoff-hz", "50"], ["--cutoff-hz", "butter-central"]),
+    ("bad-window", _good, ["--method", "savgol", "--window", "40"], ["window", "odd"]),
+    ("option-of-other-method", _good, ["--window", "41"], ["--window", "savgol"]),
     ("cutoff-above-nyquist", _good, ["--method", "butter-central", "--cutoff-hz", "600"],
      ["cutoff_hz", "Nyquist"]),
     ("unknown-method", _good, ["--method", "magic"], ["--method 'magic'"]),
-    ("bad-mass", _good, ["--mass", "-1"], ["mass_kg", "> 0"]),
+    ("bad-mass", _good, ["--mass", "-1"], ["--mass", "plausible mass", "> 0"]),
     ("parquet-without-pyarrow", _good, ["OUT=PATTERNS.parquet"], ["PATTERNS.parquet", "pyarrow"]),
     ("bad-output-extension", _good, ["OUT=PATTERNS.txt"], ["PATTERNS.txt", ".csv"]),
 ]
@@ -119,14 +119,14 @@ CASES = [
 
 @pytest.mark.parametrize(("maker", "extra", "needles"), [c[1:] for c in CASES],
                          ids=[c[0] for c in CASES])
-def test_prepare_bad_input(tmp_path: Path, capsys: pytest.CaptureFixture[str], maker, extra,
-                           needles) -> None:
-    if extra == ["OUT=PATTERNS.parquet"]:
-        pytest.importorskip("numpy")
+def test_prepare_bad_input(tmp_path: Path, capsys: pytest.CaptureFixture[str],
+                           monkeypatch: pytest.MonkeyPatch, maker, extra, needles) -> None:
+    if extra == ["OUT=PATTERNS.parquet"]:  # as if the optional parquet extra were missing
         import importlib.util
 
-        if importlib.util.find_spec("pyarrow") is not None:
-            pytest.skip("pyarrow installed: Parquet output works")
+        real = importlib.util.find_spec
+        monkeypatch.setattr(importlib.util, "find_spec",
+                            lambda name, *a: None if name == "pyarrow" else real(name, *a))
     log = tmp_path / "LOG.csv"
     maker(log)
     before = sorted(p.name for p in tmp_path.iterdir())
@@ -139,7 +139,7 @@ def test_prepare_bad_input(tmp_path: Path, capsys: pytest.CaptureFixture[str], m
     assert status == 2, err
     assert err.count("\n") == 0 and err.startswith("frictionnet prepare: error: ")
     if "--column 'y'" not in needles and "--method 'magic'" not in needles \
-            and "--cutoff-hz" not in needles and "mass_kg" not in needles \
+            and "--window" not in needles and "--mass" not in needles \
             and "window" not in needles and "cutoff_hz" not in needles:
         assert any(name in err for name in ("LOG.csv", "LOG.json", "PATTERNS.")), err
     for needle in needles:
