@@ -11,8 +11,8 @@ import pytest
 
 from frictionnet.baselines import CoulombViscousBaseline, StribeckBaseline, baseline_from_dict
 from frictionnet.cli import main
-from frictionnet.datasets import emps
 from frictionnet.data import make_patterns, read_log
+from frictionnet.datasets import emps
 
 EMPS = emps()  # the record bundled as package data (datasets/emps in a clone)
 PUBLISHED = {"mass_kg": 95.1089, "viscous_Ns_per_m": 203.5034, "coulomb_N": 20.3935,
@@ -104,7 +104,7 @@ def emps_patterns():
     # the published processing: Butterworth 4th order 100 Hz, filtfilt, central differences,
     # 50 border samples dropped; decimation by 10 is IDIM-LS parallel filtering in the fit
     return make_patterns(log, method="butter-central",
-                         params={"cutoff_hz": 100.0, "order": 4, "edge": 50})
+                         params={"cutoff_hz": 100.0, "order": 4, "edge": 50}, mass_kg=95.1089)
 
 
 def test_emps_published_table(emps_patterns) -> None:
