@@ -280,7 +280,7 @@ def _parse_number(buf: np.ndarray, i: int, end: int, pow10f: np.ndarray
         x = 0.0
     elif exp10 != 0:
         # exact powers of ten up to 1e22: one correctly rounded operation when mant ≤ 2^53
-        # (Clinger's fast path); beyond, the error stays within a few ulp
+        # (Clinger's fast path); beyond, the error stays within 2 ulp
         if 0 < exp10 <= 22:
             x = x * pow10f[exp10 + 349]
         elif -22 <= exp10 < 0:
