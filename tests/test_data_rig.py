@@ -33,12 +33,26 @@ def _rel_rms(est: np.ndarray, true: np.ndarray) -> float:
     return float(np.sqrt(np.mean((est - true) ** 2)) / np.ptp(true))
 
 
-def test_friction_target_within_5_percent_of_truth(rig_patterns: Path) -> None:
-    f = read_patterns(rig_patterns).frame
-    # default savgol (41 samples, cubic): 2.2 % of the true friction's ~960 N range, including
-    # the LuGre stiction/presliding transients the filter rounds off
-    assert _rel_rms(f["friction"].to_numpy(), f["true_friction"].to_numpy()) < 0.03
-    assert _rel_rms(f["velocity"].to_numpy(), f["true_v"].to_numpy()) < 0.02  # 1.4 %
+def test_friction_target_within_2_5_percent_of_truth(rig_patterns: Path) -> None:
+    p = read_patterns(rig_patterns)
+    f = p.frame
+    # default butter-central, cut-off from the noise floor (~18 Hz here): 1.3 % of the true
+    # friction's range (savgol 41/3, the former default: 1.5 % on this log), including the LuGre
+    # stiction/presliding transients the filter rounds off
+    assert _rel_rms(f["friction"].to_numpy(), f["true_friction"].to_numpy()) < 0.025
+    assert _rel_rms(f["velocity"].to_numpy(), f["true_v"].to_numpy()) < 0.02
+    assert p.metadata["method"] == "butter-central"
+    assert 10 < p.metadata["params"]["cutoff_hz"] < 40
+
+
+def test_savgol_still_selectable(rig_patterns: Path, tmp_path: Path) -> None:
+    out = tmp_path / "P.csv"
+    assert main(["prepare", str(rig_patterns.parent / "LOG.csv"), "--out", str(out),
+                 "--no-plot", "--method", "savgol"]) == 0
+    p = read_patterns(out)
+    assert p.metadata["params"] == {"window": 41, "polyorder": 3}
+    f = p.frame
+    assert _rel_rms(f["friction"].to_numpy(), f["true_friction"].to_numpy()) < 0.03  # 1.5 %
 
 
 def test_butter_central_also_within_5_percent(rig_patterns: Path, tmp_path: Path) -> None:
