@@ -29,7 +29,8 @@ def base(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """A good log (LOG.csv), its patterns (P.csv + P.json) and weights (W.npz, W.json)."""
     d = tmp_path_factory.mktemp("base")
     make_log(d / "LOG.csv", n=500, sidecar=False)
-    assert main(["prepare", str(d / "LOG.csv"), "--out", str(d / "P.csv"), "--no-plot"]) == 0
+    assert main(["prepare", str(d / "LOG.csv"), "--out", str(d / "P.csv"), "--no-plot",
+                 "--mass", "20.66", "--area", "7.6576e-4"]) == 0  # no LOG.json: say them
     TABLE1.save(d / "W.npz")
     TABLE1.save(d / "W.json")
     return d
@@ -135,10 +136,10 @@ CASES: list[tuple[str, Setup, list[str], list[str]]] = [
      ["X.csv", "line 1", "UTF-8"]),
     ("prepare-semicolon-csv", _write("X.csv", lambda d: _lines(
         d, lambda ls: [ln.replace(",", ";") for ln in ls])), PREP,
-     ["X.csv", "missing column 't'"]),
+     ["X.csv", "line 1", "semicolon-delimited", "';'"]),
     ("prepare-decimal-comma", _write("X.csv", lambda d: _lines(
         d, lambda ls: [ln.replace(",", ";").replace(".", ",") for ln in ls])), PREP,
-     ["X.csv", "missing column 't'"]),
+     ["X.csv", "line 1", "semicolon-delimited", "decimal"]),
     ("prepare-extra-field", _write("X.csv", lambda d: _lines(d, _extra_field)), PREP,
      ["X.csv", "line 6", "7 fields", "header (line 1) has 6"]),
     ("prepare-blank-line", _write("X.csv", lambda d: _lines(d, _blank_line)), PREP,
@@ -276,7 +277,8 @@ def test_prepare_tolerates_trailing_blank_lines(tmp_path: Path, base: Path) -> N
     """An editor's trailing empty lines are not data rows (and not an error)."""
     log = tmp_path / "LOG.csv"
     log.write_text((base / "LOG.csv").read_text() + "\n\n")
-    assert main(["prepare", str(log), "--out", str(tmp_path / "P.csv"), "--no-plot"]) == 0
+    assert main(["prepare", str(log), "--out", str(tmp_path / "P.csv"), "--no-plot",
+                 "--mass", "20.66", "--area", "7.6576e-4"]) == 0
 
 
 def test_prepare_failing_commit_keeps_old_outputs(tmp_path: Path, base: Path,
@@ -285,7 +287,8 @@ def test_prepare_failing_commit_keeps_old_outputs(tmp_path: Path, base: Path,
     import frictionnet.data._patterns as patterns_mod
 
     out = tmp_path / "P.csv"
-    assert main(["prepare", str(base / "LOG.csv"), "--out", str(out)]) == 0
+    assert main(["prepare", str(base / "LOG.csv"), "--out", str(out), "--mass", "20.66",
+                 "--area", "7.6576e-4"]) == 0
     before = _tree(tmp_path)
     real_replace = os.replace
     calls = {"n": 0}
@@ -298,7 +301,8 @@ def test_prepare_failing_commit_keeps_old_outputs(tmp_path: Path, base: Path,
 
     monkeypatch.setattr(patterns_mod.os, "replace", flaky)
     with pytest.raises(OSError):
-        main(["prepare", str(base / "LOG.csv"), "--out", str(out), "--decimate", "2"])
+        main(["prepare", str(base / "LOG.csv"), "--out", str(out), "--decimate", "2",
+              "--mass", "20.66", "--area", "7.6576e-4"])
     assert calls["n"] > 0  # something was moved (and then put back)
     assert _tree(tmp_path) == before
 

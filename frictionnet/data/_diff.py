@@ -140,6 +140,16 @@ class SavgolDifferentiator:
         return savgol_filter(x, self.window, self.polyorder, mode="interp")
 
 
+def _detrend_linear(x: np.ndarray) -> np.ndarray:
+    """Remove the least-squares line from each segment (what ``detrend="linear"`` does, in
+    closed form: scipy's per-segment lstsq costs ~0.6 s on a million samples).
+    """
+    n = x.shape[-1]
+    t = np.arange(n) - 0.5 * (n - 1)
+    slope = (x @ t) / float(t @ t)
+    return x - x.mean(axis=-1, keepdims=True) - slope[..., None] * t
+
+
 def noise_floor_cutoff_hz(y: np.ndarray, sample_period_s: float, *, factor: float = 10.0
                           ) -> float:
     """A low-pass cut-off [Hz] read off the position spectrum's noise floor (SPEC §5).
@@ -157,7 +167,7 @@ def noise_floor_cutoff_hz(y: np.ndarray, sample_period_s: float, *, factor: floa
     fs = 1.0 / sample_period_s
     n = y.size
     nperseg = int(min(2048, max(64, n // 8)))
-    f, pxx = welch(y, fs=fs, nperseg=min(nperseg, n), detrend="linear")
+    f, pxx = welch(y, fs=fs, nperseg=min(nperseg, n), detrend=_detrend_linear)
     pxx = median_filter(pxx, size=5, mode="nearest")
     top = f >= 0.25 * fs
     floor = float(np.median(pxx[top])) if np.any(top) else float(np.min(pxx))

@@ -76,11 +76,16 @@ def _format_rows(values: np.ndarray, out: np.ndarray, pow10: np.ndarray,
             e += shift
             # digits, most significant first; count significant ones (strip trailing zeros)
             nd = _SIG
-            v = mi
-            for d in range(_SIG - 1, -1, -1):
-                q = v // np.uint64(10)
-                digits[d] = np.uint8(v - q * np.uint64(10))
-                v = q
+            # two halves of five digits in 32-bit arithmetic (cheaper than 64-bit division)
+            hi = np.uint32(mi // np.uint64(100000))
+            lo = np.uint32(mi - np.uint64(hi) * np.uint64(100000))
+            for d in range(4, -1, -1):
+                q = lo // np.uint32(10)
+                digits[d + 5] = np.uint8(lo - q * np.uint32(10))
+                lo = q
+                q = hi // np.uint32(10)
+                digits[d] = np.uint8(hi - q * np.uint32(10))
+                hi = q
             while nd > 1 and digits[nd - 1] == 0:
                 nd -= 1
             if -4 <= e < _SIG:
@@ -170,7 +175,9 @@ def write_csv(path: str | os.PathLike[str], header: list[str], values: np.ndarra
     """
     from concurrent.futures import ThreadPoolExecutor
 
-    arr = np.ascontiguousarray(values, dtype=np.float64)
+    arr = np.asarray(values, dtype=np.float64)
+    if not (arr.flags.c_contiguous or arr.flags.f_contiguous):
+        arr = np.ascontiguousarray(arr)
     if arr.ndim != 2 or arr.shape[1] != len(header):
         raise ValueError("values must be 2-D with one column per header name")
     blocks = [arr[s:s + block_rows] for s in range(0, arr.shape[0], block_rows)]

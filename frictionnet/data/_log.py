@@ -137,7 +137,7 @@ def _csv_header(label: str, data: bytes) -> tuple[list[str], int]:
     Accepted: comma-delimited, names optionally double-quoted, whitespace around them, a
     UTF-8 byte-order mark, LF or CR LF. Refused with a hint: another delimiter.
     """
-    if not data.strip():
+    if not data or data.isspace():  # isspace stops at the first other byte (no copy)
         raise InputError(f"{label}: empty file (expected a CSV header and data rows)")
     end = data.find(b"\n")
     start = len(data) if end < 0 else end + 1
@@ -147,6 +147,9 @@ def _csv_header(label: str, data: bytes) -> tuple[list[str], int]:
     except UnicodeDecodeError:
         raise InputError(f"{label}: line 1: not a UTF-8 text header (expected a CSV log)"
                          ) from None
+    if any(ord(c) < 32 and c not in "\t\r" for c in text):
+        raise InputError(f"{label}: line 1: not a UTF-8 text header (control characters; "
+                         "expected a CSV log)")
     if "," not in text:
         for delim, word in _DELIMITERS:
             if delim in text:
@@ -283,7 +286,7 @@ def _read_source(source: Any, columns: Mapping[str, str]
     except OSError as exc:
         raise InputError(f"{p}: cannot read the log ({exc.strerror})") from None
     header, start = _csv_header(label, data)
-    if start >= len(data) or not data[start:].strip():
+    if start >= len(data):
         raise InputError(f"{p}: header only, no data rows")
     return (label, p, header, lambda used: _parse_csv(label, data, header, start, used),
             metadata, side, "line")

@@ -387,7 +387,12 @@ def make_patterns(log: LogData, *, method: str = DEFAULT_METHOD,
             out[k] = _decimate(out[k], decimate, ftype="fir", zero_phase=True)[keep]
         for k in ("t", "position", *truth):
             out[k] = out[k][::decimate][keep]
-    patterns = pd.DataFrame({k: out[k] for k in (*PATTERN_COLUMNS, *truth)}, copy=False)
+    names = (*PATTERN_COLUMNS, *truth)
+    table = np.empty((len(out["t"]), len(names)), dtype=np.float64, order="F")
+    for j, k in enumerate(names):
+        table[:, j] = out[k]
+    # one 2-D block: the CSV writer formats it without another copy
+    patterns = pd.DataFrame(table, columns=list(names), copy=False)
     params_out = diff.params()
     metadata = {
         "format": _FORMAT, "format_version": 1, "software_version": __version__,
