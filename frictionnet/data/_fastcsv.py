@@ -201,21 +201,16 @@ def write_csv(path: str | os.PathLike[str], header: list[str], values: np.ndarra
 _OK, _E_FIELDS, _E_NUMBER, _E_QUOTE = 0, 1, 2, 3
 
 
-def _parse_number(buf: np.ndarray, i: int, end: int, pow10f: np.ndarray
-                  ) -> tuple[float, bool]:  # pragma: no cover - compiled
-    """The float in ``buf[i:end]`` (already trimmed); ``(nan, True)`` for an empty field or a
-    missing-value word (nan, na, n/a, null, none), ``(0, False)`` for anything else that is
-    not a number.
+def _scan_number(buf: np.ndarray, i: int, end: int, pow10f: np.ndarray
+                 ) -> tuple[float, int]:  # pragma: no cover - compiled
+    """The longest decimal number at ``buf[i:end]``: ``(value, index after it)``; the index is
+    ``i`` when no number starts there.
     """
-    if i >= end:
-        return math.nan, True
+    start = i
     neg = False
-    c = buf[i]
-    if c == 45 or c == 43:  # '-' '+'
-        neg = c == 45
+    if i < end and (buf[i] == 45 or buf[i] == 43):  # '-' '+'
+        neg = buf[i] == 45
         i += 1
-        if i >= end:
-            return 0.0, False
     mant = np.uint64(0)
     nd = 0  # significant digits taken into mant
     exp10 = 0
@@ -242,46 +237,21 @@ def _parse_number(buf: np.ndarray, i: int, end: int, pow10f: np.ndarray
                 exp10 -= 1
             i += 1
     if not seen:
-        # words: nan, inf, infinity, na, n/a, null, none (any case)
-        n = end - i
-        w = np.zeros(8, dtype=np.uint8)
-        if n > 8:
-            return 0.0, False
-        for k in range(n):
-            ch = buf[i + k]
-            if 65 <= ch <= 90:
-                ch += 32
-            w[k] = ch
-        if n == 3 and w[0] == 110 and w[1] == 97 and w[2] == 110:  # nan
-            return math.nan, True
-        if (n == 3 and w[0] == 105 and w[1] == 110 and w[2] == 102) or (
-                n == 8 and w[0] == 105 and w[1] == 110 and w[2] == 102 and w[3] == 105
-                and w[4] == 110 and w[5] == 105 and w[6] == 116 and w[7] == 121):
-            return (-math.inf if neg else math.inf), True
-        if not neg and ((n == 2 and w[0] == 110 and w[1] == 97)
-                        or (n == 3 and w[0] == 110 and w[1] == 47 and w[2] == 97)
-                        or (n == 4 and w[0] == 110 and w[1] == 117 and w[2] == 108
-                            and w[3] == 108)
-                        or (n == 4 and w[0] == 110 and w[1] == 111 and w[2] == 110
-                            and w[3] == 101)):
-            return math.nan, True
-        return 0.0, False
+        return 0.0, start
     if i < end and (buf[i] == 101 or buf[i] == 69):  # 'e' 'E'
-        i += 1
+        j = i + 1
         eneg = False
-        if i < end and (buf[i] == 45 or buf[i] == 43):
-            eneg = buf[i] == 45
-            i += 1
-        if i >= end or not (48 <= buf[i] <= 57):
-            return 0.0, False
-        e = 0
-        while i < end and 48 <= buf[i] <= 57:
-            if e < 100000:
-                e = e * 10 + (buf[i] - 48)
-            i += 1
-        exp10 += -e if eneg else e
-    if i != end:
-        return 0.0, False
+        if j < end and (buf[j] == 45 or buf[j] == 43):
+            eneg = buf[j] == 45
+            j += 1
+        if j < end and 48 <= buf[j] <= 57:  # else the number ends before the 'e'
+            e = 0
+            while j < end and 48 <= buf[j] <= 57:
+                if e < 100000:
+                    e = e * 10 + (buf[j] - 48)
+                j += 1
+            exp10 += -e if eneg else e
+            i = j
     x = float(mant)
     if mant == np.uint64(0):
         x = 0.0
@@ -304,7 +274,50 @@ def _parse_number(buf: np.ndarray, i: int, end: int, pow10f: np.ndarray
                 x = x / pow10f[22 + 349] / pow10f[-exp10 - 22 + 349]
             else:
                 x = x / pow10f[-exp10 + 349]
-    return (-x if neg else x), True
+    return (-x if neg else x), i
+
+
+def _parse_number(buf: np.ndarray, i: int, end: int, pow10f: np.ndarray
+                  ) -> tuple[float, bool]:  # pragma: no cover - compiled
+    """The float in ``buf[i:end]`` (already trimmed); ``(nan, True)`` for an empty field or a
+    missing-value word (nan, na, n/a, null, none), ``(0, False)`` for anything else that is
+    not a number.
+    """
+    if i >= end:
+        return math.nan, True
+    x, stop = _scan_number(buf, i, end, pow10f)
+    if stop == end:
+        return x, True
+    if stop != i:
+        return 0.0, False
+    neg = False
+    if buf[i] == 45 or buf[i] == 43:
+        neg = buf[i] == 45
+        i += 1
+    # words: nan, inf, infinity, na, n/a, null, none (any case)
+    n = end - i
+    if n > 8 or n < 2:
+        return 0.0, False
+    w = np.zeros(8, dtype=np.uint8)
+    for k in range(n):
+        ch = buf[i + k]
+        if 65 <= ch <= 90:
+            ch += 32
+        w[k] = ch
+    if n == 3 and w[0] == 110 and w[1] == 97 and w[2] == 110:  # nan
+        return math.nan, True
+    if (n == 3 and w[0] == 105 and w[1] == 110 and w[2] == 102) or (
+            n == 8 and w[0] == 105 and w[1] == 110 and w[2] == 102 and w[3] == 105
+            and w[4] == 110 and w[5] == 105 and w[6] == 116 and w[7] == 121):
+        return (-math.inf if neg else math.inf), True
+    if not neg and ((n == 2 and w[0] == 110 and w[1] == 97)
+                    or (n == 3 and w[0] == 110 and w[1] == 47 and w[2] == 97)
+                    or (n == 4 and w[0] == 110 and w[1] == 117 and w[2] == 108
+                        and w[3] == 108)
+                    or (n == 4 and w[0] == 110 and w[1] == 111 and w[2] == 110
+                        and w[3] == 101)):
+        return math.nan, True
+    return 0.0, False
 
 
 def _parse_block(buf: np.ndarray, start: int, end: int, n_fields: int, out_col: np.ndarray,
@@ -323,6 +336,8 @@ def _parse_block(buf: np.ndarray, start: int, end: int, n_fields: int, out_col: 
         while True:
             while pos < end and (buf[pos] == 32 or buf[pos] == 9):
                 pos += 1
+            c = out_col[field] if field < n_fields else -1
+            done = False
             if pos < end and buf[pos] == 34:  # '"'
                 pos += 1
                 a = pos
@@ -342,8 +357,19 @@ def _parse_block(buf: np.ndarray, start: int, end: int, n_fields: int, out_col: 
                     b -= 1
             else:
                 a = pos
-                while pos < end and buf[pos] != 44 and buf[pos] != 10:
-                    pos += 1
+                if c >= 0:  # fast path: a plain number read in one pass
+                    x, stop = _scan_number(buf, pos, end, pow10f)
+                    if stop > pos:
+                        q = stop
+                        while q < end and (buf[q] == 32 or buf[q] == 9 or buf[q] == 13):
+                            q += 1
+                        if q >= end or buf[q] == 44 or buf[q] == 10:
+                            out[row0 + row, c] = x
+                            pos = q
+                            done = True
+                if not done:
+                    while pos < end and buf[pos] != 44 and buf[pos] != 10:
+                        pos += 1
                 b = pos
                 while b > a and (buf[b - 1] == 32 or buf[b - 1] == 9 or buf[b - 1] == 13):
                     b -= 1
@@ -354,8 +380,7 @@ def _parse_block(buf: np.ndarray, start: int, end: int, n_fields: int, out_col: 
                         count += 1
                     pos += 1
                 return row, _E_FIELDS, row, count, a, b
-            c = out_col[field]
-            if c >= 0:
+            if c >= 0 and not done:
                 val, ok = _parse_number(buf, a, b, pow10f)
                 if not ok:
                     return row, _E_NUMBER, row, field, a, b
@@ -390,9 +415,9 @@ def _reader_kernels():
     if _readers is None:
         import numba
 
-        number = numba.njit(cache=True, nogil=True)(_parse_number)
         glob = _parse_block.__globals__
-        glob["_parse_number"] = number
+        glob["_scan_number"] = numba.njit(cache=True, nogil=True)(_scan_number)
+        glob["_parse_number"] = numba.njit(cache=True, nogil=True)(_parse_number)
         _readers = (numba.njit(cache=True, nogil=True)(_parse_block),
                     numba.njit(cache=True, nogil=True)(_count_lines))
     return _readers
