@@ -341,13 +341,6 @@ def make_patterns(log: LogData, *, method: str = DEFAULT_METHOD,
         raise InputError(f"{src}: {n} samples, too few for method {method!r} "
                          f"({diff.params()}): need at least {need} "
                          f"({edge} edge samples dropped at each end)")
-    pos, vel, acc = diff.differentiate(y, dt)
-    if "v" in frame.columns:
-        vel = diff.smooth(frame["v"].to_numpy(), dt)
-        acc = np.gradient(vel, dt)
-        vel_src = f"measured column {log.info['columns']['v']!r} (low-passed)"
-    else:
-        vel_src = "differentiated position"
     if pressures and "area_a_m2" in areas:
         force = (areas["area_a_m2"] * frame["pa"].to_numpy()
                  - areas["area_b_m2"] * frame["pb"].to_numpy())
@@ -358,8 +351,24 @@ def make_patterns(log: LogData, *, method: str = DEFAULT_METHOD,
     else:
         force = frame["force"].to_numpy()
         force_src = "logged force"
-    if filter_force:
-        force = diff.smooth(force, dt)
+    # position and force are filtered concurrently on long logs (scipy's filters and
+    # numpy release the GIL); the results are the same as one after the other
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(max_workers=2 if n > 200_000 else 1) as pool:
+        smoothed = pool.submit(diff.smooth, force, dt) if filter_force else None
+        velocity_in = pool.submit(diff.smooth, frame["v"].to_numpy(), dt) \
+            if "v" in frame.columns else None
+        pos, vel, acc = diff.differentiate(y, dt)
+        if smoothed is not None:
+            force = smoothed.result()
+        if velocity_in is not None:
+            vel = velocity_in.result()
+    if "v" in frame.columns:
+        acc = np.gradient(vel, dt)
+        vel_src = f"measured column {log.info['columns']['v']!r} (low-passed)"
+    else:
+        vel_src = "differentiated position"
     sl = slice(edge, n - edge)
     out = {"t": frame["t"].to_numpy()[sl], "force": force[sl], "velocity": vel[sl],
            "acceleration": acc[sl], "position": pos[sl]}
