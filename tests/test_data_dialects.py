@@ -183,3 +183,26 @@ def test_parser_matches_python_float_on_random_numbers(tmp_path: Path) -> None:
     assert err is None
     ulp = np.abs(got - expect) / np.spacing(np.abs(expect))
     assert ulp.max() <= 2.0 and np.mean(ulp == 0) > 0.8, np.mean(ulp == 0)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_mixed_lines_take_fast_and_general_paths(tmp_path: Path, plain, seed: int) -> None:
+    """Plain lines take the compiled fast path, the others the general one: any mixture reads
+    like the plain file (random lines quoted, spaced, CR LF; no final newline)."""
+    src, lines = plain
+    rng = np.random.default_rng(seed)
+    out = [lines[0]]
+    for x in lines[1:]:
+        kind = rng.integers(0, 5)
+        if kind == 1:
+            x = ",".join(f'"{f}"' for f in _fields(x))
+        elif kind == 2:
+            x = " , ".join(_fields(x)) + " "
+        elif kind == 3:
+            x = x + "\r"
+        out.append(x)
+    path = tmp_path / "LOG.csv"
+    path.write_text("\n".join(out))
+    (tmp_path / "LOG.json").write_bytes(src.with_suffix(".json").read_bytes())
+    np.testing.assert_array_equal(read_log(path).frame.to_numpy(),
+                                  read_log(src).frame.to_numpy())

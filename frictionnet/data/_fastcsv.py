@@ -398,6 +398,70 @@ def _parse_block(buf: np.ndarray, start: int, end: int, n_fields: int, out_col: 
     return row, _OK, 0, 0, 0, 0
 
 
+def _parse_plain(buf: np.ndarray, start: int, end: int, n_fields: int, out_col: np.ndarray,
+                 out: np.ndarray, row0: int, pow10f: np.ndarray
+                 ) -> tuple[int, int]:  # pragma: no cover - compiled
+    """Fast path for plain lines (``1.5,-2e3,...`` with LF or CR LF): parse lines from
+    ``start`` until one is not plain; return ``(rows parsed, offset of that line)``.
+
+    ``buf[end - 1]`` must be a newline (the scans need no bounds check before it).
+    """
+    pos = start
+    row = 0
+    last = n_fields - 1
+    while pos < end:
+        line = pos
+        for f in range(n_fields):
+            c = out_col[f]
+            if c >= 0:
+                x, stop = _scan_number(buf, pos, end, pow10f)
+                if stop == pos:
+                    return row, line
+                pos = stop
+                out[row0 + row, c] = x
+                if buf[pos] == 13 and f == last:  # CR LF
+                    pos += 1
+            else:
+                while buf[pos] != 44 and buf[pos] != 10:
+                    pos += 1
+            if buf[pos] != (44 if f < last else 10):
+                return row, line
+            pos += 1
+        row += 1
+    return row, pos
+
+
+def _parse_fast(buf: np.ndarray, start: int, end: int, n_fields: int, out_col: np.ndarray,
+                out: np.ndarray, row0: int, pow10f: np.ndarray
+                ) -> tuple[int, int, int, int, int, int]:  # pragma: no cover - compiled
+    """`_parse_block`'s result, taking plain lines by `_parse_plain` and every other line
+    (quotes, spaces, empty cells, words, wrong field counts, a last line without newline) by
+    `_parse_block`.
+    """
+    lim = end
+    while lim > start and buf[lim - 1] != 10:
+        lim -= 1
+    pos = start
+    row = 0
+    while pos < end:
+        if pos < lim:
+            done, pos = _parse_plain(buf, pos, lim, n_fields, out_col, out, row0 + row, pow10f)
+            row += done
+            if pos >= end:
+                break
+        nl = pos
+        while nl < end and buf[nl] != 10:
+            nl += 1
+        stop = nl + 1 if nl < end else end
+        done, code, erow, field, a, b = _parse_block(buf, pos, stop, n_fields, out_col, out,
+                                                     row0 + row, pow10f)
+        if code != _OK:
+            return row + erow, code, row + erow, field, a, b
+        row += done
+        pos = stop
+    return row, _OK, 0, 0, 0, 0
+
+
 def _count_lines(buf: np.ndarray, start: int, end: int) -> int:  # pragma: no cover - compiled
     n = 0
     for i in range(start, end):
@@ -418,7 +482,9 @@ def _reader_kernels():
         glob = _parse_block.__globals__
         glob["_scan_number"] = numba.njit(cache=True, nogil=True)(_scan_number)
         glob["_parse_number"] = numba.njit(cache=True, nogil=True)(_parse_number)
-        _readers = (numba.njit(cache=True, nogil=True)(_parse_block),
+        glob["_parse_block"] = numba.njit(cache=True, nogil=True)(_parse_block)
+        glob["_parse_plain"] = numba.njit(cache=True, nogil=True)(_parse_plain)
+        _readers = (numba.njit(cache=True, nogil=True)(_parse_fast),
                     numba.njit(cache=True, nogil=True)(_count_lines))
     return _readers
 
