@@ -140,6 +140,9 @@ class SavgolDifferentiator:
         return savgol_filter(x, self.window, self.polyorder, mode="interp")
 
 
+_MAX_SEGMENTS = 256  # spectrum segments averaged for the noise floor (long logs: a sample)
+
+
 def _detrend_linear(x: np.ndarray) -> np.ndarray:
     """Remove the least-squares line from each segment (what ``detrend="linear"`` does, in
     closed form: scipy's per-segment lstsq costs ~0.6 s on a million samples).
@@ -155,8 +158,9 @@ def noise_floor_cutoff_hz(y: np.ndarray, sample_period_s: float, *, factor: floa
     """A low-pass cut-off [Hz] read off the position spectrum's noise floor (SPEC §5).
 
     The power spectral density of the (detrended) position is estimated by Welch's method
-    (scipy.signal.welch); its upper half band (above fs/4) is taken as the measurement-noise
-    floor (white noise is flat there, while motion has died out). The cut-off is the first
+    (scipy.signal.welch; on very long logs, from 256 segments spread over the record); its
+    upper half band (above fs/4) is taken as the measurement-noise floor (white noise is flat
+    there, while motion has died out). The cut-off is the first
     frequency where the spectrum, smoothed by a running median over 5 bins, falls below
     ``factor`` × that floor: above it the signal is mostly noise. The result is clamped to
     [fs/2000, 0.4·fs/2].
@@ -167,7 +171,20 @@ def noise_floor_cutoff_hz(y: np.ndarray, sample_period_s: float, *, factor: floa
     fs = 1.0 / sample_period_s
     n = y.size
     nperseg = int(min(2048, max(64, n // 8)))
-    f, pxx = welch(y, fs=fs, nperseg=min(nperseg, n), detrend=_detrend_linear)
+    nperseg = min(nperseg, n)
+    if 2 * n // nperseg > 2 * _MAX_SEGMENTS:
+        # a long log: the periodograms of _MAX_SEGMENTS segments spread evenly over it (the
+        # estimate's variance is that of Welch's with as many segments, at a fraction of the
+        # cost of the ~2n/nperseg overlapping ones)
+        from scipy.signal import periodogram
+
+        starts = np.linspace(0, n - nperseg, _MAX_SEGMENTS).astype(np.int64)
+        segments = y[starts[:, None] + np.arange(nperseg)]
+        f, pxx = periodogram(segments, fs=fs, window="hann", detrend=_detrend_linear,
+                             axis=-1)
+        pxx = pxx.mean(axis=0)
+    else:
+        f, pxx = welch(y, fs=fs, nperseg=nperseg, detrend=_detrend_linear)
     pxx = median_filter(pxx, size=5, mode="nearest")
     top = f >= 0.25 * fs
     floor = float(np.median(pxx[top])) if np.any(top) else float(np.min(pxx))
