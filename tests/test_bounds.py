@@ -238,3 +238,16 @@ def test_parquet_patterns_name_the_row(tmp_path: Path, good_log: Path,
     capsys.readouterr()
     assert main(["fit-baseline", str(pat)]) == 2
     assert "row 10" in _one_line_error(capsys.readouterr().err, "fit-baseline")
+
+
+def test_bounds_module_imports_numpy_only() -> None:
+    """The rig file and NumPy-only tools use the table: it must not pull pandas or scipy."""
+    import subprocess
+    import sys
+
+    code = ("import sys, frictionnet.bounds; "
+            "bad = [m for m in ('pandas', 'scipy', 'torch', 'numba', 'matplotlib') "
+            "if m in sys.modules]; print(bad)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout.strip()
+    assert out == "[]"
