@@ -17,7 +17,7 @@ def _synthetic_log(path: Path, n_rows: int, *, seed: int = 0) -> None:
     Written with the data package's compiled CSV writer (pandas would take ~20 s for the
     default million rows; this setup is not timed).
     """
-    from ..data._fastcsv import write_csv  # private: no public fast CSV writer yet
+    from ..data import write_csv
     from ..params import CylinderParams
 
     rng = np.random.default_rng(seed)
@@ -54,15 +54,19 @@ def bench_prepare(n_rows: int = 1_000_000, *, repeats: int = 3) -> dict[str, flo
         ``prepare_rows_per_s`` (log rows per second) and ``prepare_s`` (seconds for the run).
     """
     from ..data import prepare
+    from ..params import CylinderParams
+
+    cyl = CylinderParams()
 
     with tempfile.TemporaryDirectory(prefix="frictionnet-bench-") as tmp:
         d = Path(tmp)
         _synthetic_log(d / "warm.csv", 2_000)
-        prepare(d / "warm.csv", d / "warm_p.csv")
+        prepare(d / "warm.csv", d / "warm_p.csv", mass_kg=cyl.mass_kg, area_m2=cyl.area_m2)
         _synthetic_log(d / "log.csv", n_rows)
         best = float("inf")
         for _ in range(max(1, repeats)):
             t0 = time.perf_counter()
-            prepare(d / "log.csv", d / "patterns.csv")
+            prepare(d / "log.csv", d / "patterns.csv", mass_kg=cyl.mass_kg,
+                    area_m2=cyl.area_m2)
             best = min(best, time.perf_counter() - t0)
     return {"prepare_rows_per_s": n_rows / best, "prepare_s": best}
