@@ -33,16 +33,30 @@ from ._patterns import (
     make_patterns,
     read_patterns,
 )
+from ._split import (
+    EXTRAPOLATION_WARNING_FRACTION,
+    blocked_folds,
+    data_warnings,
+    extrapolation_fraction,
+    extrapolation_warning,
+    holdout_split,
+)
 
 __all__ = [
     "CANONICAL_COLUMNS",
     "DEFAULT_METHOD",
+    "EXTRAPOLATION_WARNING_FRACTION",
     "PATTERN_COLUMNS",
     "Differentiator",
     "LogData",
     "Patterns",
+    "blocked_folds",
+    "data_warnings",
     "differentiator_names",
+    "extrapolation_fraction",
+    "extrapolation_warning",
     "get_differentiator",
+    "holdout_split",
     "make_patterns",
     "prepare",
     "read_log",

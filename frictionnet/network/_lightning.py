@@ -15,9 +15,21 @@ optimizer-step counter by the number of steps taken, so ``trainer.global_step`` 
 optimizer steps (= paper iterations in full-batch mode) for checkpointing. The iteration count
 is kept by the module (logged as ``iteration``, used as the TensorBoard step axis) and by
 `PaperStoppingRule`. The stopping rule is checked after every iteration inside the chunk and the
-chunk ends early when it fires; the callback then stops the trainer. Gradients are the exact
-closed-form backpropagation of the mean squared error (tested against autograd); under DDP
-they are summed across processes with one all-reduce per update.
+chunk ends early when it fires; the callback then stops the trainer.
+
+Gradients: for one-hidden-layer tanh networks (any width, tanh or linear output; the
+paper's 2-4-1 included) the exact closed-form backpropagation of the mean squared error
+(`_model._loss_and_grad`, tested equal to autograd in float64); for every other `NetSpec`
+autograd, the reference path (``gradient="autograd"`` forces it for any spec). Both write
+into one flat buffer laid out as the spec's layer weights followed by Σ|err| and Σerr², so
+under DDP one all-reduce per update sums gradients and errors across processes.
+
+Speed (issue 9): inside a chunk the momentum update is applied in place to the SGD
+optimizer's own ``momentum_buffer`` state with exactly the operations of
+``torch.optim.SGD.step`` (``buf = g`` on the first step, then ``buf·μ + g``;
+``w −= lr·buf``), which is bit-identical to calling ``step()`` (tested) but skips its
+~25 µs of per-call Python machinery; lr and momentum are read from the optimizer's param
+group at every chunk, so a scheduler that edits them still works.
 """
 
 from __future__ import annotations
@@ -32,7 +44,8 @@ import pandas as pd
 import torch
 
 from ..errors import InputError, ParameterError
-from ._model import FrictionNet, Normaliser, _augment, _loss_and_grad
+from ..estimators import NetSpec
+from ._model import FrictionNet, Normaliser, _augment, _loss_and_grad, closed_form_supported
 
 __all__ = ["FrictionDataModule", "FrictionLightningModule", "PaperStoppingRule"]
 
@@ -69,14 +82,17 @@ class FrictionDataModule(L.LightningDataModule):
     Parameters
     ----------
     patterns : DataFrame
-        Columns ``force`` [N], ``velocity`` [m/s], ``friction`` [N] (the target FAc), optionally
-        ``t`` [s] and ``true_friction`` [N], in time order (as `frictionnet.data` writes them).
+        Columns of the spec's inputs (default ``force`` [N], ``velocity`` [m/s]) and
+        ``friction`` [N] (the target FAc), optionally ``t`` [s] and ``true_friction`` [N], in
+        time order (as `frictionnet.data` writes them).
+    spec : NetSpec, optional
+        Network whose inputs are read (default the paper's, Eq. 12).
     validation_fraction : float
         Fraction of the rows, taken as the LAST block in file order — the end of the log in
         time, not at random: neighbouring samples are strongly correlated — held out for
-        validation; 0 < f < 1. Rows are not re-sorted by ``t``: patterns of several logs
-        joined one after another (each starting at t = 0) keep their order, and the held-out
-        block is the end of the last log.
+        validation; 0 < f < 1 (`frictionnet.data.holdout_split`). Rows are not re-sorted by
+        ``t``: patterns of several logs joined one after another (each starting at t = 0)
+        keep their order, and the held-out block is the end of the last log.
     batch_size : int or None
         None (default) = full batch, the paper's rule; otherwise mini-batches of this size,
         reshuffled each pass (one paper iteration is still one pass over all patterns).
@@ -95,10 +111,14 @@ class FrictionDataModule(L.LightningDataModule):
     ``batch_size`` rows of its share per step (effective batch ``world × batch_size``).
     """
 
-    def __init__(self, patterns: pd.DataFrame, *, validation_fraction: float = 0.2,
-                 batch_size: int | None = None, steps_per_epoch: int = 10,
-                 output_margin: float = 1.25, dtype: str = "float32") -> None:
+    def __init__(self, patterns: pd.DataFrame, *, spec: NetSpec | None = None,
+                 validation_fraction: float = 0.2, batch_size: int | None = None,
+                 steps_per_epoch: int = 10, output_margin: float = 1.25,
+                 dtype: str = "float32") -> None:
         super().__init__()
+        from ..data import holdout_split
+
+        self.spec = NetSpec() if spec is None else spec
         if not 0.0 < validation_fraction < 1.0:
             raise ParameterError("validation_fraction", f"must be in (0, 1), "
                                  f"got {validation_fraction}")
@@ -106,32 +126,33 @@ class FrictionDataModule(L.LightningDataModule):
             raise ParameterError("batch_size", f"must be ≥ 1 or None, got {batch_size}")
         if steps_per_epoch < 1:
             raise ParameterError("steps_per_epoch", f"must be ≥ 1, got {steps_per_epoch}")
-        for col in ("force", "velocity", "friction"):
+        for col in (*self.spec.inputs, "friction"):
             if col not in patterns.columns:
-                raise InputError(f"patterns: missing column '{col}'")
-        df = patterns.reset_index(drop=True)
-        n_val = int(round(len(df) * validation_fraction))
-        if len(df) - n_val < 8 or n_val < 2:
-            raise InputError(f"patterns: {len(df)} rows are too few to train and validate")
+                raise InputError(f"patterns: missing column '{col}'"
+                                 + (f" (the network's inputs are {','.join(self.spec.inputs)})"
+                                    if col != "friction" else ""))
+        train, val = holdout_split(patterns, fraction=validation_fraction)
+        if len(train) < 8 or len(val) < 2:
+            raise InputError(f"patterns: {len(patterns)} rows are too few to train and "
+                             "validate")
         self.validation_fraction = float(validation_fraction)
         self.batch_size = batch_size
         self.steps_per_epoch = int(steps_per_epoch)
         self.dtype = _dtype(dtype)
-        self.train_frame = df.iloc[: len(df) - n_val]
-        self.val_frame = df.iloc[len(df) - n_val:]
-        tr = self.train_frame
-        self.normaliser = Normaliser.fit(tr["force"].to_numpy(), tr["velocity"].to_numpy(),
-                                         tr["friction"].to_numpy(), output_margin=output_margin)
+        self.train_frame = train
+        self.val_frame = val
+        self.normaliser = Normaliser.fit(*(train[c].to_numpy() for c in self.spec.inputs),
+                                         train["friction"].to_numpy(),
+                                         output_margin=output_margin)
         self.n_train_total = len(self.train_frame)
         self._train: tuple[torch.Tensor, torch.Tensor] | None = None
         self._val: tuple[torch.Tensor, torch.Tensor] | None = None
 
     def normalise(self, frame: pd.DataFrame) -> tuple[torch.Tensor, torch.Tensor]:
-        """(3×n inputs with a ones row, n targets) normalised, as training tensors."""
+        """((n_in + 1)×n inputs with a ones row, n targets) normalised, as training tensors."""
         nz = self.normaliser
-        x = np.stack([(frame["force"].to_numpy(float) - nz.input_offset[0]) / nz.input_scale[0],
-                      (frame["velocity"].to_numpy(float) - nz.input_offset[1])
-                      / nz.input_scale[1]])
+        x = np.stack([(frame[c].to_numpy(float) - nz.input_offset[i]) / nz.input_scale[i]
+                      for i, c in enumerate(self.spec.inputs)])
         y = (frame["friction"].to_numpy(float) - nz.output_offset) / nz.output_scale
         return _augment(x, self.dtype), torch.as_tensor(y, dtype=self.dtype).contiguous()
 
@@ -242,6 +263,8 @@ class FrictionLightningModule(L.LightningModule):
 
     Parameters
     ----------
+    spec : NetSpec, optional
+        Network architecture (default the paper's 2-4-1, Eq. 12).
     lr : float
         Learning rate of the mean-squared-error gradient on the normalised output.
     momentum : float
@@ -254,6 +277,9 @@ class FrictionLightningModule(L.LightningModule):
         Seed of the mini-batch shuffling generator.
     log_figures : bool
         Log an estimated-vs-computed friction figure at the final validation.
+    gradient : {"auto", "closed_form", "autograd"}
+        ``"auto"`` uses the closed form where it applies (`closed_form_supported`), autograd
+        otherwise.
 
     Notes
     -----
@@ -263,9 +289,9 @@ class FrictionLightningModule(L.LightningModule):
     patterns have it); a figure ``val/friction`` at the final validation.
     """
 
-    def __init__(self, *, lr: float = 0.5, momentum: float = 0.9,
+    def __init__(self, *, spec: NetSpec | None = None, lr: float = 0.5, momentum: float = 0.9,
                  iterations_per_step: int = 100, dtype: str = "float32", seed: int = 0,
-                 log_figures: bool = True) -> None:
+                 log_figures: bool = True, gradient: str = "auto") -> None:
         super().__init__()
         if not lr > 0:
             raise ParameterError("lr", f"must be > 0, got {lr}")
@@ -273,9 +299,21 @@ class FrictionLightningModule(L.LightningModule):
             raise ParameterError("momentum", f"must be in [0, 1), got {momentum}")
         if iterations_per_step < 1:
             raise ParameterError("iterations_per_step", f"must be ≥ 1, got {iterations_per_step}")
-        self.save_hyperparameters()
+        spec = NetSpec() if spec is None else spec
+        if gradient not in ("auto", "closed_form", "autograd"):
+            raise ParameterError("gradient", f"expected auto, closed_form or autograd, "
+                                             f"got {gradient!r}")
+        if gradient == "closed_form" and not closed_form_supported(spec):
+            raise ParameterError("gradient", f"the closed form needs one tanh hidden layer, "
+                                             f"not {spec.name}")
+        self.save_hyperparameters({"spec": spec.to_dict(), "lr": lr, "momentum": momentum,
+                                   "iterations_per_step": iterations_per_step, "dtype": dtype,
+                                   "seed": seed, "log_figures": log_figures,
+                                   "gradient": gradient})
         self.automatic_optimization = False
-        self.net = FrictionNet(dtype=_dtype(dtype))
+        self.spec = spec
+        self.closed_form = gradient != "autograd" and closed_form_supported(spec)
+        self.net = FrictionNet(spec=spec, dtype=_dtype(dtype))
         self.stopping_rule: PaperStoppingRule | None = None
         self.val_history: list[tuple[int, float]] = []
         self.last_val: dict[str, float] = {}
@@ -305,10 +343,11 @@ class FrictionLightningModule(L.LightningModule):
         return None
 
     def _prepare(self, n_local: int) -> None:
-        dtype = self.net.hidden.dtype
-        # One flat buffer (one all-reduce under DDP): 12 hidden grads, 5 output grads,
-        # Σ|err|, Σerr², spare.
-        self._gbuf = torch.zeros(20, dtype=dtype)
+        dtype = self.net.weights.dtype
+        # One flat buffer (one all-reduce under DDP): the layer-weight gradients in the spec's
+        # layout, then Σ|err| and Σerr².
+        self._nw = self.spec.n_layer_weights
+        self._gbuf = torch.zeros(self._nw + 2, dtype=dtype)
         self._attach_grads()
         n = torch.tensor([float(n_local)], dtype=torch.float64)
         dist = self._dist()
@@ -319,23 +358,56 @@ class FrictionLightningModule(L.LightningModule):
 
     def _attach_grads(self) -> None:
         # Lightning may reset .grad to None between epochs; point it back at the buffer.
-        self.net.hidden.grad = self._gbuf[:12].view(4, 3)
-        self.net.output.grad = self._gbuf[12:17]
+        grad = self._gbuf[:self._nw]
+        self.net.weights.grad = grad
+        if self.closed_form:
+            self._grad_views = (self.net.layer(0, grad), self.net.layer(1, grad).view(-1))
 
     # ------------------------------------------------------------------ training
+    def _loss_and_grad(self, xa: torch.Tensor, y: torch.Tensor, scale: float
+                       ) -> tuple[torch.Tensor, torch.Tensor]:
+        """Σ|err|, Σerr² of the batch; the gradient of (scale/2)·Σerr² into the buffer."""
+        net = self.net
+        if self.closed_form:
+            gh, go = self._grad_views
+            return _loss_and_grad(net.hidden, net.output, xa, y, scale, gh, go,
+                                  self.spec.output_activation)
+        w = net.weights.detach().requires_grad_(True)
+        with torch.enable_grad():
+            d = net.normalised_forward(xa[:-1].T, w) - y
+            sq = d.dot(d)
+            (g,) = torch.autograd.grad(sq * (0.5 * scale), w)
+        self._gbuf[:self._nw].copy_(g)
+        d = d.detach()
+        return d.abs().sum(), sq.detach()
+
+    def _update(self, opt: torch.optim.Optimizer) -> None:
+        """One SGD + momentum update, the operations of ``torch.optim.SGD.step`` in place."""
+        p = self.net.weights
+        state = opt.state[p]
+        buf = state.get("momentum_buffer")
+        with torch.no_grad():
+            if self._momentum == 0.0:
+                p.add_(p.grad, alpha=-self._lr)
+            elif buf is None:
+                state["momentum_buffer"] = torch.clone(p.grad).detach()
+                p.add_(state["momentum_buffer"], alpha=-self._lr)
+            else:
+                buf.mul_(self._momentum).add_(p.grad)
+                p.add_(buf, alpha=-self._lr)
+
     def _full_batch_iteration(self, opt: Any, xa: torch.Tensor, y: torch.Tensor,
                               dist: Any) -> tuple[float, float]:
         buf = self._gbuf
-        a, s = _loss_and_grad(self.net.hidden, self.net.output, xa, y, 2.0 / self._n_total,
-                              self.net.hidden.grad, self.net.output.grad)
+        a, s = self._loss_and_grad(xa, y, 2.0 / self._n_total)
         if dist is not None:
-            buf[17] = a
-            buf[18] = s
+            buf[self._nw] = a
+            buf[self._nw + 1] = s
             dist.all_reduce(buf)
-            a_sum, s_sum = buf[17].item(), buf[18].item()
+            a_sum, s_sum = buf[self._nw].item(), buf[self._nw + 1].item()
         else:
             a_sum, s_sum = a.item(), s.item()
-        opt.step()
+        self._update(opt)
         self.iteration += 1
         self._opt_steps += 1
         return a_sum / self._n_total, s_sum / self._n_total
@@ -348,17 +420,15 @@ class FrictionLightningModule(L.LightningModule):
         n_batches = max(1, math.ceil(self._n_total / world / self.trainer.datamodule.batch_size))
         a_sum = s_sum = 0.0
         for idx in torch.tensor_split(torch.randperm(n, generator=self._gen), n_batches):
-            a, s = _loss_and_grad(self.net.hidden, self.net.output, xa[:, idx], y[idx],
-                                  2.0 / (max(len(idx), 1) * world), self.net.hidden.grad,
-                                  self.net.output.grad)
+            a, s = self._loss_and_grad(xa[:, idx], y[idx], 2.0 / (max(len(idx), 1) * world))
             if dist is not None:
-                buf[17] = a
-                buf[18] = s
+                buf[self._nw] = a
+                buf[self._nw + 1] = s
                 dist.all_reduce(buf)      # local grads were scaled by 1/world: sum = mean
-                a, s = buf[17], buf[18]
+                a, s = buf[self._nw], buf[self._nw + 1]
             a_sum += a.item()
             s_sum += s.item()
-            opt.step()
+            self._update(opt)
             self._opt_steps += 1
         self.iteration += 1
         return a_sum / self._n_total, s_sum / self._n_total
@@ -368,9 +438,15 @@ class FrictionLightningModule(L.LightningModule):
         xa, y = batch
         if self._gbuf is None:
             self._prepare(y.shape[0])
-        elif self.net.output.grad is None or self.net.hidden.grad is None:
+        elif self.net.weights.grad is None:
             self._attach_grads()
         opt = self.optimizers(use_pl_optimizer=False)       # torch SGD, see the module notes
+        group = opt.param_groups[0]
+        if group.get("nesterov") or group.get("dampening") or group.get("weight_decay") \
+                or group.get("maximize"):
+            raise ParameterError("optimizer", "the in-place update implements plain SGD with "
+                                              "momentum only")
+        self._lr, self._momentum = float(group["lr"]), float(group["momentum"])
         dist = self._dist()
         mini = getattr(self.trainer.datamodule, "batch_size", None) is not None
         step = self._mini_batch_iteration if mini else self._full_batch_iteration
@@ -386,7 +462,7 @@ class FrictionLightningModule(L.LightningModule):
                 break
         self._advance_global_step(self._opt_steps - steps_before)
         self._log_scalars({"train/total_output_error": err_sum / k, "train/loss": mse_sum / k,
-                           "train/lr": float(opt.param_groups[0]["lr"])})
+                           "train/lr": self._lr})
         self.log("error", err, prog_bar=True, logger=False, on_step=True, batch_size=1)
         self.log("iteration", self.iteration, prog_bar=True, logger=False,
                  on_step=True, batch_size=1)
@@ -413,7 +489,7 @@ class FrictionLightningModule(L.LightningModule):
         """Held-out error on the validation time block (normalised and in newtons)."""
         xa, y = batch
         with torch.no_grad():
-            o = self.net.normalised_forward(xa[:2].T)
+            o = self.net.normalised_forward(xa[:-1].T)
         d = (o - y).double()
         scale = float(self.net.output_scale)
         metrics = {"val/total_output_error": float(d.abs().mean()),

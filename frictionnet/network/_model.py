@@ -1,16 +1,29 @@
-"""The 2-4-1 tanh network as a torch module, and its closed-form training gradient."""
+"""The friction network of a `NetSpec` as a torch module, and its closed-form training gradient.
+
+The module holds ONE flat parameter ``weights`` with every layer's weights and biases in the
+spec's flat layout (`frictionnet.estimators.NetSpec`: for each layer, for each neuron, its
+weights on the previous layer then its bias), and the normalisation as registered buffers.
+`FrictionNet.to_flat` is therefore a concatenation and `FrictionNet.from_flat` a copy; the
+layout is never typed by hand here.
+
+Two gradient paths train it (issue 5 notes, kept): autograd is the reference for every spec;
+`_loss_and_grad` is the exact closed-form backpropagation of the mean squared error for the
+one-hidden-layer tanh networks of any width and either output activation (tested equal to
+autograd in float64), about 2× faster than autograd for these small nets.
+"""
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import torch
 
-from ..estimator import NetworkEstimator
+from ..estimators import NetSpec
 
-__all__ = ["FrictionNet", "Normaliser"]
+__all__ = ["FrictionNet", "Normaliser", "closed_form_supported"]
 
 
 @dataclass(frozen=True)
@@ -19,89 +32,132 @@ class Normaliser:
 
     Parameters
     ----------
-    input_offset : (float, float)
-        Offsets of hydraulic force [N] and velocity [m/s].
-    input_scale : (float, float)
-        Scales of hydraulic force [N] and velocity [m/s] (> 0).
+    input_offset : tuple of float
+        Offset of each input, in the spec's units (e.g. force [N], velocity [m/s]).
+    input_scale : tuple of float
+        Scale of each input (> 0), same units.
     output_offset : float
         Friction offset [N].
     output_scale : float
-        Friction scale [N] (> 0); the tanh output spans offset ± scale.
+        Friction scale [N] (> 0); a tanh output spans offset ± scale.
     """
 
-    input_offset: tuple[float, float] = (0.0, 0.0)
-    input_scale: tuple[float, float] = (1.0, 1.0)
+    input_offset: tuple[float, ...] = (0.0, 0.0)
+    input_scale: tuple[float, ...] = (1.0, 1.0)
     output_offset: float = 0.0
     output_scale: float = 1.0
 
     @classmethod
-    def fit(cls, force_N: np.ndarray, velocity_m_per_s: np.ndarray, friction_N: np.ndarray,
-            *, output_margin: float = 1.25) -> Normaliser:
-        """Fit the normalisation on training data.
+    def fit(cls, *arrays: np.ndarray, output_margin: float = 1.25) -> Normaliser:
+        """Fit the normalisation on training data: ``fit(x_1, …, x_k, friction_N)``.
 
         Inputs are mapped to [−1, 1] over their training range (offset = mid-range,
-        scale = half-range). The output offset is the mid-range of the friction target and the
-        output scale is ``output_margin`` × its half-range (default 1.25), so that every
-        training target lies inside ±0.8 of the tanh output and the network can represent it
-        without saturating the output node.
+        scale = half-range). The output offset is the mid-range of the friction target (the
+        last array) and the output scale is ``output_margin`` × its half-range (default 1.25),
+        so that every training target lies inside ±0.8 of a tanh output and the network can
+        represent it without saturating the output node.
 
         Parameters
         ----------
-        force_N, velocity_m_per_s, friction_N : ndarray
-            Training inputs [N], [m/s] and friction target [N].
+        *arrays : ndarray
+            The training inputs in the spec's order (e.g. force [N], velocity [m/s]), then
+            the friction target [N].
         output_margin : float
             Head-room factor (≥ 1) of the output scale over the target half-range.
         """
+        if len(arrays) < 2:
+            raise TypeError("Normaliser.fit needs at least one input and the target")
+
         def mid_half(x: np.ndarray) -> tuple[float, float]:
+            x = np.asarray(x, dtype=float)
             lo, hi = float(np.min(x)), float(np.max(x))
             half = 0.5 * (hi - lo)
             return 0.5 * (hi + lo), half if half > 0 else 1.0
 
-        o1, s1 = mid_half(np.asarray(force_N, dtype=float))
-        o2, s2 = mid_half(np.asarray(velocity_m_per_s, dtype=float))
-        oy, sy = mid_half(np.asarray(friction_N, dtype=float))
-        return cls((o1, o2), (s1, s2), oy, sy * float(output_margin))
+        ins = [mid_half(a) for a in arrays[:-1]]
+        oy, sy = mid_half(arrays[-1])
+        return cls(tuple(o for o, _ in ins), tuple(s for _, s in ins), oy,
+                   sy * float(output_margin))
+
+
+def closed_form_supported(spec: NetSpec) -> bool:
+    """True if `_loss_and_grad` computes the exact gradient of ``spec`` (one tanh hidden
+    layer of any width, tanh or linear output)."""
+    return len(spec.hidden) == 1 and spec.activation == "tanh"
 
 
 class FrictionNet(torch.nn.Module):
-    """2 inputs → 4 tanh → 1 tanh (Eq. 12), with the normalisation as registered buffers.
+    """The network of a `NetSpec`, with the normalisation as registered buffers.
 
-    ``forward`` takes physical units: a tensor ``(..., 2)`` of (hydraulic force [N],
-    velocity [m/s]) and returns the friction estimate [N] of shape ``(...)``.
+    ``forward`` takes physical units: a tensor ``(..., n_in)`` of the spec's inputs (for the
+    paper's net hydraulic force [N], velocity [m/s]) and returns the friction estimate [N] of
+    shape ``(...)``.
 
     Parameters
     ----------
     normaliser : Normaliser, optional
         Initial normalisation (identity by default); see `set_normaliser`.
+    spec : NetSpec
+        Architecture (default the paper's 2-4-1 tanh net, Eq. 12).
     dtype : torch.dtype
         Floating type of parameters and buffers.
 
     Notes
     -----
-    Parameters ``hidden`` (4×3: e1 weight, e2 weight, bias) and ``output`` (5: four weights,
-    bias) have exactly the layout of the weights file, so export is a copy.
+    Initialisation: each layer Uniform(−1/√fan_in, 1/√fan_in) as ``torch.nn.Linear`` does,
+    drawn layer by layer from the global generator (seeded by ``lightning.seed_everything``),
+    in the same order as the project's first 2-4-1 module, so seeds give the same networks.
     """
 
-    def __init__(self, normaliser: Normaliser | None = None, *,
+    def __init__(self, normaliser: Normaliser | None = None, *, spec: NetSpec | None = None,
                  dtype: torch.dtype = torch.float32) -> None:
         super().__init__()
-        # Uniform(−1/√fan_in, 1/√fan_in) as torch.nn.Linear does, from the global generator
-        # (seeded by lightning.seed_everything).
-        bound_h = 1.0 / np.sqrt(2.0)
-        bound_o = 1.0 / np.sqrt(4.0)
-        self.hidden = torch.nn.Parameter(torch.empty(4, 3, dtype=dtype).uniform_(-bound_h,
-                                                                                 bound_h))
-        self.output = torch.nn.Parameter(torch.empty(5, dtype=dtype).uniform_(-bound_o,
-                                                                              bound_o))
-        self.register_buffer("input_offset", torch.zeros(2, dtype=dtype))
-        self.register_buffer("input_scale", torch.ones(2, dtype=dtype))
+        self.spec = NetSpec() if spec is None else spec
+        n_in = self.spec.n_inputs
+        parts = [_uniform_layer(n_cur, n_prev, dtype)
+                 for _, n_prev, n_cur in self.spec.layer_slices()]
+        self.weights = torch.nn.Parameter(torch.cat(parts))
+        self.register_buffer("input_offset", torch.zeros(n_in, dtype=dtype))
+        self.register_buffer("input_scale", torch.ones(n_in, dtype=dtype))
         self.register_buffer("output_offset", torch.zeros((), dtype=dtype))
         self.register_buffer("output_scale", torch.ones((), dtype=dtype))
         if normaliser is not None:
             self.set_normaliser(normaliser)
 
+    # ---------------------------------------------------------------- layers
+    def layer(self, k: int, source: torch.Tensor | None = None) -> torch.Tensor:
+        """Layer ``k`` (0 = first hidden) as a view ``(n_cur, n_prev + 1)`` of ``source``
+        (default the ``weights`` parameter; e.g. its ``.grad``)."""
+        sl, n_prev, n_cur = self.spec.layer_slices()[k]
+        return (self.weights if source is None else source)[sl].view(n_cur, n_prev + 1)
+
+    @property
+    def hidden(self) -> torch.Tensor:
+        """Hidden layer of a one-hidden-layer net, view ``(width, n_in + 1)``: row j =
+        (weights on the inputs, bias)."""
+        self._one_hidden()
+        return self.layer(0)
+
+    @property
+    def output(self) -> torch.Tensor:
+        """Output layer of a one-hidden-layer net, view ``(width + 1,)``: weights, bias."""
+        self._one_hidden()
+        return self.layer(1).view(-1)
+
+    def _one_hidden(self) -> None:
+        if len(self.spec.hidden) != 1:
+            raise AttributeError(f"{self.spec.name} has {len(self.spec.hidden)} hidden layers; "
+                                 "use layer(k)")
+
+    # ---------------------------------------------------------------- normalisation
     def set_normaliser(self, normaliser: Normaliser) -> None:
         """Copy a `Normaliser` into the buffers."""
+        n_in = self.spec.n_inputs
+        if len(normaliser.input_offset) != n_in or len(normaliser.input_scale) != n_in:
+            from ..errors import ParameterError
+
+            raise ParameterError("normaliser", f"expected {n_in} input offsets and scales "
+                                               f"for {self.spec.name}")
         with torch.no_grad():
             self.input_offset.copy_(torch.tensor(normaliser.input_offset, dtype=torch.float64))
             self.input_scale.copy_(torch.tensor(normaliser.input_scale, dtype=torch.float64))
@@ -111,49 +167,97 @@ class FrictionNet(torch.nn.Module):
     @property
     def normaliser(self) -> Normaliser:
         """The current normalisation."""
-        io = self.input_offset.detach().double().tolist()
-        sc = self.input_scale.detach().double().tolist()
-        return Normaliser((io[0], io[1]), (sc[0], sc[1]), float(self.output_offset),
-                          float(self.output_scale))
+        return Normaliser(tuple(self.input_offset.detach().double().tolist()),
+                          tuple(self.input_scale.detach().double().tolist()),
+                          float(self.output_offset), float(self.output_scale))
 
-    def normalised_forward(self, xn: torch.Tensor) -> torch.Tensor:
-        """Normalised output for normalised inputs ``xn`` of shape ``(..., 2)``."""
-        h = torch.tanh(xn @ self.hidden[:, :2].T + self.hidden[:, 2])
-        return torch.tanh(h @ self.output[:4] + self.output[4])
+    # ---------------------------------------------------------------- forward
+    def normalised_forward(self, xn: torch.Tensor, weights: torch.Tensor | None = None
+                           ) -> torch.Tensor:
+        """Normalised output for normalised inputs ``xn`` of shape ``(..., n_in)``.
+
+        ``weights`` (default the parameter) may be any tensor of the layer-weights length,
+        e.g. for ``torch.func`` Jacobians.
+        """
+        w = self.weights if weights is None else weights
+        spec = self.spec
+        layers = spec.layer_slices()
+        h = xn
+        for k, (sl, n_prev, n_cur) in enumerate(layers):
+            m = w[sl].view(n_cur, n_prev + 1)
+            last = k == len(layers) - 1
+            z = h @ m[0, :n_prev] + m[0, n_prev] if last else h @ m[:, :n_prev].T + m[:, n_prev]
+            act = spec.output_activation if last else spec.activation
+            h = torch.tanh(z) if act == "tanh" else z
+        return h
 
     def forward(self, inputs: torch.Tensor) -> torch.Tensor:
-        """Friction estimate [N] for ``inputs[..., 0]`` = force [N], ``inputs[..., 1]`` = m/s."""
+        """Friction estimate [N] for ``inputs[..., i]`` = the spec's input i (its units)."""
         xn = (inputs - self.input_offset) / self.input_scale
         return self.output_offset + self.output_scale * self.normalised_forward(xn)
 
-    def to_estimator(self, metadata: dict[str, Any] | None = None) -> NetworkEstimator:
-        """The NumPy estimator with these weights (float64 copies)."""
-        def a(t: torch.Tensor) -> np.ndarray:
-            return t.detach().cpu().double().numpy().copy()
-
-        return NetworkEstimator(hidden=a(self.hidden), output=a(self.output),
-                                input_offset=a(self.input_offset),
-                                input_scale=a(self.input_scale),
-                                output_offset=float(self.output_offset),
-                                output_scale=float(self.output_scale),
-                                metadata=dict(metadata or {}))
+    # ---------------------------------------------------------------- flat layout
+    def to_flat(self) -> np.ndarray:
+        """The float64 flat weight vector in the spec's layout (layers, then normalisation)."""
+        parts = [self.weights, self.input_offset, self.input_scale,
+                 self.output_offset.reshape(1), self.output_scale.reshape(1)]
+        flat = torch.cat([p.detach().cpu().double().reshape(-1) for p in parts]).numpy().copy()
+        assert flat.shape == (self.spec.n_flat,)
+        return flat
 
     @classmethod
-    def from_estimator(cls, estimator: NetworkEstimator, *,
-                       dtype: torch.dtype = torch.float64) -> FrictionNet:
-        """A module holding the weights and normalisation of a `NetworkEstimator`."""
-        net = cls(dtype=dtype)
+    def from_flat(cls, spec: NetSpec, flat: Sequence[float] | np.ndarray, *,
+                  dtype: torch.dtype = torch.float64) -> FrictionNet:
+        """A module holding the weights and normalisation of a flat vector (spec's layout)."""
+        w = np.asarray(flat, dtype=np.float64).reshape(-1)
+        if w.shape != (spec.n_flat,):
+            from ..errors import ParameterError
+
+            raise ParameterError("weights", f"expected {spec.n_flat} flat weights for "
+                                            f"{spec.name}, got {w.size}")
+        net = cls(spec=spec, dtype=dtype)
+        nw = spec.n_layer_weights
+        norm = spec.normalisation_slices()
         with torch.no_grad():
-            net.hidden.copy_(torch.tensor(estimator.hidden.tolist(), dtype=torch.float64))
-            net.output.copy_(torch.tensor(estimator.output.tolist(), dtype=torch.float64))
-        io, sc = estimator.input_offset, estimator.input_scale
-        net.set_normaliser(Normaliser((float(io[0]), float(io[1])), (float(sc[0]), float(sc[1])),
-                                      estimator.output_offset, estimator.output_scale))
+            net.weights.copy_(torch.as_tensor(w[:nw]))
+        net.set_normaliser(Normaliser(tuple(w[norm["input_offset"]].tolist()),
+                                      tuple(w[norm["input_scale"]].tolist()),
+                                      float(w[norm["output_offset"]][0]),
+                                      float(w[norm["output_scale"]][0])))
         return net
+
+    def export(self, metadata: dict[str, Any] | None = None
+               ) -> tuple[NetSpec, np.ndarray, dict[str, Any]]:
+        """(spec, float64 flat weights, metadata): everything an estimator is built from."""
+        return self.spec, self.to_flat(), dict(metadata or {})
+
+    def to_estimator(self, metadata: dict[str, Any] | None = None) -> Any:
+        """The NumPy estimator with these weights (float64 copies)."""
+        from ._convert import make_estimator
+
+        return make_estimator(*self.export(metadata))
+
+    @classmethod
+    def from_estimator(cls, estimator: Any, *, dtype: torch.dtype = torch.float64
+                       ) -> FrictionNet:
+        """A module holding the weights and normalisation of a NumPy network estimator."""
+        from ._convert import estimator_spec_and_flat
+
+        return cls.from_flat(*estimator_spec_and_flat(estimator), dtype=dtype)
+
+
+def _uniform_layer(n_cur: int, n_prev: int, dtype: torch.dtype) -> torch.Tensor:
+    """One layer's (n_cur, n_prev + 1) weights, Uniform(±1/√n_prev), flattened row-major.
+
+    The paper net's first version drew the hidden block as a (4, 3) tensor and the output as
+    (5,); drawing the same number of values in the same order gives the same values.
+    """
+    bound = 1.0 / np.sqrt(float(n_prev))
+    return torch.empty(n_cur * (n_prev + 1), dtype=dtype).uniform_(-bound, bound)
 
 
 def _augment(xn: np.ndarray | torch.Tensor, dtype: torch.dtype) -> torch.Tensor:
-    """Features-major training layout: a contiguous 3×N tensor (e1n; e2n; ones)."""
+    """Features-major training layout: a contiguous (n_in + 1)×N tensor (inputs; ones)."""
     x = torch.as_tensor(np.asarray(xn), dtype=dtype)
     return torch.cat([x, torch.ones(1, x.shape[1], dtype=dtype)], 0).contiguous()
 
@@ -161,40 +265,49 @@ def _augment(xn: np.ndarray | torch.Tensor, dtype: torch.dtype) -> torch.Tensor:
 @torch.no_grad()
 def _loss_and_grad(hidden: torch.Tensor, output: torch.Tensor, xa: torch.Tensor,
                    y: torch.Tensor, scale: float, grad_hidden: torch.Tensor,
-                   grad_output: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-    """Closed-form backpropagation for the 2-4-1 tanh net on a features-major batch.
+                   grad_output: torch.Tensor, output_activation: str = "tanh"
+                   ) -> tuple[torch.Tensor, torch.Tensor]:
+    """Closed-form backpropagation for a one-hidden-layer tanh net on a features-major batch.
 
-    With ``H = tanh(hidden @ xa)`` (4×n), ``o = tanh(output[:4] @ H + output[4])`` and the
-    loss ``L = (scale/2) · Σ (o − y)²`` (``scale = 2/n`` gives the mean squared error), the
-    exact gradients are written into ``grad_hidden`` (4×3) and ``grad_output`` (5).
+    With ``H = tanh(hidden @ xa)`` (W×n), ``o = act(output[:W] @ H + output[W])`` (``act``
+    tanh or identity) and the loss ``L = (scale/2) · Σ (o − y)²`` (``scale = 2/n`` gives the
+    mean squared error), the exact gradients are written into ``grad_hidden`` (W×(n_in+1))
+    and ``grad_output`` (W + 1).
 
     Parameters
     ----------
     hidden, output : Tensor
-        Weights (4×3 and 5).
+        Weights (W×(n_in + 1) and W + 1).
     xa : Tensor
-        3×n normalised inputs with a row of ones (the bias input).
+        (n_in + 1)×n normalised inputs with a row of ones (the bias input).
     y : Tensor
         n normalised targets.
     scale : float
         Gradient scale, 2/n for the mean squared error over n samples.
     grad_hidden, grad_output : Tensor
         Outputs (overwritten).
+    output_activation : {"tanh", "linear"}
+        Activation of the output neuron.
 
     Returns
     -------
     (Tensor, Tensor)
         0-d sums over the batch of |o − y| and (o − y)².
     """
-    h = torch.tanh(hidden @ xa)                      # 4×n
-    o = torch.tanh(torch.addmv(output[4:5].expand(h.shape[1]), h.T, output[:4]))
+    width = hidden.shape[0]
+    h = torch.tanh(hidden @ xa)                      # W×n
+    z = torch.addmv(output[width:width + 1].expand(h.shape[1]), h.T, output[:width])
+    o = torch.tanh(z) if output_activation == "tanh" else z
     d = o - y
     abs_sum = d.abs().sum()
     sq_sum = d.dot(d)
-    g = torch.addcmul(d, d, o.mul_(o), value=-1.0).mul_(scale)   # dL/dz_out = s·d·(1 − o²)
-    torch.mv(h, g, out=grad_output[:4])
-    grad_output[4] = g.sum()
-    wg = torch.outer(output[:4], g)                  # 4×n
+    if output_activation == "tanh":
+        g = torch.addcmul(d, d, o.mul_(o), value=-1.0).mul_(scale)  # dL/dz = s·d·(1 − o²)
+    else:
+        g = d.mul_(scale)
+    torch.mv(h, g, out=grad_output[:width])
+    grad_output[width] = g.sum()
+    wg = torch.outer(output[:width], g)              # W×n
     dh = torch.addcmul(wg, wg, h.mul_(h), value=-1.0)    # (1 − H²)·(w ⊗ g)
     torch.mm(dh, xa.T, out=grad_hidden)
     return abs_sum, sq_sum
