@@ -82,7 +82,8 @@ class Normaliser:
 
 def closed_form_supported(spec: NetSpec) -> bool:
     """True if `_loss_and_grad` computes the exact gradient of ``spec`` (one tanh hidden
-    layer of any width, tanh or linear output)."""
+    layer of any width, tanh or linear output).
+    """
     return len(spec.hidden) == 1 and spec.activation == "tanh"
 
 
@@ -127,14 +128,16 @@ class FrictionNet(torch.nn.Module):
     # ---------------------------------------------------------------- layers
     def layer(self, k: int, source: torch.Tensor | None = None) -> torch.Tensor:
         """Layer ``k`` (0 = first hidden) as a view ``(n_cur, n_prev + 1)`` of ``source``
-        (default the ``weights`` parameter; e.g. its ``.grad``)."""
+        (default the ``weights`` parameter; e.g. its ``.grad``).
+        """
         sl, n_prev, n_cur = self.spec.layer_slices()[k]
         return (self.weights if source is None else source)[sl].view(n_cur, n_prev + 1)
 
     @property
     def hidden(self) -> torch.Tensor:
         """Hidden layer of a one-hidden-layer net, view ``(width, n_in + 1)``: row j =
-        (weights on the inputs, bias)."""
+        (weights on the inputs, bias).
+        """
         self._one_hidden()
         return self.layer(0)
 

@@ -1,13 +1,26 @@
-"""`train_network`: the project's Lightning training path, from patterns to ``weights.npz``."""
+"""`train_network`: from patterns (a frame or a file) and a `TrainConfig` to ``weights.npz``.
+
+One training run: the patterns are split in time (`frictionnet.data.holdout_split`, the last
+``validation_fraction`` held out and never used to choose anything when ``restarts > 1``),
+the network of ``config.spec`` is fitted with the chosen optimizer — ``"sgd"`` (the paper's
+SGD + momentum with its stopping rule, through the Lightning Trainer), ``"lbfgs"``
+(torch.optim.LBFGS, full batch) or ``"lm"`` (Levenberg–Marquardt, scipy) — and scored on
+the held-out block with honest metrics: RMS friction error [N], the relative error
+‖F − F̂‖/‖F‖ on the friction target, the RMS error against ``true_friction`` where the
+patterns carry it, and the fraction of held-out samples whose inputs fall outside the
+training range (a warning above 5 %: the model extrapolates there).
+"""
 
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import math
 import os
+import time
 import warnings
 from collections.abc import Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -17,10 +30,161 @@ import pandas as pd
 from .._io import write_json
 from .._version import __version__
 from ..errors import InputError, ParameterError
-from ..estimator import NetworkEstimator
+from ..estimators import NetSpec
 
-__all__ = ["TrainResult", "train_network"]
+__all__ = ["TrainConfig", "TrainResult", "train_network", "OPTIMIZERS", "honest_metrics"]
 
+#: Optimizers `TrainConfig.optimizer` accepts.
+OPTIMIZERS = ("sgd", "lbfgs", "lm")
+_SELECTIONS = ("inner", "holdout")
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """Everything that defines a training run (paper values as defaults).
+
+    Parameters
+    ----------
+    spec : NetSpec
+        The network (default the paper's 2-4-1 on force [N], velocity [m/s], Eq. 12).
+    optimizer : {"sgd", "lbfgs", "lm"}
+        ``"sgd"``: the paper's backpropagation with momentum, full batch, stopping rule
+        (Lightning path); ``"lbfgs"``: torch.optim.LBFGS, full batch, float64; ``"lm"``:
+        Levenberg–Marquardt (scipy.optimize.least_squares) with the residual Jacobian from
+        torch, float64.
+    max_iterations : int
+        Iteration limit: SGD passes over the patterns (paper 10000), L-BFGS iterations, LM
+        Jacobian evaluations.
+    target_error : float
+        Target total output error Σ|err|/N on the normalised output (paper 0.01); SGD and
+        L-BFGS stop below it.
+    lr, momentum : float
+        SGD learning rate and momentum (gradient of the MSE on the normalised output). The
+        paper does not give its values; 0.5 and 0.9 train the default simulated log in a few
+        hundred full-batch iterations.
+    batch_size : int or None
+        SGD only: None = full batch (the paper's iteration); otherwise mini-batches per pass.
+    seed : int
+        Seed of the weight initialisation (and mini-batch shuffling); restart k uses seed + k.
+    validation_fraction : float
+        Held-out fraction, the last block in time.
+    restarts : int
+        Independent trainings from seeds ``seed, seed + 1, …``. With ``selection="inner"``
+        each is trained on the training part minus its last ``inner_validation_fraction``
+        block and the one with the lowest RMS friction error on that inner block is kept: the
+        held-out block never takes part in the choice, so its score stays unbiased.
+    inner_validation_fraction : float
+        Size of the inner validation block, as a fraction of the training part.
+    selection : {"inner", "holdout"}
+        ``"holdout"`` reproduces the project's first behaviour (every restart trained on the
+        whole training part and chosen by its held-out error); the held-out score is then
+        optimistic, and the metadata says so (``holdout_score_biased``).
+    gradient : {"auto", "closed_form", "autograd"}
+        SGD/L-BFGS gradient path; ``"auto"`` = closed form for one-hidden-layer tanh nets.
+    lm_method : {"lm", "trf"}
+        ``scipy.optimize.least_squares`` method for ``optimizer="lm"``.
+    devices, strategy : int, str
+        SGD only: CPU processes and Lightning strategy (``"auto"`` or ``"ddp"``, gloo).
+    iterations_per_step : int
+        SGD paper iterations inside one Lightning step (see `frictionnet.network._lightning`).
+    validate_every_iterations : int
+        SGD validation (TensorBoard, checkpoint) interval in iterations.
+    threads : int or None
+        torch intra-op threads during training; None leaves torch's setting. 1 is the
+        default: on 8000 patterns a second thread gained nothing on the 2-core test machine.
+    dtype : {"float32", "float64"}
+        SGD training precision; exported weights are float64 either way (L-BFGS and LM always
+        run in float64).
+    output_margin : float
+        Output-scale head-room over the training friction half-range (`Normaliser.fit`).
+    progress_bar : bool
+        Show Lightning's TQDM progress bar (SGD).
+    write_outputs : bool
+        Write weights, plots and summary (False: TensorBoard/checkpoints only).
+    log_figures : bool
+        Log the estimated-vs-computed friction figure to TensorBoard (SGD).
+    """
+
+    spec: NetSpec = field(default_factory=NetSpec)
+    optimizer: str = "sgd"
+    max_iterations: int = 10000
+    target_error: float = 0.01
+    lr: float = 0.5
+    momentum: float = 0.9
+    batch_size: int | None = None
+    seed: int = 0
+    validation_fraction: float = 0.2
+    restarts: int = 1
+    inner_validation_fraction: float = 0.2
+    selection: str = "inner"
+    gradient: str = "auto"
+    lm_method: str = "lm"
+    devices: int = 1
+    strategy: str = "auto"
+    iterations_per_step: int = 100
+    validate_every_iterations: int = 1000
+    threads: int | None = 1
+    dtype: str = "float32"
+    output_margin: float = 1.25
+    progress_bar: bool = True
+    write_outputs: bool = True
+    log_figures: bool = True
+
+    def __post_init__(self) -> None:
+        def bad(name: str, text: str) -> None:
+            raise ParameterError(name, text)
+
+        if not isinstance(self.spec, NetSpec):
+            bad("spec", f"expected a NetSpec, got {type(self.spec).__name__}")
+        if self.optimizer not in OPTIMIZERS:
+            bad("optimizer", f"expected one of {', '.join(OPTIMIZERS)}, got {self.optimizer!r}")
+        if isinstance(self.max_iterations, bool) or int(self.max_iterations) < 1:
+            bad("max_iterations", f"must be ≥ 1, got {self.max_iterations}")
+        if not (isinstance(self.target_error, int | float) and self.target_error >= 0
+                and math.isfinite(self.target_error)):
+            bad("target_error", f"must be a finite number ≥ 0, got {self.target_error}")
+        if not (isinstance(self.lr, int | float) and math.isfinite(self.lr) and self.lr > 0):
+            bad("lr", f"must be a finite number > 0, got {self.lr}")
+        if not 0.0 <= self.momentum < 1.0:
+            bad("momentum", f"must be in [0, 1), got {self.momentum}")
+        if self.batch_size is not None and int(self.batch_size) < 1:
+            bad("batch_size", f"must be ≥ 1 or None, got {self.batch_size}")
+        if not 0.0 < self.validation_fraction < 1.0:
+            bad("validation_fraction", f"must be in (0, 1), got {self.validation_fraction}")
+        if int(self.restarts) < 1:
+            bad("restarts", f"must be ≥ 1, got {self.restarts}")
+        if not 0.0 < self.inner_validation_fraction < 1.0:
+            bad("inner_validation_fraction",
+                f"must be in (0, 1), got {self.inner_validation_fraction}")
+        if self.selection not in _SELECTIONS:
+            bad("selection", f"expected inner or holdout, got {self.selection!r}")
+        if self.gradient not in ("auto", "closed_form", "autograd"):
+            bad("gradient", f"expected auto, closed_form or autograd, got {self.gradient!r}")
+        if self.lm_method not in ("lm", "trf"):
+            bad("lm_method", f"expected lm or trf, got {self.lm_method!r}")
+        if int(self.devices) < 1:
+            bad("devices", f"must be ≥ 1, got {self.devices}")
+        if "spawn" in str(self.strategy):
+            # spawned workers do not hand the stopping rule's state back to this process
+            bad("strategy", f"{self.strategy!r} is not supported; use 'ddp' "
+                            "(one process per device, gloo on CPU)")
+        if self.optimizer != "sgd" and (int(self.devices) > 1 or self.batch_size is not None):
+            bad("optimizer", f"{self.optimizer} trains full batch in one process "
+                             "(devices and batch_size are SGD options)")
+        if int(self.iterations_per_step) < 1:
+            bad("iterations_per_step", f"must be ≥ 1, got {self.iterations_per_step}")
+        if int(self.validate_every_iterations) < 1:
+            bad("validate_every_iterations", "must be ≥ 1")
+        if self.dtype not in ("float32", "float64"):
+            bad("dtype", f"expected 'float32' or 'float64', got {self.dtype!r}")
+        if not self.output_margin >= 1.0:
+            bad("output_margin", f"must be ≥ 1, got {self.output_margin}")
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready description (the spec as its own dict)."""
+        d = dataclasses.asdict(self)
+        d["spec"] = self.spec.to_dict()
+        return d
 
 
 @dataclass(frozen=True)
@@ -32,9 +196,10 @@ class TrainResult:
     estimator : NetworkEstimator
         The trained network (float64 weights) with its metadata.
     stop_reason : str
-        ``"target_error"`` or ``"max_iterations"``.
+        ``"target_error"`` or ``"max_iterations"`` (SGD's paper rule), or ``"converged"``
+        (L-BFGS / LM tolerances).
     iterations : int
-        Paper iterations done (passes over all training patterns).
+        Iterations done (SGD: passes over all training patterns).
     final_train_error : float
         Total output error Σ|err|/N (normalised) of the final weights on the training block.
     final_validation_error : float
@@ -44,12 +209,22 @@ class TrainResult:
     validation_rms_true_N : float or None
         RMS error [N] against ``true_friction`` on the held-out block, if the patterns have it.
     run_dir, weights_path, tensorboard_dir, checkpoint_path, curve_png, friction_png : Path
-        Outputs; ``checkpoint_path`` is the best held-out checkpoint (``checkpoints/last.ckpt``
-        holds the final state). Paths are None when not written (``write_outputs=False``,
-        or a DDP process other than rank 0).
+        Outputs; ``checkpoint_path`` is the best checkpoint by the validation error seen
+        during training (SGD; ``checkpoints/last.ckpt`` holds the final state). Paths are
+        None when not written (``write_outputs=False``, L-BFGS/LM for TensorBoard and
+        checkpoints, or a DDP process other than rank 0).
+    holdout : dict
+        Honest held-out metrics: ``rms_friction_N``, ``relative_error``,
+        ``extrapolation_fraction`` and, with ``true_friction``, ``rms_true_friction_N``.
+    warnings : tuple of str
+        Data and extrapolation warnings.
+    train_time_s : float
+        Wall time of the fit(s) alone [s] (no data preparation or outputs).
+    config : TrainConfig
+        The configuration of the run.
     """
 
-    estimator: NetworkEstimator
+    estimator: Any
     stop_reason: str
     iterations: int
     final_train_error: float
@@ -62,6 +237,10 @@ class TrainResult:
     checkpoint_path: Path | None
     curve_png: Path | None
     friction_png: Path | None
+    holdout: dict[str, Any] = field(default_factory=dict)
+    warnings: tuple[str, ...] = ()
+    train_time_s: float = 0.0
+    config: TrainConfig | None = None
 
 
 @contextlib.contextmanager
@@ -146,22 +325,6 @@ def _torch_threads(n: int | None) -> Iterator[None]:
         torch.set_num_threads(old)
 
 
-def _errors(net: Any, dm: Any, frame: pd.DataFrame) -> tuple[float, float, float | None]:
-    """(Σ|err|/N normalised, RMS [N] vs target, RMS [N] vs true_friction) of ``frame``."""
-    import torch
-
-    xa, y = dm.normalise(frame)
-    with torch.no_grad():
-        o = net.normalised_forward(xa[:2].T).double().numpy()
-    yn = y.double().numpy()
-    scale = float(net.output_scale)
-    est = float(net.output_offset) + scale * o
-    rms_true = None
-    if "true_friction" in frame.columns:
-        rms_true = float(np.sqrt(np.mean((est - frame["true_friction"].to_numpy(float)) ** 2)))
-    return (float(np.mean(np.abs(o - yn))), float(np.sqrt(np.mean((o - yn) ** 2))) * scale,
-            rms_true)
-
 
 def _progress_bar_class() -> type:
     from lightning.pytorch.callbacks import TQDMProgressBar
@@ -179,288 +342,372 @@ def _progress_bar_class() -> type:
     return _IterationBar
 
 
-def train_network(patterns: pd.DataFrame | str | os.PathLike[str], *,
-                  out_dir: str | os.PathLike[str],
-                  max_iterations: int = 10000, target_error: float = 0.01,
-                  lr: float = 0.5, momentum: float = 0.9, batch_size: int | None = None,
-                  seed: int = 0, validation_fraction: float = 0.2, devices: int = 1,
-                  strategy: str = "auto", iterations_per_step: int = 100,
-                  validate_every_iterations: int = 1000, threads: int | None = 1,
-                  dtype: str = "float32", output_margin: float = 1.25,
-                  progress_bar: bool = True, write_outputs: bool = True,
-                  log_figures: bool = True,
-                  patterns_metadata: dict[str, Any] | None = None,
-                  restarts: int = 1) -> TrainResult:
-    """Train the 2-4-1 friction network with Lightning and write ``out_dir/weights.npz``.
 
-    Parameters
-    ----------
-    patterns : DataFrame or path
-        Training patterns (columns ``force`` [N], ``velocity`` [m/s], ``friction`` [N],
-        optionally ``t`` [s], ``true_friction`` [N]), or a patterns CSV/Parquet file (its
-        ``PATTERNS.json`` is read for the rig mass and area).
-    out_dir : path
-        Run folder: ``weights.npz``, ``tensorboard/``, ``checkpoints/`` (``best-iterN.ckpt``
-        by held-out error, ``last.ckpt`` final), ``training_curve.png``,
-        ``friction_validation.png``, ``train_summary.json``.
-    max_iterations : int
-        Iteration limit of the paper's stopping rule (10000).
-    target_error : float
-        Target total output error Σ|err|/N on the normalised output (0.01).
-    lr, momentum : float
-        SGD learning rate and momentum (gradient of the MSE on the normalised output). The
-        paper does not give its values; 0.5 and 0.9 train the default simulated log in a few
-        hundred full-batch iterations.
-    batch_size : int or None
-        None = full batch (the paper's iteration); otherwise mini-batches per pass.
-    seed : int
-        Seed for `lightning.seed_everything` (weight initialisation, shuffling).
-    validation_fraction : float
-        Held-out fraction, the last block in time.
-    devices : int
-        CPU processes; with ``strategy="ddp"`` (gloo) data-parallel training.
-    strategy : str
-        Lightning strategy: ``"auto"`` or ``"ddp"`` (spawn strategies are refused: their
-        workers do not return the stopping rule's state).
-    iterations_per_step : int
-        Paper iterations inside one Lightning step (see `frictionnet.network._lightning`).
-    validate_every_iterations : int
-        Validation (held-out error, checkpoint) interval in iterations.
-    threads : int or None
-        torch intra-op threads during training; None leaves torch's setting. 1 is the
-        default: on 8000 patterns (4×8000 tensors) a second thread gained nothing on the
-        2-core test machine (10000 iterations 2.1–2.3 s either way when idle, up to 10× slower
-        with 2 threads when the other core was busy; the plain-torch loop 5.0 s vs 5.7 s).
-    dtype : str
-        Training precision, ``"float32"`` (default) or ``"float64"``; exported weights are
-        float64 either way.
-    output_margin : float
-        Output-scale head-room over the training friction half-range (see `Normaliser.fit`).
-    progress_bar : bool
-        Show Lightning's TQDM progress bar.
-    write_outputs : bool
-        Write weights, plots and summary (False: TensorBoard/checkpoints only).
-    log_figures : bool
-        Log the estimated-vs-computed friction figure to TensorBoard.
-    patterns_metadata : dict, optional
-        Metadata of in-memory patterns (rig mass/area are looked up in it).
-    restarts : int
-        Independent trainings from seeds ``seed, seed + 1, …``; the one with the lowest
-        held-out error is kept (a 4-neuron tanh network has distinct local minima, some of
-        which miss the stick region). Each restart's run lives in ``out_dir/restart-K/``;
-        the kept one's weights, plots and summary are copied to ``out_dir`` and the weights
-        metadata lists every restart.
+def _errors(net: Any, dm: Any, frame: pd.DataFrame) -> tuple[float, float, float | None]:
+    """(Σ|err|/N normalised, RMS [N] vs target, RMS [N] vs true_friction) of ``frame``."""
+    import torch
 
-    Returns
-    -------
-    TrainResult
+    xa, y = dm.normalise(frame)
+    with torch.no_grad():
+        o = net.normalised_forward(xa[:-1].T.to(net.weights.dtype)).double().numpy()
+    yn = y.double().numpy()
+    scale = float(net.output_scale)
+    est = float(net.output_offset) + scale * o
+    rms_true = None
+    if "true_friction" in frame.columns:
+        rms_true = float(np.sqrt(np.mean((est - frame["true_friction"].to_numpy(float)) ** 2)))
+    return (float(np.mean(np.abs(o - yn))), float(np.sqrt(np.mean((o - yn) ** 2))) * scale,
+            rms_true)
+
+
+def _estimate(net: Any, frame: pd.DataFrame) -> np.ndarray:
+    """Friction estimate [N] of ``frame`` in float64 (the exported estimator's numbers)."""
+    import torch
+
+    from ._model import FrictionNet
+
+    net64 = FrictionNet.from_flat(net.spec, net.to_flat())
+    x = torch.as_tensor(frame[list(net.spec.inputs)].to_numpy(float))
+    with torch.no_grad():
+        return net64(x).numpy()
+
+
+def honest_metrics(net: Any, train_frame: pd.DataFrame, test_frame: pd.DataFrame
+                   ) -> tuple[dict[str, float], np.ndarray]:
+    """Scores of a trained network on a test block, and its estimate there.
+
+    Returns ``rms_friction_N`` and ``relative_error`` = ‖F − F̂‖/‖F‖ against the friction
+    target F, ``rms_true_friction_N`` where the block has ``true_friction``, and
+    ``extrapolation_fraction``: the fraction of test samples with any network input outside
+    its training min–max range.
     """
-    run_dir = Path(out_dir)
-    if run_dir.exists() and not run_dir.is_dir():
-        raise InputError(f"{run_dir}: --out: is a file, expected a run folder")
-    with _remove_new_on_failure(run_dir):
-        return _train_network(patterns, out_dir=run_dir, max_iterations=max_iterations,
-                              target_error=target_error, lr=lr, momentum=momentum,
-                              batch_size=batch_size, seed=seed,
-                              validation_fraction=validation_fraction, devices=devices,
-                              strategy=strategy, iterations_per_step=iterations_per_step,
-                              validate_every_iterations=validate_every_iterations,
-                              threads=threads, dtype=dtype, output_margin=output_margin,
-                              progress_bar=progress_bar, write_outputs=write_outputs,
-                              log_figures=log_figures, patterns_metadata=patterns_metadata,
-                              restarts=restarts)
+    from ..data import extrapolation_fraction
+
+    inputs = list(net.spec.inputs)
+    est = _estimate(net, test_frame)
+    f = test_frame["friction"].to_numpy(float)
+    err = f - est
+    norm_f = float(np.linalg.norm(f))
+    out: dict[str, float] = {
+        "rms_friction_N": float(np.sqrt(np.mean(err ** 2))),
+        "relative_error": float(np.linalg.norm(err) / norm_f) if norm_f > 0 else float("nan"),
+        "extrapolation_fraction": extrapolation_fraction(train_frame[inputs],
+                                                         test_frame[inputs]),
+    }
+    if "true_friction" in test_frame.columns:
+        out["rms_true_friction_N"] = float(np.sqrt(np.mean(
+            (test_frame["true_friction"].to_numpy(float) - est) ** 2)))
+    return out, est
 
 
-def _train_network(patterns: pd.DataFrame | str | os.PathLike[str], *, out_dir: Path,
-                   max_iterations: int, target_error: float, lr: float, momentum: float,
-                   batch_size: int | None, seed: int, validation_fraction: float,
-                   devices: int, strategy: str, iterations_per_step: int,
-                   validate_every_iterations: int, threads: int | None, dtype: str,
-                   output_margin: float, progress_bar: bool, write_outputs: bool,
-                   log_figures: bool, patterns_metadata: dict[str, Any] | None,
-                   restarts: int) -> TrainResult:
-    """`train_network` without the clean-up on failure."""
-    if restarts != 1:
-        return _train_restarts(patterns, out_dir=out_dir, restarts=restarts, seed=seed,
-                               write_outputs=write_outputs,
-                               options=dict(max_iterations=max_iterations,
-                                            target_error=target_error, lr=lr,
-                                            momentum=momentum, batch_size=batch_size,
-                                            validation_fraction=validation_fraction,
-                                            devices=devices, strategy=strategy,
-                                            iterations_per_step=iterations_per_step,
-                                            validate_every_iterations=validate_every_iterations,
-                                            threads=threads, dtype=dtype,
-                                            output_margin=output_margin,
-                                            progress_bar=progress_bar, log_figures=log_figures,
-                                            patterns_metadata=patterns_metadata))
+@dataclass
+class _Fit:
+    """One trained network and how it got there."""
+
+    net: Any
+    dm: Any
+    reason: str
+    iterations: int
+    history: list[float]
+    val_history: list[tuple[int, float]]
+    fit_time_s: float
+    tb_dir: Path | None = None
+    ckpt_path: Path | None = None
+    world_size: int = 1
+    is_global_zero: bool = True
+    extra: dict[str, Any] = field(default_factory=dict)
+
+
+def _fit_sgd(dm: Any, cfg: TrainConfig, *, seed: int, run_dir: Path) -> _Fit:
+    """The paper's SGD + momentum through the Lightning Trainer (stopping rule, TensorBoard,
+    checkpoints).
+    """
     import lightning as L
     import torch
     from lightning.pytorch.callbacks import ModelCheckpoint
     from lightning.pytorch.loggers import TensorBoardLogger
 
-    from ._lightning import FrictionDataModule, FrictionLightningModule, PaperStoppingRule
+    from ._lightning import FrictionLightningModule, PaperStoppingRule
 
-    _IterationProgressBar = _progress_bar_class()
-
-    if isinstance(patterns, pd.DataFrame):
-        frame, meta, source = patterns, dict(patterns_metadata or {}), "<DataFrame>"
-    else:
-        from ..data import read_patterns
-
-        read = read_patterns(patterns, required=("force", "velocity", "friction"))
-        frame, meta = read.frame, read.metadata
-        source = str(Path(patterns))
-    if devices < 1:
-        raise ParameterError("devices", f"must be ≥ 1, got {devices}")
-    if "spawn" in str(strategy):
-        # spawned workers do not hand the stopping rule's state back to this process
-        raise ParameterError("strategy", f"{strategy!r} is not supported; use 'ddp' "
-                             "(one process per device, gloo on CPU)")
-    if validate_every_iterations < 1:
-        raise ParameterError("validate_every_iterations", "must be ≥ 1")
-    if not (isinstance(lr, int | float) and math.isfinite(lr) and lr > 0):
-        raise ParameterError("lr", f"must be a finite number > 0, got {lr}")
-    run_dir = Path(out_dir)
-
-    k = max(1, min(int(iterations_per_step), int(max_iterations)))
-    steps_per_epoch = max(1, math.ceil(min(validate_every_iterations, max_iterations) / k))
-    max_epochs = math.ceil(max_iterations / (k * steps_per_epoch))
-
-    # everything that can refuse the input is built before the run folder is created
-    try:
-        dm = FrictionDataModule(frame, validation_fraction=validation_fraction,
-                                batch_size=batch_size, steps_per_epoch=steps_per_epoch,
-                                output_margin=output_margin, dtype=dtype)
-    except ParameterError:
-        raise
-    except InputError as exc:
-        text = str(exc)
-        raise InputError(f"{source}: {text.removeprefix('patterns: ')}") from None
-    rule = PaperStoppingRule(target_error=target_error, max_iterations=max_iterations)
-    FrictionLightningModule(lr=lr, momentum=momentum, iterations_per_step=k, dtype=dtype,
-                            seed=seed, log_figures=False)  # validates lr and momentum
-    run_dir.mkdir(parents=True, exist_ok=True)
+    k = max(1, min(int(cfg.iterations_per_step), int(cfg.max_iterations)))
+    rule = PaperStoppingRule(target_error=cfg.target_error, max_iterations=cfg.max_iterations)
     det_before = torch.are_deterministic_algorithms_enabled()
-    with _torch_threads(threads), _quiet_lightning_info(), warnings.catch_warnings():
+    run_dir.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    with _quiet_lightning_info(), warnings.catch_warnings():
         warnings.filterwarnings("ignore", ".*does not have many workers.*")
         warnings.filterwarnings("ignore", ".*smaller than the logging interval.*")
         warnings.filterwarnings("ignore", ".*`isinstance.*treespec.*")
         L.seed_everything(seed, workers=True, verbose=False)
-        module = FrictionLightningModule(lr=lr, momentum=momentum, iterations_per_step=k,
-                                         dtype=dtype, seed=seed, log_figures=log_figures)
+        module = FrictionLightningModule(spec=cfg.spec, lr=cfg.lr, momentum=cfg.momentum,
+                                         iterations_per_step=k, dtype=cfg.dtype, seed=seed,
+                                         log_figures=cfg.log_figures, gradient=cfg.gradient)
         logger = TensorBoardLogger(save_dir=str(run_dir), name="tensorboard")
         ckpt = ModelCheckpoint(dirpath=str(run_dir / "checkpoints"),
                                filename="best-iter{iteration:.0f}",
                                monitor="val/total_output_error", mode="min", save_top_k=1,
                                save_last=False, auto_insert_metric_name=False)
         callbacks: list[Any] = [rule, ckpt]
-        if progress_bar:
-            callbacks.append(_IterationProgressBar(refresh_rate=1))
-        trainer = L.Trainer(accelerator="cpu", devices=devices, strategy=strategy,
-                            max_epochs=max_epochs, logger=logger, callbacks=callbacks,
-                            deterministic=True, enable_progress_bar=progress_bar,
-                            enable_model_summary=False, num_sanity_val_steps=0,
-                            log_every_n_steps=1, use_distributed_sampler=False,
-                            default_root_dir=str(run_dir))
+        if cfg.progress_bar:
+            callbacks.append(_progress_bar_class()(refresh_rate=1))
+        trainer = L.Trainer(accelerator="cpu", devices=cfg.devices, strategy=cfg.strategy,
+                            max_epochs=math.ceil(cfg.max_iterations / (k * dm.steps_per_epoch)),
+                            logger=logger, callbacks=callbacks, deterministic=True,
+                            enable_progress_bar=cfg.progress_bar, enable_model_summary=False,
+                            num_sanity_val_steps=0, log_every_n_steps=1,
+                            use_distributed_sampler=False, default_root_dir=str(run_dir))
         try:
             trainer.fit(module, datamodule=dm)
-            # the final state (ModelCheckpoint keeps the best held-out one)
+            # the final state (ModelCheckpoint keeps the best one by validation error)
             trainer.save_checkpoint(run_dir / "checkpoints" / "last.ckpt", weights_only=False)
         finally:
             torch.use_deterministic_algorithms(det_before)
+    return _Fit(net=module.net, dm=dm, reason=rule.reason or "interrupted",
+                iterations=int(rule.iterations), history=list(rule.history),
+                val_history=list(module.val_history), fit_time_s=time.perf_counter() - t0,
+                tb_dir=Path(logger.log_dir) if trainer.is_global_zero else None,
+                ckpt_path=Path(ckpt.best_model_path) if ckpt.best_model_path else None,
+                world_size=int(trainer.world_size), is_global_zero=trainer.is_global_zero)
 
-    net = module.net
+
+def _fit_direct(dm: Any, cfg: TrainConfig, *, seed: int) -> _Fit:
+    """L-BFGS or Levenberg–Marquardt, full batch, float64, in this process."""
+    import torch
+
+    from ._model import FrictionNet
+    from ._optimizers import train_lbfgs, train_lm
+
+    dm.setup("fit")
+    xa, y = dm._train
+    torch.manual_seed(seed)
+    net = FrictionNet(dm.normaliser, spec=cfg.spec, dtype=torch.float64)
+    t0 = time.perf_counter()
+    if cfg.optimizer == "lm":
+        fit = train_lm(net, xa, y, max_iterations=cfg.max_iterations, method=cfg.lm_method)
+    else:
+        fit = train_lbfgs(net, xa, y, max_iterations=cfg.max_iterations,
+                          target_error=cfg.target_error)
+    dt = time.perf_counter() - t0
+    return _Fit(net=net, dm=dm, reason=fit.reason, iterations=fit.iterations,
+                history=fit.history, val_history=[], fit_time_s=dt,
+                extra={"evaluations": fit.evaluations, "message": fit.message})
+
+
+def _load(patterns: Any, patterns_metadata: dict[str, Any] | None, spec: NetSpec
+          ) -> tuple[pd.DataFrame, dict[str, Any], str]:
+    if isinstance(patterns, pd.DataFrame):
+        frame, meta, source = patterns, dict(patterns_metadata or {}), "<DataFrame>"
+    else:
+        from ..data import read_patterns
+
+        read = read_patterns(patterns, required=("friction",))
+        frame, meta = read.frame, read.metadata
+        source = str(Path(patterns))
+    for col in (*spec.inputs, "friction"):
+        if col not in frame.columns:
+            extra = "" if col == "friction" else \
+                f" (needed by the network's inputs {','.join(spec.inputs)})"
+            raise InputError(f"{source}: missing column '{col}'{extra}")
+    return frame, meta, source
+
+
+def train_network(patterns: pd.DataFrame | str | os.PathLike[str],
+                  config: TrainConfig | None = None, *, out_dir: str | os.PathLike[str],
+                  patterns_metadata: dict[str, Any] | None = None,
+                  **options: Any) -> TrainResult:
+    """Train a friction network and write ``out_dir/weights.npz``.
+
+    Parameters
+    ----------
+    patterns : DataFrame or path
+        Training patterns (columns of ``config.spec.inputs`` — default ``force`` [N] and
+        ``velocity`` [m/s] — and ``friction`` [N], optionally ``t`` [s], ``true_friction``
+        [N]) in time order, or a patterns CSV/Parquet file (its ``PATTERNS.json`` is read for
+        the rig mass and area).
+    config : TrainConfig, optional
+        The run's settings (default `TrainConfig()`, the paper's network and rule).
+    out_dir : path
+        Run folder: ``weights.npz``, ``training_curve.png``, ``friction_validation.png``,
+        ``train_summary.json``; with SGD also ``tensorboard/`` and ``checkpoints/``
+        (``best-iterN.ckpt`` by validation error, ``last.ckpt`` final); with restarts each
+        restart's TensorBoard and checkpoints live in ``out_dir/restart-K/``.
+    patterns_metadata : dict, optional
+        Metadata of in-memory patterns (rig mass/area are looked up in it).
+    **options
+        Deprecated: the `TrainConfig` fields as keywords (the first API). They emit a
+        DeprecationWarning; restarts keep that API's selection by the held-out error
+        (``selection="holdout"``) unless ``selection`` is given.
+
+    Returns
+    -------
+    TrainResult
+    """
+    if options:
+        names = {f.name for f in dataclasses.fields(TrainConfig)}
+        unknown = sorted(set(options) - names)
+        if unknown:
+            raise TypeError(f"train_network() got unexpected keyword argument(s) {unknown}")
+        warnings.warn("train_network(patterns, out_dir=..., **options) is deprecated; pass "
+                      "train_network(patterns, TrainConfig(...), out_dir=...)",
+                      DeprecationWarning, stacklevel=2)
+        options.setdefault("selection", "holdout")
+        config = dataclasses.replace(config or TrainConfig(), **options)
+    cfg = TrainConfig() if config is None else config
+    run_dir = Path(out_dir)
+    if run_dir.exists() and not run_dir.is_dir():
+        raise InputError(f"{run_dir}: --out: is a file, expected a run folder")
+    with _remove_new_on_failure(run_dir), _torch_threads(cfg.threads):
+        return _train_network(patterns, cfg, run_dir=run_dir,
+                              patterns_metadata=patterns_metadata)
+
+
+def _train_network(patterns: Any, cfg: TrainConfig, *, run_dir: Path,
+                   patterns_metadata: dict[str, Any] | None) -> TrainResult:
+    """`train_network` without the clean-up on failure."""
+    import logging
+
+    from ..data import data_warnings, extrapolation_warning, holdout_split
+    from ._convert import make_estimator
+    from ._lightning import FrictionDataModule, FrictionLightningModule
+
+    spec = cfg.spec
+    frame, meta, source = _load(patterns, patterns_metadata, spec)
+    inner = cfg.restarts > 1 and cfg.selection == "inner"
+    n_rows = len(frame)
+    train_part, held = holdout_split(frame, fraction=cfg.validation_fraction)
+    fit_frame = train_part if inner else frame
+    fit_fraction = cfg.inner_validation_fraction if inner else cfg.validation_fraction
+    k = max(1, min(int(cfg.iterations_per_step), int(cfg.max_iterations)))
+    steps_per_epoch = max(1, math.ceil(min(cfg.validate_every_iterations,
+                                           cfg.max_iterations) / k))
+    dtype = cfg.dtype if cfg.optimizer == "sgd" else "float64"
+
+    def datamodule() -> Any:
+        return FrictionDataModule(fit_frame, spec=spec, validation_fraction=fit_fraction,
+                                  batch_size=cfg.batch_size, steps_per_epoch=steps_per_epoch,
+                                  output_margin=cfg.output_margin, dtype=dtype)
+
+    # everything that can refuse the input is built before the run folder is created
+    try:
+        if len(train_part) < 8 or len(held) < 2:
+            raise InputError(f"patterns: {n_rows} rows are too few to train and validate")
+        datamodule()
+    except InputError as exc:
+        raise InputError(f"{source}: {str(exc).removeprefix('patterns: ')}") from None
+    if cfg.optimizer == "sgd":
+        FrictionLightningModule(spec=spec, lr=cfg.lr, momentum=cfg.momentum,
+                                iterations_per_step=k, dtype=cfg.dtype, seed=cfg.seed,
+                                log_figures=False, gradient=cfg.gradient)   # validates
+    run_dir.mkdir(parents=True, exist_ok=True)
+
+    fits = []
+    for r in range(cfg.restarts):
+        sub = run_dir / f"restart-{r}" if cfg.restarts > 1 else run_dir
+        if cfg.optimizer == "sgd":
+            fits.append(_fit_sgd(datamodule(), cfg, seed=cfg.seed + r, run_dir=sub))
+        else:
+            fits.append(_fit_direct(datamodule(), cfg, seed=cfg.seed + r))
+    # selection: the inner validation block (never the held-out one) unless asked otherwise
+    scores = []
+    for f in fits:
+        if inner:
+            scores.append(_errors(f.net, f.dm, f.dm.val_frame)[1])     # RMS [N], inner block
+        else:
+            scores.append(_errors(f.net, f.dm, held)[0])
+    best_k = int(np.argmin(scores))
+    best = fits[best_k]
+    net, dm = best.net, best.dm
     train_err, _, _ = _errors(net, dm, dm.train_frame)
-    val_err, val_rms, val_rms_true = _errors(net, dm, dm.val_frame)
-    reason = rule.reason or "interrupted"
+    val_err, val_rms, val_rms_true = _errors(net, dm, held)
+    holdout, est_held = honest_metrics(net, dm.train_frame, held)
+    warns = data_warnings(dm.train_frame)
+    ext = extrapolation_warning(holdout["extrapolation_fraction"])
+    if ext:
+        warns.append(ext)
+    for w in warns:
+        logging.getLogger(__name__).warning("%s: %s", source, w)
     mass = _find_key(meta, ("mass_kg", "mass"))
     area = _find_key(meta, ("area_m2", "area"))
     nz = dm.normaliser
+    fit_time = float(sum(f.fit_time_s for f in fits))
     metadata: dict[str, Any] = {
         "format": "frictionnet-weights",
         "software_version": __version__,
         "training_data": source,
+        "spec": spec.to_dict(),
+        "optimizer": cfg.optimizer,
         "n_train_patterns": int(len(dm.train_frame)),
-        "n_validation_patterns": int(len(dm.val_frame)),
-        "validation": f"last {validation_fraction:.0%} of the patterns in time",
-        "stop_reason": reason,
-        "iterations": int(rule.iterations),
-        "target_error": float(target_error),
-        "max_iterations": int(max_iterations),
+        "n_validation_patterns": int(len(held)),
+        "validation": f"last {cfg.validation_fraction:.0%} of the patterns in time",
+        "stop_reason": best.reason,
+        "iterations": int(best.iterations),
+        "target_error": float(cfg.target_error),
+        "max_iterations": int(cfg.max_iterations),
         "final_train_error": train_err,
         "final_validation_error": val_err,
         "validation_rms_N": val_rms,
         "validation_rms_true_N": val_rms_true,
+        "holdout": holdout,
+        "warnings": list(warns),
+        "train_time_s": fit_time,
         "rig": {"mass_kg": mass, "area_m2": area},
-        "seed": int(seed),
-        "lr": float(lr),
-        "momentum": float(momentum),
-        "batch_size": "full" if batch_size is None else int(batch_size),
+        "seed": int(cfg.seed + best_k),
+        "lr": float(cfg.lr),
+        "momentum": float(cfg.momentum),
+        "batch_size": "full" if cfg.batch_size is None else int(cfg.batch_size),
         "dtype": dtype,
-        "devices": int(devices),
-        "world_size": int(trainer.world_size),
-        "strategy": str(strategy),
+        "devices": int(cfg.devices),
+        "world_size": int(best.world_size),
+        "strategy": str(cfg.strategy),
+        "gradient": ("closed_form" if cfg.gradient != "autograd" and
+                     len(spec.hidden) == 1 and spec.activation == "tanh" else "autograd")
+        if cfg.optimizer != "lm" else "jacobian",
         "normalisation": {"inputs": "mid-range offset, half-range scale (training block)",
-                          "output": f"mid-range offset, {output_margin} × half-range scale",
+                          "output": f"mid-range offset, {cfg.output_margin} × half-range "
+                                    "scale",
                           "input_offset": list(nz.input_offset),
                           "input_scale": list(nz.input_scale),
                           "output_offset": nz.output_offset, "output_scale": nz.output_scale},
+        "config": cfg.to_dict(),
     }
-    estimator = net.to_estimator(metadata)
+    if best.extra:
+        metadata["optimizer_info"] = best.extra
+    if cfg.restarts > 1:
+        metadata["restarts"] = [
+            {"seed": cfg.seed + r, "stop_reason": f.reason, "iterations": f.iterations,
+             "final_train_error": _errors(f.net, f.dm, f.dm.train_frame)[0],
+             "selection_score": scores[r],
+             "holdout_rms_friction_N": _errors(f.net, f.dm, held)[1],
+             "fit_time_s": f.fit_time_s}
+            for r, f in enumerate(fits)]
+        metadata["selected_restart"] = best_k
+        metadata["selection"] = (
+            f"lowest RMS friction error [N] on the inner validation block (last "
+            f"{cfg.inner_validation_fraction:.0%} of the training part); the held-out block "
+            "took no part" if inner else "lowest held-out total output error")
+        metadata["holdout_score_biased"] = not inner
+    estimator = make_estimator(*net.export(metadata))
     weights_path = curve_png = friction_png = None
-    tb_dir = Path(logger.log_dir) if trainer.is_global_zero else None
-    ckpt_path = Path(ckpt.best_model_path) if ckpt.best_model_path else None
-    if write_outputs and trainer.is_global_zero:
+    if cfg.write_outputs and best.is_global_zero:
         from ._plots import curve_figure, friction_figure, save_figure
 
         weights_path = estimator.save(run_dir / "weights.npz")
-        curve_png = save_figure(curve_figure(rule.history, module.val_history, target_error),
+        curve_png = save_figure(curve_figure(best.history, best.val_history, cfg.target_error),
                                 run_dir / "training_curve.png")
-        est_val = estimator.estimate_array(dm.val_frame["force"].to_numpy(float),
-                                           dm.val_frame["velocity"].to_numpy(float))
-        friction_png = save_figure(friction_figure(dm.val_frame, est_val),
+        friction_png = save_figure(friction_figure(held, est_held),
                                    run_dir / "friction_validation.png")
         write_json(run_dir / "train_summary.json",
-                   {**metadata, "weights": str(weights_path), "tensorboard": str(tb_dir),
-                    "checkpoint": str(ckpt_path) if ckpt_path else None})
-    return TrainResult(estimator=estimator, stop_reason=reason, iterations=int(rule.iterations),
-                       final_train_error=train_err, final_validation_error=val_err,
-                       validation_rms_N=val_rms, validation_rms_true_N=val_rms_true,
-                       run_dir=run_dir, weights_path=weights_path, tensorboard_dir=tb_dir,
-                       checkpoint_path=ckpt_path, curve_png=curve_png,
-                       friction_png=friction_png)
-
-
-def _train_restarts(patterns: Any, *, out_dir: str | os.PathLike[str], restarts: int, seed: int,
-                    write_outputs: bool, options: dict[str, Any]) -> TrainResult:
-    """`train_network` with several seeds; keep the lowest held-out error (see ``restarts``)."""
-    import dataclasses
-    import shutil
-
-    if restarts < 1:
-        raise ParameterError("restarts", f"must be ≥ 1, got {restarts}")
-    run_dir = Path(out_dir)
-    results = [train_network(patterns, out_dir=run_dir / f"restart-{k}", seed=seed + k,
-                             write_outputs=write_outputs, restarts=1, **options)
-               for k in range(restarts)]
-    best_k = min(range(restarts), key=lambda k: results[k].final_validation_error)
-    best = results[best_k]
-    table = [{"seed": seed + k, "stop_reason": r.stop_reason, "iterations": r.iterations,
-              "final_train_error": r.final_train_error,
-              "final_validation_error": r.final_validation_error,
-              "validation_rms_true_N": r.validation_rms_true_N} for k, r in enumerate(results)]
-    metadata = {**best.estimator.metadata, "restarts": table, "selected_restart": best_k,
-                "selection": "lowest held-out total output error"}
-    estimator = dataclasses.replace(best.estimator, metadata=metadata)
-    paths: dict[str, Any] = {}
-    if write_outputs and best.weights_path is not None:
-        paths["weights_path"] = estimator.save(run_dir / "weights.npz")
-        for name in ("curve_png", "friction_png"):
-            src = getattr(best, name)
-            if src is not None:
-                paths[name] = Path(shutil.copy2(src, run_dir / Path(src).name))
-        write_json(run_dir / "train_summary.json",
-                   {**metadata, "weights": str(paths["weights_path"]),
-                    "restart_dirs": [str(r.run_dir) for r in results]})
-    return dataclasses.replace(best, estimator=estimator, run_dir=run_dir, **paths)
+                   {**metadata, "weights": str(weights_path),
+                    "tensorboard": str(best.tb_dir) if best.tb_dir else None,
+                    "checkpoint": str(best.ckpt_path) if best.ckpt_path else None,
+                    **({"restart_dirs": [str(run_dir / f"restart-{r}")
+                                         for r in range(cfg.restarts)]}
+                       if cfg.restarts > 1 else {})})
+    return TrainResult(estimator=estimator, stop_reason=best.reason,
+                       iterations=int(best.iterations), final_train_error=train_err,
+                       final_validation_error=val_err, validation_rms_N=val_rms,
+                       validation_rms_true_N=val_rms_true, run_dir=run_dir,
+                       weights_path=weights_path, tensorboard_dir=best.tb_dir,
+                       checkpoint_path=best.ckpt_path, curve_png=curve_png,
+                       friction_png=friction_png, holdout=holdout, warnings=tuple(warns),
+                       train_time_s=fit_time, config=cfg)
