@@ -21,7 +21,10 @@ def _figure(**kwargs):  # noqa: ANN202
 
 def friction_figure(frame: pd.DataFrame, estimate_N: np.ndarray):  # noqa: ANN201
     """Estimated vs computed friction over the held-out block (time series and scatter)."""
-    fig = _figure(figsize=(10, 4), layout="constrained")
+    # fixed margins and legend places: constrained layout and loc="best" over thousands of
+    # points cost ~0.3 s per figure, a sixth of a whole 10000-iteration training
+    fig = _figure(figsize=(10, 4))
+    fig.subplots_adjust(left=0.07, right=0.98, bottom=0.13, top=0.92, wspace=0.25)
     ax1, ax2 = fig.subplots(1, 2, width_ratios=(2, 1))
     t = frame["t"].to_numpy(float) if "t" in frame.columns else np.arange(len(frame))
     target = frame["friction"].to_numpy(float)
@@ -33,20 +36,21 @@ def friction_figure(frame: pd.DataFrame, estimate_N: np.ndarray):  # noqa: ANN20
     ax1.set_xlabel("t [s]" if "t" in frame.columns else "sample")
     ax1.set_ylabel("friction [N]")
     ax1.set_title("held-out block")
-    ax1.legend(loc="best", fontsize=8)
+    ax1.legend(loc="upper right", fontsize=8)
     v = frame["velocity"].to_numpy(float)
     ax2.plot(v, target, ".", ms=1, color="0.6", label="computed FAc")
     ax2.plot(v, estimate_N, ".", ms=1, color="C3", label="network F̂A")
     ax2.set_xlabel("velocity [m/s]")
     ax2.set_ylabel("friction [N]")
-    ax2.legend(loc="best", fontsize=8, markerscale=8)
+    ax2.legend(loc="upper left", fontsize=8, markerscale=8)
     return fig
 
 
 def curve_figure(history: Sequence[float], val_history: Sequence[tuple[int, float]],
                  target_error: float):  # noqa: ANN201
     """Total output error per iteration (log scale), held-out error and the target."""
-    fig = _figure(figsize=(7, 4), layout="constrained")
+    fig = _figure(figsize=(7, 4))
+    fig.subplots_adjust(left=0.13, right=0.97, bottom=0.13, top=0.95)
     ax = fig.subplots()
     it = np.arange(1, len(history) + 1)
     ax.semilogy(it, np.maximum(np.asarray(history, float), 1e-12), lw=1, label="training")
@@ -57,7 +61,7 @@ def curve_figure(history: Sequence[float], val_history: Sequence[tuple[int, floa
         ax.axhline(target_error, ls="--", color="k", lw=0.8, label="target")
     ax.set_xlabel("iteration (pass over all patterns)")
     ax.set_ylabel("total output error Σ|err|/N (normalised)")
-    ax.legend(loc="best")
+    ax.legend(loc="upper right")
     return fig
 
 
