@@ -51,7 +51,7 @@ def test_torch_and_numpy_estimator_agree_float64():
 def test_buffers_are_registered_and_saved():
     net = _net64()
     sd = net.state_dict()
-    assert set(sd) == {"hidden", "output", "input_offset", "input_scale", "output_offset",
+    assert set(sd) == {"weights", "input_offset", "input_scale", "output_offset",
                        "output_scale"}
     assert float(sd["output_scale"]) == 450.0 and sd["input_scale"].tolist() == [4000.0, 0.6]
     assert sum(p.numel() for p in net.parameters()) == 17
@@ -69,8 +69,9 @@ def test_closed_form_gradient_matches_autograd():
     gh, go = torch.zeros(4, 3, dtype=torch.float64), torch.zeros(5, dtype=torch.float64)
     a, s = _loss_and_grad(net.hidden.detach(), net.output.detach(),
                           _augment(xn, torch.float64), y, 2.0 / n, gh, go)
-    torch.testing.assert_close(gh, net.hidden.grad, rtol=1e-12, atol=1e-14)
-    torch.testing.assert_close(go, net.output.grad, rtol=1e-12, atol=1e-14)
+    torch.testing.assert_close(gh, net.layer(0, net.weights.grad), rtol=1e-12, atol=1e-14)
+    torch.testing.assert_close(go, net.layer(1, net.weights.grad).view(-1), rtol=1e-12,
+                               atol=1e-14)
     assert float(s) / n == pytest.approx(float(loss.detach()), rel=1e-12)
     assert float(a) / n == pytest.approx(float((out - y).detach().abs().mean()), rel=1e-12)
 

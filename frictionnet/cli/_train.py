@@ -1,4 +1,4 @@
-"""``frictionnet train PATTERNS.csv --out RUN_DIR [...]``: train the 2-4-1 network."""
+"""``frictionnet train PATTERNS.csv --out RUN_DIR [...]``: train a friction network."""
 
 from __future__ import annotations
 
@@ -12,7 +12,10 @@ __all__ = ["add_parser", "run"]
 _OPTION_OF = {"lr": "--lr", "momentum": "--momentum", "batch_size": "--batch-size",
               "validation_fraction": "--validation-fraction", "devices": "--devices",
               "strategy": "--strategy", "restarts": "--restarts",
-              "max_iterations": "--max-iterations", "target_error": "--target-error"}
+              "max_iterations": "--max-iterations", "target_error": "--target-error",
+              "inputs": "--inputs", "hidden": "--hidden", "optimizer": "--optimizer",
+              "inner_validation_fraction": "--inner-validation-fraction",
+              "output_activation": "--output-activation", "spec": "--inputs/--hidden"}
 _STRATEGIES = ("auto", "ddp")
 
 
@@ -31,18 +34,34 @@ def _batch_size(text: str) -> int | None:
 
 def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
     """Register the ``train`` sub-command."""
+    from ..network import OPTIMIZERS
+
     p = subparsers.add_parser(
-        "train", help="train the 2-4-1 friction network (Lightning, TensorBoard in RUN_DIR)",
-        description="Backpropagation with momentum and the paper's stopping rule; writes "
-                    "RUN_DIR/weights.npz, TensorBoard logs, checkpoints and PNG plots.")
+        "train", help="train a friction network (default the paper's 2-4-1; TensorBoard in "
+                      "RUN_DIR)",
+        description="Default: the paper's 2-4-1 network on (force, velocity), backpropagation "
+                    "with momentum and the paper's stopping rule. Writes RUN_DIR/weights.npz, "
+                    "PNG plots and train_summary.json (SGD also TensorBoard logs and "
+                    "checkpoints); prints honest held-out metrics.")
     p.add_argument("patterns", metavar="PATTERNS", help="patterns CSV (or .parquet)")
     p.add_argument("--out", metavar="RUN_DIR", required=True, help="run folder")
-    p.add_argument("--max-iterations", type=int, default=10000,
-                   help="iteration limit (default 10000)")
+    p.add_argument("--inputs", default="force,velocity", metavar="NAMES",
+                   help="network inputs, comma list of force, velocity, position "
+                        "(default force,velocity, the paper's Eq. 12)")
+    p.add_argument("--hidden", default="4", metavar="WIDTHS",
+                   help="hidden layer widths, e.g. 4 (default, the paper's) or 8,8")
+    p.add_argument("--output-activation", default="tanh", choices=("tanh", "linear"),
+                   help="output neuron activation (default tanh, the paper's)")
+    p.add_argument("--optimizer", default="sgd", choices=OPTIMIZERS,
+                   help="sgd (default: the paper's SGD + momentum and stopping rule), lbfgs "
+                        "(torch L-BFGS, full batch) or lm (Levenberg-Marquardt)")
+    p.add_argument("--max-iterations", type=int, default=None,
+                   help="iteration limit (default: sgd 10000, the paper's; lbfgs 500; "
+                        "lm 150 function evaluations)")
     p.add_argument("--target-error", type=float, default=0.01,
                    help="target total output error, normalised (default 0.01)")
-    p.add_argument("--lr", type=float, default=0.5, help="learning rate (default 0.5)")
-    p.add_argument("--momentum", type=float, default=0.9, help="momentum (default 0.9)")
+    p.add_argument("--lr", type=float, default=0.5, help="SGD learning rate (default 0.5)")
+    p.add_argument("--momentum", type=float, default=0.9, help="SGD momentum (default 0.9)")
     p.add_argument("--batch-size", type=_batch_size, default=None, metavar="full|N",
                    help="full batch (default, the paper's rule) or mini-batches of N")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
@@ -52,63 +71,82 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     p.add_argument("--strategy", default="auto",
                    help="Lightning strategy: auto or ddp (default auto)")
     p.add_argument("--restarts", type=int, default=1,
-                   help="independent trainings from seeds SEED, SEED+1, ...; the lowest "
-                        "held-out error is kept (default 1)")
+                   help="independent trainings from seeds SEED, SEED+1, ...; the one with the "
+                        "lowest error on an inner validation block carved from the training "
+                        "part is kept, never by the held-out block (default 1)")
+    p.add_argument("--inner-validation-fraction", type=float, default=0.2,
+                   help="inner validation block for --restarts, fraction of the training "
+                        "part (default 0.2)")
     p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     return p
 
 
+def _config(args: argparse.Namespace) -> object:
+    from ..estimators import NetSpec
+    from ..network import TrainConfig
+
+    base = NetSpec.parse(inputs=args.inputs, hidden=args.hidden)
+    spec = NetSpec(inputs=base.inputs, hidden=base.hidden,
+                   output_activation=args.output_activation)
+    return TrainConfig(spec=spec, optimizer=args.optimizer,
+                       max_iterations=args.max_iterations, target_error=args.target_error,
+                       lr=args.lr, momentum=args.momentum, batch_size=args.batch_size,
+                       seed=args.seed, validation_fraction=args.validation_fraction,
+                       restarts=args.restarts,
+                       inner_validation_fraction=args.inner_validation_fraction,
+                       devices=args.devices, strategy=args.strategy,
+                       progress_bar=not args.no_progress)
+
+
 def run(args: argparse.Namespace) -> int:
     """Train and report."""
-    if args.max_iterations < 1:
-        raise InputError(f"--max-iterations: must be ≥ 1, got {args.max_iterations}")
-    if not args.target_error >= 0:
-        raise InputError(f"--target-error: must be ≥ 0, got {args.target_error}")
-    if args.restarts < 1:
-        raise InputError(f"--restarts: must be ≥ 1, got {args.restarts}")
-    if not args.lr > 0 or args.lr == float("inf"):
-        raise InputError(f"--lr: must be a finite number > 0, got {args.lr}")
-    if not 0 <= args.momentum < 1:
-        raise InputError(f"--momentum: must be in [0, 1), got {args.momentum}")
-    if not 0 < args.validation_fraction < 1:
-        raise InputError(f"--validation-fraction: must be in (0, 1), "
-                         f"got {args.validation_fraction}")
-    if args.devices < 1:
-        raise InputError(f"--devices: must be ≥ 1, got {args.devices}")
     if args.strategy not in _STRATEGIES:
         raise InputError(f"--strategy: expected one of {', '.join(_STRATEGIES)}, "
                          f"got {args.strategy!r}")
+    try:
+        config = _config(args)
+    except ParameterError as exc:
+        option = _OPTION_OF.get(exc.name, f"--{exc.name.replace('_', '-')}")
+        raise InputError(f"{option}: {str(exc).split(': ', 1)[-1]}") from None
     from .._io import check_output_dir
 
     check_output_dir(args.out, option="--out", inputs=(args.patterns,))
     from ..network import train_network
 
     try:
-        res = train_network(args.patterns, out_dir=args.out,
-                            max_iterations=args.max_iterations,
-                            target_error=args.target_error, lr=args.lr, momentum=args.momentum,
-                            batch_size=args.batch_size, seed=args.seed,
-                            validation_fraction=args.validation_fraction,
-                            devices=args.devices, strategy=args.strategy,
-                            progress_bar=not args.no_progress, restarts=args.restarts)
+        res = train_network(args.patterns, config, out_dir=args.out)
     except ParameterError as exc:
         option = _OPTION_OF.get(exc.name)
         if option is None:
             raise
         raise InputError(f"{option}: {str(exc).split(': ', 1)[-1]}") from None
     if res.weights_path is not None:       # rank 0 only under DDP
+        m = res.estimator.metadata
         true = ("" if res.validation_rms_true_N is None
                 else f", RMS vs true friction {res.validation_rms_true_N:.2f} N")
+        print(f"network {config.spec.name}, optimizer {config.optimizer}, "
+              f"training {res.train_time_s:.2f} s")
         print(f"stopped: {res.stop_reason} after {res.iterations} iterations; "
               f"total output error train {res.final_train_error:.4f}, "
               f"held-out {res.final_validation_error:.4f} "
               f"(RMS {res.validation_rms_N:.2f} N{true})")
-        world = res.estimator.metadata.get("world_size", 1)
+        h = res.holdout
+        line = (f"held-out last {config.validation_fraction:.0%}: RMS friction error "
+                f"{h['rms_friction_N']:.2f} N, relative error ‖F − F̂‖/‖F‖ "
+                f"{100 * h['relative_error']:.2f} %")
+        if "rms_true_friction_N" in h:
+            line += f", rms_true_friction_N {h['rms_true_friction_N']:.2f} N"
+        line += f", extrapolation {100 * h['extrapolation_fraction']:.1f} % of the samples"
+        print(line)
+        for w in res.warnings:
+            print(f"warning: {w}")
+        world = m.get("world_size", 1)
         if world > 1:
             print(f"data-parallel: {world} processes ({args.strategy}, gloo on CPU)")
-        if args.restarts > 1:
-            print(f"kept restart {res.estimator.metadata['selected_restart']} of "
-                  f"{args.restarts} (lowest held-out error)")
+        if config.restarts > 1:
+            print(f"kept restart {m['selected_restart']} of {config.restarts} "
+                  f"({m['selection']})")
         print(f"wrote {res.weights_path}")
-        print(f"TensorBoard: tensorboard --logdir {res.run_dir / 'tensorboard'}")
+        if res.tensorboard_dir is not None:
+            print(f"TensorBoard: tensorboard --logdir {res.run_dir / 'tensorboard'}")
     return 0

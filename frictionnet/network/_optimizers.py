@@ -55,7 +55,7 @@ def _closed_form_jacobian(net: FrictionNet, w: torch.Tensor, xa: torch.Tensor) -
     ap = 1.0 - torch.tanh(z) ** 2 if spec.output_activation == "tanh" else torch.ones_like(z)
     dh = (1.0 - h * h) * (out[:width, None] * ap[None, :])           # W×n
     jw = (dh[:, None, :] * xa[None, :, :]).reshape(width * (n_prev + 1), -1)
-    return torch.cat([jw, h * ap, ap[None, :]], 0).T.contiguous()
+    return torch.cat([jw, h * ap, ap[None, :]], 0).T      # n×P, column-major (MINPACK's)
 
 
 def residual_jacobian(net: FrictionNet, w: torch.Tensor, xa: torch.Tensor) -> torch.Tensor:
@@ -96,12 +96,11 @@ def train_lm(net: FrictionNet, xa: torch.Tensor, y: torch.Tensor, *, max_iterati
 
     def jac(w: np.ndarray) -> np.ndarray:
         with torch.no_grad():
-            return residual_jacobian(net, torch.from_numpy(w), xa64).numpy()
+            return np.asfortranarray(residual_jacobian(net, torch.from_numpy(w), xa64).numpy())
 
     w0 = net.weights.detach().double().numpy().copy()
     n_jev = max(1, int(max_iterations))
-    kwargs = {"max_nfev": n_jev} if method == "trf" else {"max_nfev": n_jev * (w0.size + 1)}
-    res = least_squares(fun, w0, jac=jac, method=method, **kwargs)
+    res = least_squares(fun, w0, jac=jac, method=method, max_nfev=n_jev)
     with torch.no_grad():
         net.weights.copy_(torch.from_numpy(res.x))
     reason = STOP_MAX_ITERATIONS if res.status == 0 else STOP_CONVERGED

@@ -32,11 +32,14 @@ from .._version import __version__
 from ..errors import InputError, ParameterError
 from ..estimators import NetSpec
 
-__all__ = ["TrainConfig", "TrainResult", "train_network", "OPTIMIZERS", "honest_metrics"]
+__all__ = ["TrainConfig", "TrainResult", "train_network", "OPTIMIZERS", "honest_metrics",
+           "DEFAULT_ITERATIONS"]
 
 #: Optimizers `TrainConfig.optimizer` accepts.
 OPTIMIZERS = ("sgd", "lbfgs", "lm")
 _SELECTIONS = ("inner", "holdout")
+#: Iteration limit of each optimizer when `TrainConfig.max_iterations` is None.
+DEFAULT_ITERATIONS = {"sgd": 10000, "lbfgs": 500, "lm": 150}
 
 
 @dataclass(frozen=True)
@@ -52,9 +55,11 @@ class TrainConfig:
         (Lightning path); ``"lbfgs"``: torch.optim.LBFGS, full batch, float64; ``"lm"``:
         Levenberg–Marquardt (scipy.optimize.least_squares) with the residual Jacobian from
         torch, float64.
-    max_iterations : int
-        Iteration limit: SGD passes over the patterns (paper 10000), L-BFGS iterations, LM
-        Jacobian evaluations.
+    max_iterations : int or None
+        Iteration limit: SGD passes over the patterns, L-BFGS iterations, LM function
+        evaluations. None (default) = the optimizer's own default (`DEFAULT_ITERATIONS`:
+        SGD 10000, the paper's; L-BFGS 500; LM 150, where a 2-4-1 net has converged to the
+        accuracy of the friction target).
     target_error : float
         Target total output error Σ|err|/N on the normalised output (paper 0.01); SGD and
         L-BFGS stop below it.
@@ -107,7 +112,7 @@ class TrainConfig:
 
     spec: NetSpec = field(default_factory=NetSpec)
     optimizer: str = "sgd"
-    max_iterations: int = 10000
+    max_iterations: int | None = None
     target_error: float = 0.01
     lr: float = 0.5
     momentum: float = 0.9
@@ -138,7 +143,8 @@ class TrainConfig:
             bad("spec", f"expected a NetSpec, got {type(self.spec).__name__}")
         if self.optimizer not in OPTIMIZERS:
             bad("optimizer", f"expected one of {', '.join(OPTIMIZERS)}, got {self.optimizer!r}")
-        if isinstance(self.max_iterations, bool) or int(self.max_iterations) < 1:
+        if self.max_iterations is not None and (isinstance(self.max_iterations, bool)
+                                                or int(self.max_iterations) < 1):
             bad("max_iterations", f"must be ≥ 1, got {self.max_iterations}")
         if not (isinstance(self.target_error, int | float) and self.target_error >= 0
                 and math.isfinite(self.target_error)):
@@ -180,10 +186,18 @@ class TrainConfig:
         if not self.output_margin >= 1.0:
             bad("output_margin", f"must be ≥ 1, got {self.output_margin}")
 
+    @property
+    def iterations(self) -> int:
+        """The effective iteration limit (``max_iterations`` or the optimizer's default)."""
+        if self.max_iterations is not None:
+            return int(self.max_iterations)
+        return DEFAULT_ITERATIONS[self.optimizer]
+
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready description (the spec as its own dict)."""
         d = dataclasses.asdict(self)
         d["spec"] = self.spec.to_dict()
+        d["max_iterations"] = self.iterations
         return d
 
 
@@ -429,8 +443,8 @@ def _fit_sgd(dm: Any, cfg: TrainConfig, *, seed: int, run_dir: Path) -> _Fit:
 
     from ._lightning import FrictionLightningModule, PaperStoppingRule
 
-    k = max(1, min(int(cfg.iterations_per_step), int(cfg.max_iterations)))
-    rule = PaperStoppingRule(target_error=cfg.target_error, max_iterations=cfg.max_iterations)
+    k = max(1, min(int(cfg.iterations_per_step), int(cfg.iterations)))
+    rule = PaperStoppingRule(target_error=cfg.target_error, max_iterations=cfg.iterations)
     det_before = torch.are_deterministic_algorithms_enabled()
     run_dir.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
@@ -451,7 +465,7 @@ def _fit_sgd(dm: Any, cfg: TrainConfig, *, seed: int, run_dir: Path) -> _Fit:
         if cfg.progress_bar:
             callbacks.append(_progress_bar_class()(refresh_rate=1))
         trainer = L.Trainer(accelerator="cpu", devices=cfg.devices, strategy=cfg.strategy,
-                            max_epochs=math.ceil(cfg.max_iterations / (k * dm.steps_per_epoch)),
+                            max_epochs=math.ceil(cfg.iterations / (k * dm.steps_per_epoch)),
                             logger=logger, callbacks=callbacks, deterministic=True,
                             enable_progress_bar=cfg.progress_bar, enable_model_summary=False,
                             num_sanity_val_steps=0, log_every_n_steps=1,
@@ -483,9 +497,9 @@ def _fit_direct(dm: Any, cfg: TrainConfig, *, seed: int) -> _Fit:
     net = FrictionNet(dm.normaliser, spec=cfg.spec, dtype=torch.float64)
     t0 = time.perf_counter()
     if cfg.optimizer == "lm":
-        fit = train_lm(net, xa, y, max_iterations=cfg.max_iterations, method=cfg.lm_method)
+        fit = train_lm(net, xa, y, max_iterations=cfg.iterations, method=cfg.lm_method)
     else:
-        fit = train_lbfgs(net, xa, y, max_iterations=cfg.max_iterations,
+        fit = train_lbfgs(net, xa, y, max_iterations=cfg.iterations,
                           target_error=cfg.target_error)
     dt = time.perf_counter() - t0
     return _Fit(net=net, dm=dm, reason=fit.reason, iterations=fit.iterations,
@@ -500,7 +514,7 @@ def _load(patterns: Any, patterns_metadata: dict[str, Any] | None, spec: NetSpec
     else:
         from ..data import read_patterns
 
-        read = read_patterns(patterns, required=("friction",))
+        read = read_patterns(patterns, required=(*spec.inputs, "friction"))
         frame, meta = read.frame, read.metadata
         source = str(Path(patterns))
     for col in (*spec.inputs, "friction"):
@@ -577,9 +591,9 @@ def _train_network(patterns: Any, cfg: TrainConfig, *, run_dir: Path,
     train_part, held = holdout_split(frame, fraction=cfg.validation_fraction)
     fit_frame = train_part if inner else frame
     fit_fraction = cfg.inner_validation_fraction if inner else cfg.validation_fraction
-    k = max(1, min(int(cfg.iterations_per_step), int(cfg.max_iterations)))
+    k = max(1, min(int(cfg.iterations_per_step), int(cfg.iterations)))
     steps_per_epoch = max(1, math.ceil(min(cfg.validate_every_iterations,
-                                           cfg.max_iterations) / k))
+                                           cfg.iterations) / k))
     dtype = cfg.dtype if cfg.optimizer == "sgd" else "float64"
 
     def datamodule() -> Any:
@@ -642,7 +656,7 @@ def _train_network(patterns: Any, cfg: TrainConfig, *, run_dir: Path,
         "stop_reason": best.reason,
         "iterations": int(best.iterations),
         "target_error": float(cfg.target_error),
-        "max_iterations": int(cfg.max_iterations),
+        "max_iterations": int(cfg.iterations),
         "final_train_error": train_err,
         "final_validation_error": val_err,
         "validation_rms_N": val_rms,
