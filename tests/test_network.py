@@ -16,10 +16,24 @@ from frictionnet.network import (  # noqa: E402
     FrictionNet,
     Normaliser,
     PaperStoppingRule,
+    TrainConfig,
     train_network,
 )
 from frictionnet.network._bench import _synthetic_patterns  # noqa: E402
 from frictionnet.network._model import _augment, _loss_and_grad  # noqa: E402
+
+
+def _train(patterns, *, out_dir, **options):
+    return train_network(patterns, TrainConfig(**options), out_dir=out_dir)
+
+
+def test_keyword_call_is_deprecated(tmp_path):
+    with pytest.warns(DeprecationWarning, match="TrainConfig"):
+        res = train_network(_synthetic_patterns(300), out_dir=tmp_path, max_iterations=3,
+                            progress_bar=False, write_outputs=False, log_figures=False)
+    assert res.iterations == 3 and res.config == TrainConfig(
+        max_iterations=3, progress_bar=False, write_outputs=False, log_figures=False,
+        selection="holdout")
 
 
 def _net64(seed: int = 3) -> FrictionNet:
@@ -117,7 +131,7 @@ def test_stopping_rule_record():
 
 def test_stops_by_target_on_easy_problem(tmp_path):
     df = _synthetic_patterns(2000)
-    res = train_network(df, out_dir=tmp_path, max_iterations=3000, target_error=0.05,
+    res = _train(df, out_dir=tmp_path, max_iterations=3000, target_error=0.05,
                         progress_bar=False, iterations_per_step=50)
     assert res.stop_reason == "target_error"
     assert 1 < res.iterations < 3000
@@ -136,7 +150,7 @@ def test_stops_by_iteration_limit_on_hard_problem(tmp_path):
     rng = np.random.default_rng(0)
     df = pd.DataFrame({"t": np.arange(1000) * 1e-3, "force": rng.normal(size=1000),
                        "velocity": rng.normal(size=1000), "friction": rng.normal(size=1000)})
-    res = train_network(df, out_dir=tmp_path, max_iterations=137, target_error=1e-4,
+    res = _train(df, out_dir=tmp_path, max_iterations=137, target_error=1e-4,
                         progress_bar=False, iterations_per_step=50)
     assert res.stop_reason == "max_iterations" and res.iterations == 137
     meta = NetworkEstimator.load(res.weights_path).metadata
@@ -148,13 +162,13 @@ def test_training_reduces_error_and_is_deterministic(tmp_path):
     df = _synthetic_patterns(2000)
     kw = dict(max_iterations=300, target_error=0.0, progress_bar=False, write_outputs=False,
               log_figures=False)
-    a = train_network(df, out_dir=tmp_path / "a", **kw)
-    b = train_network(df, out_dir=tmp_path / "b", **kw)
+    a = _train(df, out_dir=tmp_path / "a", **kw)
+    b = _train(df, out_dir=tmp_path / "b", **kw)
     assert a.estimator.flat_weights == b.estimator.flat_weights      # seeded + deterministic
     untrained = np.mean(np.abs(df["friction"] - df["friction"].mean())) / \
         a.estimator.output_scale
     assert a.final_train_error < 0.3 * untrained
-    mini = train_network(df, out_dir=tmp_path / "m", batch_size=256, max_iterations=40,
+    mini = _train(df, out_dir=tmp_path / "m", batch_size=256, max_iterations=40,
                          target_error=0.0, progress_bar=False, write_outputs=False,
                          log_figures=False)
     assert mini.iterations == 40 and mini.final_train_error < 0.5 * untrained
@@ -163,7 +177,7 @@ def test_training_reduces_error_and_is_deterministic(tmp_path):
 def test_chunked_lightning_matches_plain_loop(tmp_path):
     """One Lightning step = K iterations; the weights equal K separate SGD updates."""
     df = _synthetic_patterns(1000)
-    res = train_network(df, out_dir=tmp_path, max_iterations=25, target_error=0.0, lr=0.3,
+    res = _train(df, out_dir=tmp_path, max_iterations=25, target_error=0.0, lr=0.3,
                         momentum=0.8, iterations_per_step=10, dtype="float64",
                         progress_bar=False, write_outputs=False, log_figures=False)
     import lightning as L
@@ -183,7 +197,7 @@ def test_chunked_lightning_matches_plain_loop(tmp_path):
 
 def test_outputs_written(tmp_path):
     df = _synthetic_patterns(1500)
-    res = train_network(df, out_dir=tmp_path, max_iterations=200, target_error=0.0,
+    res = _train(df, out_dir=tmp_path, max_iterations=200, target_error=0.0,
                         progress_bar=False, validate_every_iterations=100)
     assert res.weights_path == tmp_path / "weights.npz" and res.weights_path.is_file()
     assert res.curve_png.stat().st_size > 1000 and res.friction_png.stat().st_size > 1000

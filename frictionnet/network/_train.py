@@ -381,7 +381,7 @@ def _estimate(net: Any, frame: pd.DataFrame) -> np.ndarray:
     from ._model import FrictionNet
 
     net64 = FrictionNet.from_flat(net.spec, net.to_flat())
-    x = torch.as_tensor(frame[list(net.spec.inputs)].to_numpy(float))
+    x = torch.from_numpy(frame[list(net.spec.inputs)].to_numpy(float, copy=True))
     with torch.no_grad():
         return net64(x).numpy()
 
