@@ -10,7 +10,7 @@ import pytest
 
 torch = pytest.importorskip("torch")
 
-from frictionnet.estimator import NetworkEstimator  # noqa: E402
+from frictionnet.estimators import NetworkEstimator  # noqa: E402
 from frictionnet.network import (  # noqa: E402
     FrictionDataModule,
     FrictionNet,

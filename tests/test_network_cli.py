@@ -13,7 +13,7 @@ import pytest
 pytest.importorskip("lightning")
 
 from frictionnet.cli import main  # noqa: E402
-from frictionnet.estimator import NetworkEstimator  # noqa: E402
+from frictionnet.estimators import NetworkEstimator  # noqa: E402
 from frictionnet.network import train_network  # noqa: E402
 from frictionnet.network._bench import _synthetic_patterns  # noqa: E402
 
@@ -95,3 +95,51 @@ def test_ddp_two_cpu_processes_match_single_process(tmp_path, patterns_csv):
     assert ddp.metadata["final_train_error"] == pytest.approx(
         single.metadata["final_train_error"], rel=1e-3)
     assert ddp.metadata["final_train_error"] < 0.1       # a trained network, not noise
+
+
+@pytest.mark.parametrize("options, spec", [
+    (["--hidden", "8"], {"inputs": ["force", "velocity"], "hidden": [8]}),
+    (["--hidden", "8,8"], {"inputs": ["force", "velocity"], "hidden": [8, 8]}),
+    (["--inputs", "velocity", "--hidden", "6"], {"inputs": ["velocity"], "hidden": [6]}),
+])
+def test_cli_train_other_specs(tmp_path, patterns_csv, capsys, options, spec):
+    run = tmp_path / "run"
+    rc = main(["train", str(patterns_csv), "--out", str(run), "--max-iterations", "40",
+               "--target-error", "0", "--no-progress", *options])
+    assert rc == 0
+    out = capsys.readouterr().out
+    assert "held-out last 20%: RMS friction error" in out and "relative error" in out
+    est = NetworkEstimator.load(run / "weights.npz")
+    assert est.spec.to_dict() == {**spec, "activation": "tanh", "output_activation": "tanh"}
+    assert est.metadata["iterations"] == 40
+    frame = _synthetic_patterns(2000)
+    assert np.all(np.isfinite(est.estimate_array(frame)))      # reads the spec's columns
+
+
+@pytest.mark.parametrize("optimizer", ["lm", "lbfgs"])
+def test_cli_train_optimizers_and_restarts(tmp_path, patterns_csv, capsys, optimizer):
+    run = tmp_path / "run"
+    rc = main(["train", str(patterns_csv), "--out", str(run), "--optimizer", optimizer,
+               "--max-iterations", "15", "--restarts", "2", "--no-progress"])
+    assert rc == 0
+    out = capsys.readouterr().out
+    assert f"optimizer {optimizer}" in out and "inner validation block" in out
+    m = NetworkEstimator.load(run / "weights.npz").metadata
+    assert m["optimizer"] == optimizer and len(m["restarts"]) == 2
+
+
+def test_cli_train_missing_input_column(tmp_path, patterns_csv, capsys):
+    rc = main(["train", str(patterns_csv), "--out", str(tmp_path / "r"),
+               "--inputs", "velocity,position"])
+    assert rc == 2
+    err = capsys.readouterr().err
+    assert "missing column 'position'" in err and not (tmp_path / "r").exists()
+
+
+def test_cli_train_bad_spec_option(tmp_path, patterns_csv, capsys):
+    assert main(["train", str(patterns_csv), "--out", str(tmp_path / "r"),
+                 "--hidden", "4,x"]) == 2
+    assert "--hidden" in capsys.readouterr().err
+    assert main(["train", str(patterns_csv), "--out", str(tmp_path / "r"),
+                 "--inputs", "speed"]) == 2
+    assert "--inputs" in capsys.readouterr().err

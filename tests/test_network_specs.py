@@ -176,15 +176,16 @@ def test_data_warnings():
 
 # ------------------------------------------------------------------ simulated rig
 @pytest.fixture(scope="module")
-def sim_patterns():
+def sim_patterns(tmp_path_factory):
     from frictionnet.control import CascadeController
-    from frictionnet.data import make_patterns
+    from frictionnet.data import make_patterns, read_log
     from frictionnet.rig import simulate
     from frictionnet.trajectory import excitation_trajectory
 
     traj = excitation_trajectory(20.0, seed=0)
     log = simulate(CascadeController(traj), traj, seed=0)
-    return make_patterns(log, decimate=5).frame
+    path = log.write(tmp_path_factory.mktemp("sim") / "log.csv")
+    return make_patterns(read_log(path), decimate=5).frame
 
 
 def test_extrapolation_warning_force_split_vs_random_split(sim_patterns):
