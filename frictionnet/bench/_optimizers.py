@@ -1,0 +1,72 @@
+"""Optimizer benchmark: the paper network trained by Levenberg–Marquardt on the simulated rig.
+
+Issue 10's figure ``train_lm_s``: on the demo's training data (the default 40 s excitation
+log of the simulated rig, closed loop with the cascade controller, patterns decimated by 5 as
+`frictionnet.pipeline.run_demo` does), the paper's 2-4-1 network trained with
+``optimizer="lm"`` must reach the held-out error of the demo's SGD settings (17.7 N RMS
+against the true friction on the last 20 %, README) in ≤ 1 s of training.
+"""
+
+from __future__ import annotations
+
+import tempfile
+import time
+
+__all__ = ["bench_optimizers"]
+
+
+def _demo_patterns(seed: int = 0, duration_s: float = 40.0, decimate: int = 5):  # noqa: ANN202
+    from ..control import CascadeController
+    from ..data import make_patterns, read_log
+    from ..rig import simulate
+    from ..trajectory import excitation_trajectory
+
+    traj = excitation_trajectory(duration_s, seed=seed)
+    log = simulate(CascadeController(traj), traj, seed=seed)
+    with tempfile.TemporaryDirectory(prefix="frictionnet-bench-") as tmp:
+        path = log.write(f"{tmp}/log.csv")
+        return make_patterns(read_log(path), decimate=decimate).frame
+
+
+def bench_optimizers(*, seed: int = 0, reference: bool = False) -> dict[str, float]:
+    """Train the paper network with LM (and L-BFGS) on the demo's patterns; time and score.
+
+    Parameters
+    ----------
+    seed : int
+        Seed of the simulated log and of the weight initialisation.
+    reference : bool
+        Also train with the demo's SGD settings (target 0.002, 20000 iterations, 4 restarts;
+        tens of seconds) and report its held-out error and time.
+
+    Returns
+    -------
+    dict
+        ``train_lm_s`` (wall time of the LM fit [s]), ``train_lm_total_s`` (the whole
+        `train_network` call, no files written), ``lm_holdout_rms_true_N`` (held-out RMS error
+        against the true friction [N]), ``lm_iterations``; the same for L-BFGS
+        (``train_lbfgs_s``, ``lbfgs_holdout_rms_true_N``); with ``reference`` also
+        ``sgd_demo_s`` and ``sgd_demo_holdout_rms_true_N``.
+    """
+    from ..network import TrainConfig, train_network
+
+    patterns = _demo_patterns(seed)
+    out: dict[str, float] = {}
+    base = dict(seed=seed, write_outputs=False, log_figures=False, progress_bar=False)
+    runs = [("lm", TrainConfig(optimizer="lm", **base)),
+            ("lbfgs", TrainConfig(optimizer="lbfgs", **base))]
+    if reference:
+        runs.append(("sgd_demo", TrainConfig(max_iterations=20000, target_error=0.002,
+                                             restarts=4, selection="holdout", **base)))
+    with tempfile.TemporaryDirectory(prefix="frictionnet-bench-") as tmp:
+        for name, cfg in runs:
+            t0 = time.perf_counter()
+            res = train_network(patterns, cfg, out_dir=f"{tmp}/{name}")
+            total = time.perf_counter() - t0
+            key = f"train_{name}_s" if name != "sgd_demo" else "sgd_demo_s"
+            out[key] = res.train_time_s
+            if name == "lm":
+                out["train_lm_total_s"] = total
+            out[f"{name}_holdout_rms_true_N"] = float(res.holdout["rms_true_friction_N"])
+            out[f"{name}_iterations"] = float(res.iterations)
+    return out
