@@ -45,7 +45,13 @@ import torch
 
 from ..errors import InputError, ParameterError
 from ..estimators import NetSpec
-from ._model import FrictionNet, Normaliser, _augment, _loss_and_grad, closed_form_supported
+from ._model import (
+    FrictionNet,
+    Normaliser,
+    _augment,
+    _closed_form_step,
+    closed_form_supported,
+)
 
 __all__ = ["FrictionDataModule", "FrictionLightningModule", "PaperStoppingRule"]
 
@@ -369,9 +375,9 @@ class FrictionLightningModule(L.LightningModule):
         """Σ|err|, Σerr² of the batch; the gradient of (scale/2)·Σerr² into the buffer."""
         net = self.net
         if self.closed_form:
-            gh, go = self._grad_views
-            return _loss_and_grad(net.hidden, net.output, xa, y, scale, gh, go,
-                                  self.spec.output_activation)
+            gh, go = self._grad_views                   # called under torch.no_grad()
+            return _closed_form_step(self._hidden, self._output, xa, y, scale, gh, go,
+                                     self.spec.output_activation)
         w = net.weights.detach().requires_grad_(True)
         with torch.enable_grad():
             d = net.normalised_forward(xa[:-1].T, w) - y
@@ -383,21 +389,20 @@ class FrictionLightningModule(L.LightningModule):
 
     def _update(self, opt: torch.optim.Optimizer) -> None:
         """One SGD + momentum update, the operations of ``torch.optim.SGD.step`` in place."""
-        p = self.net.weights
+        p = self.net.weights                            # called under torch.no_grad()
         state = opt.state[p]
         buf = state.get("momentum_buffer")
-        with torch.no_grad():
-            if self._momentum == 0.0:
-                p.add_(p.grad, alpha=-self._lr)
-            elif buf is None:
-                state["momentum_buffer"] = torch.clone(p.grad).detach()
-                p.add_(state["momentum_buffer"], alpha=-self._lr)
-            else:
-                buf.mul_(self._momentum).add_(p.grad)
-                p.add_(buf, alpha=-self._lr)
+        if self._momentum == 0.0:
+            p.add_(p.grad, alpha=-self._lr)
+        elif buf is None:
+            state["momentum_buffer"] = torch.clone(p.grad).detach()
+            p.add_(state["momentum_buffer"], alpha=-self._lr)
+        else:
+            buf.mul_(self._momentum).add_(p.grad)
+            p.add_(buf, alpha=-self._lr)
 
     def _full_batch_iteration(self, opt: Any, xa: torch.Tensor, y: torch.Tensor,
-                              dist: Any) -> tuple[float, float]:
+                              dist: Any) -> tuple[float, float, int]:
         buf = self._gbuf
         a, s = self._loss_and_grad(xa, y, 2.0 / self._n_total)
         if dist is not None:
@@ -408,17 +413,16 @@ class FrictionLightningModule(L.LightningModule):
         else:
             a_sum, s_sum = a.item(), s.item()
         self._update(opt)
-        self.iteration += 1
-        self._opt_steps += 1
-        return a_sum / self._n_total, s_sum / self._n_total
+        return a_sum / self._n_total, s_sum / self._n_total, 1
 
     def _mini_batch_iteration(self, opt: Any, xa: torch.Tensor, y: torch.Tensor,
-                              dist: Any) -> tuple[float, float]:
+                              dist: Any) -> tuple[float, float, int]:
         buf = self._gbuf
         n = y.shape[0]
         world = dist.get_world_size() if dist is not None else 1
         n_batches = max(1, math.ceil(self._n_total / world / self.trainer.datamodule.batch_size))
         a_sum = s_sum = 0.0
+        steps = 0
         for idx in torch.tensor_split(torch.randperm(n, generator=self._gen), n_batches):
             a, s = self._loss_and_grad(xa[:, idx], y[idx], 2.0 / (max(len(idx), 1) * world))
             if dist is not None:
@@ -429,9 +433,8 @@ class FrictionLightningModule(L.LightningModule):
             a_sum += a.item()
             s_sum += s.item()
             self._update(opt)
-            self._opt_steps += 1
-        self.iteration += 1
-        return a_sum / self._n_total, s_sum / self._n_total
+            steps += 1
+        return a_sum / self._n_total, s_sum / self._n_total, steps
 
     def training_step(self, batch: tuple[torch.Tensor, torch.Tensor], batch_idx: int) -> None:
         """Run up to ``iterations_per_step`` paper iterations on the full (local) batch."""
@@ -451,16 +454,23 @@ class FrictionLightningModule(L.LightningModule):
         mini = getattr(self.trainer.datamodule, "batch_size", None) is not None
         step = self._mini_batch_iteration if mini else self._full_batch_iteration
         rule = self.stopping_rule
+        record = rule.record if rule is not None else (lambda e: False)
+        if self.closed_form:
+            self._hidden, self._output = self.net.hidden, self.net.output
         err_sum = mse_sum = 0.0
-        k = 0
-        steps_before = self._opt_steps
-        for k in range(1, self.hparams.iterations_per_step + 1):  # noqa: B007
-            err, mse = step(opt, xa, y, dist)
-            err_sum += err
-            mse_sum += mse
-            if rule is not None and rule.record(err):
-                break
-        self._advance_global_step(self._opt_steps - steps_before)
+        k = steps = 0
+        # counters are locals inside the chunk (nn.Module.__setattr__ costs ~1 µs a call)
+        with torch.no_grad():
+            for k in range(1, self.hparams.iterations_per_step + 1):  # noqa: B007
+                err, mse, n_steps = step(opt, xa, y, dist)
+                err_sum += err
+                mse_sum += mse
+                steps += n_steps
+                if record(err):
+                    break
+        self.iteration += k
+        self._opt_steps += steps
+        self._advance_global_step(steps)
         self._log_scalars({"train/total_output_error": err_sum / k, "train/loss": mse_sum / k,
                            "train/lr": self._lr})
         self.log("error", err, prog_bar=True, logger=False, on_step=True, batch_size=1)

@@ -265,8 +265,7 @@ def _augment(xn: np.ndarray | torch.Tensor, dtype: torch.dtype) -> torch.Tensor:
     return torch.cat([x, torch.ones(1, x.shape[1], dtype=dtype)], 0).contiguous()
 
 
-@torch.no_grad()
-def _loss_and_grad(hidden: torch.Tensor, output: torch.Tensor, xa: torch.Tensor,
+def _closed_form_step(hidden: torch.Tensor, output: torch.Tensor, xa: torch.Tensor,
                    y: torch.Tensor, scale: float, grad_hidden: torch.Tensor,
                    grad_output: torch.Tensor, output_activation: str = "tanh"
                    ) -> tuple[torch.Tensor, torch.Tensor]:
@@ -309,8 +308,13 @@ def _loss_and_grad(hidden: torch.Tensor, output: torch.Tensor, xa: torch.Tensor,
     else:
         g = d.mul_(scale)
     torch.mv(h, g, out=grad_output[:width])
-    grad_output[width] = g.sum()
+    torch.sum(g, 0, keepdim=True, out=grad_output[width:width + 1])
     wg = torch.outer(output[:width], g)              # W×n
     dh = torch.addcmul(wg, wg, h.mul_(h), value=-1.0)    # (1 − H²)·(w ⊗ g)
     torch.mm(dh, xa.T, out=grad_hidden)
     return abs_sum, sq_sum
+
+
+#: `_closed_form_step` under ``torch.no_grad()`` (the training loop enters no_grad once per
+#: chunk and calls `_closed_form_step` directly: the decorator costs a few µs per call).
+_loss_and_grad = torch.no_grad()(_closed_form_step)

@@ -50,12 +50,21 @@ def _closed_form_jacobian(net: FrictionNet, w: torch.Tensor, xa: torch.Tensor) -
     (sl_h, n_prev, width), (sl_o, _, _) = spec.layer_slices()
     hidden = w[sl_h].view(width, n_prev + 1)
     out = w[sl_o]
+    n = xa.shape[1]
+    jt = torch.empty(spec.n_layer_weights, n, dtype=w.dtype)     # P×n, rows in layout order
     h = torch.tanh(hidden @ xa)                                    # W×n
-    z = out[:width] @ h + out[width]
-    ap = 1.0 - torch.tanh(z) ** 2 if spec.output_activation == "tanh" else torch.ones_like(z)
-    dh = (1.0 - h * h) * (out[:width, None] * ap[None, :])           # W×n
-    jw = (dh[:, None, :] * xa[None, :, :]).reshape(width * (n_prev + 1), -1)
-    return torch.cat([jw, h * ap, ap[None, :]], 0).T      # n×P, column-major (MINPACK's)
+    z = torch.addmv(out[width:width + 1].expand(n), h.T, out[:width])
+    ap = jt[-1]
+    if spec.output_activation == "tanh":
+        torch.tanh(z, out=ap)
+        ap.mul_(ap).neg_().add_(1.0)                               # a' = 1 − o²
+    else:
+        ap.fill_(1.0)
+    torch.mul(h, ap, out=jt[sl_o.start:sl_o.stop - 1])            # ∂o/∂v_j = a'·H_j
+    dh = h.mul_(h).neg_().add_(1.0).mul_(ap).mul_(out[:width, None])   # a'·v_j·(1 − H_j²)
+    torch.mul(dh[:, None, :], xa[None, :, :],
+              out=jt[sl_h].view(width, n_prev + 1, n))             # ∂o/∂W_ji
+    return jt.T                                                    # n×P, column-major
 
 
 def residual_jacobian(net: FrictionNet, w: torch.Tensor, xa: torch.Tensor) -> torch.Tensor:
