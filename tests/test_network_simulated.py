@@ -12,7 +12,7 @@ pytest.importorskip("lightning")
 def trained(tmp_path_factory):
     from frictionnet.control import CascadeController
     from frictionnet.data import prepare
-    from frictionnet.network import train_network
+    from frictionnet.network import TrainConfig, train_network
     from frictionnet.rig import simulate
     from frictionnet.trajectory import excitation_trajectory
 
@@ -20,7 +20,8 @@ def trained(tmp_path_factory):
     traj = excitation_trajectory()                      # the default 40 s training excitation
     simulate(CascadeController(traj), traj, seed=0).write(tmp / "log.csv")
     prepare(tmp / "log.csv", tmp / "patterns.csv")
-    res = train_network(tmp / "patterns.csv", out_dir=tmp / "run", progress_bar=False)
+    res = train_network(tmp / "patterns.csv", TrainConfig(progress_bar=False),
+                        out_dir=tmp / "run")
     return tmp, res
 
 
@@ -29,8 +30,8 @@ def _rms(a, b) -> float:
 
 
 def test_network_vs_stribeck_on_held_out_block(trained, capsys):
-    from frictionnet.baselines import StribeckBaseline
     from frictionnet.data import read_patterns
+    from frictionnet.estimators import StribeckBaseline
     from frictionnet.network import FrictionDataModule
 
     tmp, res = trained
