@@ -261,3 +261,14 @@ def test_restarts_choose_by_inner_validation_never_the_holdout(sim_patterns, tmp
     # and the inner block is the end of the training part: same rows, same scores
     dm = FrictionDataModule(train_part, validation_fraction=0.2)
     assert dm.val_frame["t"].max() < held["t"].min()
+
+
+def test_lm_trains_a_two_layer_net_with_the_jacfwd_jacobian(tmp_path):
+    df = _frame()
+    spec = NetSpec(inputs=("velocity", "position"), hidden=(3, 3))
+    res = train_network(df, TrainConfig(spec=spec, optimizer="lm", max_iterations=40,
+                                        write_outputs=False), out_dir=tmp_path)
+    assert res.estimator.metadata["gradient"] == "jacobian"
+    assert res.iterations > 5
+    untrained = float(np.std(df["friction"]))
+    assert res.holdout["rms_friction_N"] < 0.3 * untrained

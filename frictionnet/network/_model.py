@@ -9,7 +9,7 @@ layout is never typed by hand here.
 Two gradient paths train it (issue 5 notes, kept): autograd is the reference for every spec;
 `_loss_and_grad` is the exact closed-form backpropagation of the mean squared error for the
 one-hidden-layer tanh networks of any width and either output activation (tested equal to
-autograd in float64), about 2× faster than autograd for these small nets.
+autograd in float64), the fast path of the paper's SGD training.
 """
 
 from __future__ import annotations
