@@ -44,6 +44,7 @@ _EXPORTS = {
     # network and training
     "FrictionNet": ".network",
     "train_network": ".network",
+    "TrainConfig": ".network",
     # controller (NumPy only)
     "CascadeController": ".control",
     "CascadeGains": ".control",

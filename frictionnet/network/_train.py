@@ -687,13 +687,16 @@ def _train_network(patterns: Any, cfg: TrainConfig, *, run_dir: Path,
     if best.extra:
         metadata["optimizer_info"] = best.extra
     if cfg.restarts > 1:
-        metadata["restarts"] = [
-            {"seed": cfg.seed + r, "stop_reason": f.reason, "iterations": f.iterations,
-             "final_train_error": _errors(f.net, f.dm, f.dm.train_frame)[0],
-             "selection_score": scores[r],
-             "holdout_rms_friction_N": _errors(f.net, f.dm, held)[1],
-             "fit_time_s": f.fit_time_s}
-            for r, f in enumerate(fits)]
+        table = []
+        for r, f in enumerate(fits):
+            h_err, h_rms, h_true = _errors(f.net, f.dm, held)   # reported, never for choosing
+            table.append({"seed": cfg.seed + r, "stop_reason": f.reason,
+                          "iterations": f.iterations,
+                          "final_train_error": _errors(f.net, f.dm, f.dm.train_frame)[0],
+                          "selection_score": scores[r], "final_validation_error": h_err,
+                          "holdout_rms_friction_N": h_rms, "validation_rms_true_N": h_true,
+                          "fit_time_s": f.fit_time_s})
+        metadata["restarts"] = table
         metadata["selected_restart"] = best_k
         metadata["selection"] = (
             f"lowest RMS friction error [N] on the inner validation block (last "
