@@ -324,6 +324,7 @@ class FrictionLightningModule(L.LightningModule):
         self.val_history: list[tuple[int, float]] = []
         self.last_val: dict[str, float] = {}
         self._figure_logged = False
+        self.figure_rgba: tuple[int, np.ndarray] | None = None
         self._gbuf: torch.Tensor | None = None
         self._n_total: int | None = None
         self._gen: torch.Generator | None = None
@@ -533,4 +534,9 @@ class FrictionLightningModule(L.LightningModule):
         fig = friction_figure(frame, est)
         experiment.add_figure("val/friction", fig, global_step=self.iteration, close=True)
         self._figure_logged = True
+        # the rendered image, so that train_network can write friction_validation.png of the
+        # same final network without drawing the figure a second time (~0.15 s)
+        canvas = getattr(fig, "canvas", None)
+        if canvas is not None and hasattr(canvas, "buffer_rgba"):
+            self.figure_rgba = (self.iteration, np.asarray(canvas.buffer_rgba()).copy())
 

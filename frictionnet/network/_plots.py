@@ -70,3 +70,12 @@ def save_figure(fig, path: Path) -> Path:  # noqa: ANN001
     with atomic_path(path) as tmp:
         fig.savefig(tmp, format="png", dpi=110)
     return path
+
+
+def save_image(rgba: np.ndarray, path: Path) -> Path:
+    """Write an already rendered RGBA image (H×W×4 uint8) as PNG atomically."""
+    from matplotlib.image import imsave
+
+    with atomic_path(path) as tmp:
+        imsave(tmp, rgba, format="png")
+    return path

@@ -481,7 +481,9 @@ def _fit_sgd(dm: Any, cfg: TrainConfig, *, seed: int, run_dir: Path) -> _Fit:
                 val_history=list(module.val_history), fit_time_s=time.perf_counter() - t0,
                 tb_dir=Path(logger.log_dir) if trainer.is_global_zero else None,
                 ckpt_path=Path(ckpt.best_model_path) if ckpt.best_model_path else None,
-                world_size=int(trainer.world_size), is_global_zero=trainer.is_global_zero)
+                world_size=int(trainer.world_size), is_global_zero=trainer.is_global_zero,
+                extra={"figure_rgba": module.figure_rgba} if module.figure_rgba is not None
+                else {})
 
 
 def _fit_direct(dm: Any, cfg: TrainConfig, *, seed: int) -> _Fit:
@@ -684,8 +686,10 @@ def _train_network(patterns: Any, cfg: TrainConfig, *, run_dir: Path,
                           "output_offset": nz.output_offset, "output_scale": nz.output_scale},
         "config": cfg.to_dict(),
     }
-    if best.extra:
-        metadata["optimizer_info"] = best.extra
+    figure_rgba = best.extra.get("figure_rgba")
+    info = {k: v for k, v in best.extra.items() if k != "figure_rgba"}
+    if info:
+        metadata["optimizer_info"] = info
     if cfg.restarts > 1:
         table = []
         for r, f in enumerate(fits):
@@ -706,13 +710,18 @@ def _train_network(patterns: Any, cfg: TrainConfig, *, run_dir: Path,
     estimator = make_estimator(*net.export(metadata))
     weights_path = curve_png = friction_png = None
     if cfg.write_outputs and best.is_global_zero:
-        from ._plots import curve_figure, friction_figure, save_figure
+        from ._plots import curve_figure, friction_figure, save_figure, save_image
 
         weights_path = estimator.save(run_dir / "weights.npz")
         curve_png = save_figure(curve_figure(best.history, best.val_history, cfg.target_error),
                                 run_dir / "training_curve.png")
-        friction_png = save_figure(friction_figure(held, est_held),
-                                   run_dir / "friction_validation.png")
+        if (figure_rgba is not None and figure_rgba[0] == best.iterations
+                and len(dm.val_frame) == len(held) and dm.val_frame.index.equals(held.index)):
+            # TensorBoard's final figure shows this network on this block: reuse its pixels
+            friction_png = save_image(figure_rgba[1], run_dir / "friction_validation.png")
+        else:
+            friction_png = save_figure(friction_figure(held, est_held),
+                                       run_dir / "friction_validation.png")
         write_json(run_dir / "train_summary.json",
                    {**metadata, "weights": str(weights_path),
                     "tensorboard": str(best.tb_dir) if best.tb_dir else None,
