@@ -58,6 +58,11 @@ def test_torch_forward_equals_netspec_forward(spec):
     np.testing.assert_allclose(t_out, ref, rtol=0, atol=1e-12)
     back = FrictionNet.from_flat(spec, flat)
     np.testing.assert_array_equal(back.to_flat(), flat)
+    est = net.to_estimator({"k": 1})                   # the NumPy estimator of the same flat
+    assert est.spec == spec and est.metadata == {"k": 1}
+    named = {name: x[:, i] for i, name in enumerate(spec.inputs)}
+    np.testing.assert_allclose(est.estimate_array(**named), t_out, rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(FrictionNet.from_estimator(est).to_flat(), flat)
 
 
 def test_paper_flat_layout_is_the_23_float_layout():
