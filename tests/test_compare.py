@@ -418,3 +418,16 @@ def test_train_warns_on_one_direction_data(tmp_path, capsys):
     assert main(["train", str(pat), "--out", str(tmp_path / "run"), "--optimizer", "lm",
                  "--inputs", "velocity", "--hidden", "4", "--max-iterations", "30"]) == 0
     assert "warning: one-direction data" in capsys.readouterr().out
+
+
+def test_json_has_no_nan_even_when_a_score_is_not_finite():
+    from frictionnet.evaluation import ModelResult
+
+    m = ModelResult(name="x", kind="baseline", inputs=("velocity",), description="",
+                    selection_rms_N=math.nan, holdout={"rms_friction_N": math.inf},
+                    validation=None, estimator=None, n_fit_rows=1, fit_seconds=0.0,
+                    details={"a": [1.0, math.nan], "b": {"c": -math.inf}})
+    d = m.to_dict()
+    assert d["selection"]["rms_friction_N"] is None and d["holdout"]["rms_friction_N"] is None
+    assert d["details"] == {"a": [1.0, None], "b": {"c": None}}
+    json.dumps(d, allow_nan=False)

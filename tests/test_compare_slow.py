@@ -18,9 +18,8 @@ pytest.importorskip("torch")
 
 @pytest.fixture(scope="module")
 def emps_patterns():
-    from frictionnet.datasets import emps
-
     from frictionnet.data import prepare
+    from frictionnet.datasets import emps
 
     return prepare(emps(), columns={"t": "t_s", "y": "qm_m", "force": "force_N"},
                    mass_kg=95.1089)

@@ -231,13 +231,18 @@ class ModelResult:
         if self.validation is not None:
             d["validation"] = {k: _finite(v) for k, v in self.validation.items()}
         d.update({"n_fit_rows": self.n_fit_rows, "fit_seconds": round(self.fit_seconds, 3),
-                  "details": self.details, "warnings": list(self.warnings)})
+                  "details": _finite(self.details), "warnings": list(self.warnings)})
         return d
 
 
 def _finite(v: Any) -> Any:
+    """``v`` with every non-finite float (NaN, ±inf) replaced by None, recursively (JSON)."""
     if isinstance(v, float) and not math.isfinite(v):
         return None
+    if isinstance(v, dict):
+        return {k: _finite(x) for k, x in v.items()}
+    if isinstance(v, list | tuple):
+        return [_finite(x) for x in v]
     return v
 
 
@@ -444,7 +449,7 @@ class ComparisonResult:
         """The JSON contract: ``{"selected", "warnings", "models": [...], "settings"}``."""
         return {"selected": self.selected, "warnings": list(self.warnings),
                 "models": [m.to_dict() for m in self.models],
-                "settings": self.settings, "software_version": __version__}
+                "settings": _finite(self.settings), "software_version": __version__}
 
     def write_json(self, path: str | os.PathLike[str]) -> Path:
         """Write `to_dict` as JSON, atomically."""
