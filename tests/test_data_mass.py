@@ -238,7 +238,7 @@ def test_drop_invalid_does_not_hide_irregular_sampling(tmp_path: Path,
 
 def test_friction_parameters_from_estimated_mass(tmp_path: Path) -> None:
     """The estimated mass gives a friction target the baseline fits to the true law."""
-    from frictionnet.baselines import CoulombViscousBaseline
+    from frictionnet.estimators import CoulombViscousBaseline
 
     log = tmp_path / "axis.csv"
     _force_log(log, n=8000)

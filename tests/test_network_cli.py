@@ -16,7 +16,6 @@ from frictionnet.bench._training import _synthetic_patterns  # noqa: E402
 from frictionnet.cli import main  # noqa: E402
 from frictionnet.estimators import NetworkEstimator  # noqa: E402
 from frictionnet.network import TrainConfig, train_network  # noqa: E402
-from frictionnet.bench._training import _synthetic_patterns  # noqa: E402
 
 
 @pytest.fixture()

@@ -54,8 +54,9 @@ def test_simulate_oracle_excitation_stribeck(tmp_path):
 
 
 def test_simulate_ccnn_with_weights(tmp_path):
-    est_mod = pytest.importorskip("frictionnet.estimator")
-    weights = est_mod.NetworkEstimator.table1().save(tmp_path / "w.npz")
+    from frictionnet.estimators import NetworkEstimator
+
+    weights = NetworkEstimator.table1().save(tmp_path / "w.npz")
     out = tmp_path / "nn.csv"
     assert main(["simulate", "--out", str(out), "--controller", "ccnn",
                  "--weights", str(weights), "--amplitude", "0.1"]) == 0

@@ -219,9 +219,9 @@ _OPTION_NAMES = {"mass_kg": "--mass", "area_m2": "--area", "area_a_m2": "--area-
 def _estimate_mass(out: dict[str, np.ndarray], dt: float) -> tuple[float, float, int]:
     """Inverse-dynamics least squares force = M·ÿ + Fv·ẏ + Fc·sign(ẏ) + offset (SPEC §7)
     on the filtered signals, with the regressors decimated in parallel (IDIM-LS practice,
-    `frictionnet.baselines.CoulombViscousBaseline`); returns (M [kg], its std [kg], q).
+    `frictionnet.estimators.CoulombViscousBaseline`); returns (M [kg], its std [kg], q).
     """
-    from ..baselines import CoulombViscousBaseline
+    from ..estimators import CoulombViscousBaseline
 
     n = out["force"].size
     q = 10 if n > 27 * 10 * 4 else 1
@@ -250,7 +250,7 @@ def make_patterns(log: LogData, *, method: str = DEFAULT_METHOD,
     force, velocity, acceleration and friction; ``t``, position and truth columns are
     subsampled; 10 decimated samples are dropped at each end). For an IDIM-LS
     identification with parallel filtering of the regressors (the EMPS table), decimate in
-    the baseline fit instead (`frictionnet.baselines`, ``decimate=``).
+    the baseline fit instead (`frictionnet.estimators`, ``decimate=``).
 
     Parameters
     ----------
