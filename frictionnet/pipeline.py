@@ -5,6 +5,7 @@ evaluate CC vs CCNN vs oracle on the paper trajectory, with a report and figures
 
 from __future__ import annotations
 
+import logging
 import sys
 import time
 from collections.abc import Callable
@@ -52,7 +53,7 @@ def run_demo(
     restarts: int = 4,
     sweep: bool = True,
     overwrite: bool = False,
-    progress: bool = True,
+    progress: bool | None = None,
     echo: Callable[[str], None] | None = None,
 ) -> DemoResult:
     """Run simulate → prepare → train → export → evaluate into a fresh folder.
@@ -79,33 +80,42 @@ def run_demo(
     sweep : bool
         Also run the robustness sweep.
     overwrite : bool
-        Replace a non-empty ``out_dir``. Either way a failing run leaves ``out_dir`` as it
-        was (`frictionnet._io.fresh_output_folder`).
-    progress : bool
-        Progress bars (training, sweep).
+        Replace a non-empty ``out_dir``. The run is written in a stage folder beside
+        ``out_dir`` and renamed into place at the end (`frictionnet._io.staged_folder`):
+        a failed, interrupted or killed run leaves ``out_dir`` as it was, and a second run
+        on the same ``out_dir`` is refused.
+    progress : bool or None
+        Progress bars (training, sweep) on stderr; None (default): only when stderr is a
+        terminal.
     echo : callable, optional
-        Receives one line per stage (default: print to stderr).
+        Receives one line per stage (default: logged at INFO level on the ``frictionnet``
+        logger, which prints nothing unless logging is configured, as the CLI does).
 
     Returns
     -------
     DemoResult
     """
-    from ._io import fresh_output_folder
+    from ._io import staged_folder
 
-    with fresh_output_folder(out_dir, overwrite=overwrite) as out:
-        return _run_stages(out, training_duration_s=training_duration_s, seed=seed,
-                           decimate=decimate, max_iterations=max_iterations,
-                           target_error=target_error, restarts=restarts, sweep=sweep,
-                           progress=progress, say=echo or _stderr)
+    if progress is None:
+        progress = sys.stderr.isatty()
+    with staged_folder(out_dir, overwrite=overwrite) as staged:
+        res = _run_stages(staged.stage, training_duration_s=training_duration_s, seed=seed,
+                          decimate=decimate, max_iterations=max_iterations,
+                          target_error=target_error, restarts=restarts, sweep=sweep,
+                          progress=progress, say=echo or _log.info, shown=staged.shown)
+    return DemoResult(out_dir=staged.final, report_path=staged.shown(res.report_path),
+                      metrics_path=staged.shown(res.metrics_path),
+                      weights_path=staged.shown(res.weights_path), summary=res.summary)
 
 
-def _stderr(line: str) -> None:
-    print(line, file=sys.stderr, flush=True)
+_log = logging.getLogger(__name__)
 
 
 def _run_stages(out: Path, *, training_duration_s: float, seed: int, decimate: int,
                 max_iterations: int, target_error: float, restarts: int, sweep: bool,
-                progress: bool, say: Callable[[str], None]) -> DemoResult:
+                progress: bool, say: Callable[[str], None], shown: Callable[[Path], Path | None]
+                ) -> DemoResult:
     """The five stages of `run_demo` inside its (fresh) output folder."""
     from . import data
     from .baselines import StribeckBaseline
@@ -189,7 +199,7 @@ def _run_stages(out: Path, *, training_duration_s: float, seed: int, decimate: i
     }
     if ev.second is not None:
         summary["ccnn_lambda30_rms_error_m"] = ev.second.metrics["ccnn"]["rms_error_m"]
-    say(f"done in {sum(times.values()):.0f} s: report {out / 'report.md'}")
+    say(f"done in {sum(times.values()):.0f} s: report {shown(out / 'report.md')}")
     return DemoResult(out_dir=out, report_path=out / "report.md",
                       metrics_path=out / "metrics.json", weights_path=result.weights_path,
                       summary=summary)

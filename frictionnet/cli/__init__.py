@@ -1,15 +1,25 @@
 """Command-line interface: ``frictionnet <command>``; one private module per command.
 
-Exit status: 0 done; 2 bad input or usage (one-line message naming the file, row or column);
-1 internal failure.
+Exit status: 0 done; 2 bad input or usage, including what the operating system refuses
+(an unwritable or too long path, a pipe where a file is needed) and what cannot fit the
+machine (one-line message naming the file, row, column or option); 1 internal failure;
+130 interrupted (Ctrl-C), 143 terminated (SIGTERM) — with nothing half-written either way.
+
+Global options, accepted before or after the command: ``-q/--quiet``, ``-v/--verbose``,
+``--progress/--no-progress`` (default: progress bars only when stderr is a terminal),
+``-V/--version``. Results go to stdout; messages and progress to stderr.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
+import logging
+import signal
 import sys
-from collections.abc import Sequence
+import threading
+from collections.abc import Iterator, Sequence
 from typing import NoReturn
 
 from .._version import __version__
@@ -38,13 +48,31 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
+def _add_global_options(p: argparse.ArgumentParser, *, top: bool) -> None:
+    """-q/-v/--progress on the main parser (defaults) and on every sub-command (no defaults,
+    so an option given before the command is not reset by the sub-parser).
+    """
+    kw = {} if top else {"default": argparse.SUPPRESS}
+    g = p.add_argument_group("global options")
+    g.add_argument("-q", "--quiet", action="store_true",
+                   help="only errors and results (no messages, no progress)",
+                   **({"default": False} if top else kw))
+    g.add_argument("-v", "--verbose", action="count",
+                   help="more messages (-vv: debug, with library details)",
+                   **({"default": 0} if top else kw))
+    g.add_argument("--progress", action=argparse.BooleanOptionalAction,
+                   help="progress bars and time estimates on stderr (default: only when "
+                        "stderr is a terminal)", **({"default": None} if top else kw))
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every available sub-command."""
     parser = _Parser(
         prog="frictionnet",
         description="Learn hydraulic-actuator friction from logs and compensate it in closed loop.",
     )
-    parser.add_argument("--version", action="version", version=f"frictionnet {__version__}")
+    parser.add_argument("-V", "--version", action="version", version=f"frictionnet {__version__}")
+    _add_global_options(parser, top=True)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True,
                                 parser_class=_Parser)
     for module in _COMMANDS.values():
@@ -55,21 +83,100 @@ def build_parser() -> argparse.ArgumentParser:
                 continue
             raise
         p = mod.add_parser(sub)
+        _add_global_options(p, top=False)
         p.set_defaults(_run=mod.run)
     return parser
 
 
+class _MessageFormatter(logging.Formatter):
+    """``message`` for INFO, ``warning: message`` above, ``logger: message`` at DEBUG."""
+
+    def format(self, record: logging.LogRecord) -> str:  # noqa: D102
+        text = super().format(record)
+        if record.levelno >= logging.WARNING:
+            return f"{record.levelname.lower()}: {text}"
+        if record.levelno < logging.INFO:
+            return f"{record.name}: {text}"
+        return text
+
+
+@contextlib.contextmanager
+def _logging(quiet: bool, verbose: int) -> Iterator[None]:
+    """Library messages (``frictionnet`` logger) on stderr for the time of one command."""
+    level = logging.WARNING if quiet else logging.DEBUG if verbose else logging.INFO
+    handler = logging.StreamHandler(sys.stderr)
+    handler.setFormatter(_MessageFormatter("%(message)s"))
+    ours = logging.getLogger("frictionnet")
+    others = [logging.getLogger(n) for n in ("lightning.pytorch", "lightning.fabric")]
+    saved = (ours.level, ours.propagate, [lg.level for lg in others])
+    ours.addHandler(handler)
+    ours.setLevel(level)
+    ours.propagate = False
+    for lg in others:        # Lightning's start-up chatter only with -vv
+        lg.setLevel(logging.INFO if verbose >= 2 else logging.WARNING)
+    try:
+        yield
+    finally:
+        ours.removeHandler(handler)
+        ours.setLevel(saved[0])
+        ours.propagate = saved[1]
+        for lg, lv in zip(others, saved[2], strict=True):
+            lg.setLevel(lv)
+
+
+_terminated: list[int] = []   # the SIGTERM seen (a flag: Lightning re-raises its own error)
+
+
+def _on_sigterm(signum: int, frame: object) -> None:
+    """SIGTERM is handled as Ctrl-C (clean-up, no partial output), exit status 143."""
+    _terminated.append(signum)
+    raise KeyboardInterrupt
+
+
+@contextlib.contextmanager
+def _sigterm_as_interrupt() -> Iterator[None]:
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = signal.signal(signal.SIGTERM, _on_sigterm)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, old)
+
+
+def _one_line(text: str) -> str:
+    return " ".join(str(text).split())
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``frictionnet`` console script; returns the exit status."""
+    from .._io import os_error_message
+
     parser = build_parser()
     args = parser.parse_args(argv)
+    _terminated.clear()
+    prog = f"frictionnet {args.command}"
     try:
-        result = args._run(args)
+        with _sigterm_as_interrupt(), _logging(args.quiet, args.verbose):
+            result = args._run(args)
     except InputError as exc:
-        print(f"frictionnet {args.command}: error: {exc}", file=sys.stderr)
+        print(f"{prog}: error: {_one_line(exc)}", file=sys.stderr)
+        return 2
+    except OSError as exc:  # what the OS refuses is the user's to fix (SPEC §8)
+        print(f"{prog}: error: {_one_line(os_error_message(exc))}", file=sys.stderr)
+        return 2
+    except RecursionError:
+        print(f"{prog}: error: an input is nested too deeply to be read", file=sys.stderr)
+        return 2
+    except MemoryError:
+        print(f"{prog}: error: out of memory; use smaller inputs or options", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        print(f"frictionnet {args.command}: interrupted", file=sys.stderr)
+        if _terminated:
+            print(f"{prog}: terminated (SIGTERM); no output written", file=sys.stderr)
+            return 128 + signal.SIGTERM
+        print(f"{prog}: interrupted; no output written", file=sys.stderr)
         return 130
     return int(result or 0)
 

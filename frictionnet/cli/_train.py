@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 
 from ..errors import InputError, ParameterError
+from . import _common as c
 
 __all__ = ["add_parser", "run"]
 
@@ -36,51 +37,44 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         description="Backpropagation with momentum and the paper's stopping rule; writes "
                     "RUN_DIR/weights.npz, TensorBoard logs, checkpoints and PNG plots.")
     p.add_argument("patterns", metavar="PATTERNS", help="patterns CSV (or .parquet)")
-    p.add_argument("--out", metavar="RUN_DIR", required=True, help="run folder")
-    p.add_argument("--max-iterations", type=int, default=10000,
+    p.add_argument("--out", metavar="RUN_DIR", required=True,
+                   help="run folder (new or empty; written beside it and renamed at the end)")
+    p.add_argument("--overwrite", action="store_true", help="replace a non-empty RUN_DIR")
+    p.add_argument("--max-iterations", type=c.positive_int, default=10000,
                    help="iteration limit (default 10000)")
-    p.add_argument("--target-error", type=float, default=0.01,
+    p.add_argument("--target-error", type=c.nonnegative_float, default=0.01,
                    help="target total output error, normalised (default 0.01)")
-    p.add_argument("--lr", type=float, default=0.5, help="learning rate (default 0.5)")
-    p.add_argument("--momentum", type=float, default=0.9, help="momentum (default 0.9)")
+    p.add_argument("--lr", type=c.positive_float, default=0.5, help="learning rate (default 0.5)")
+    p.add_argument("--momentum", type=c.momentum, default=0.9, help="momentum (default 0.9)")
     p.add_argument("--batch-size", type=_batch_size, default=None, metavar="full|N",
                    help="full batch (default, the paper's rule) or mini-batches of N")
-    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-    p.add_argument("--validation-fraction", type=float, default=0.2,
+    p.add_argument("--seed", type=c.seed, default=0, help="random seed (default 0)")
+    p.add_argument("--validation-fraction", type=c.open_unit_interval, default=0.2,
                    help="held-out last block in time (default 0.2)")
-    p.add_argument("--devices", type=int, default=1, help="CPU processes (default 1)")
+    p.add_argument("--devices", type=c.positive_int, default=1,
+                   help="CPU processes, at most the machine's cores (default 1)")
     p.add_argument("--strategy", default="auto",
                    help="Lightning strategy: auto or ddp (default auto)")
-    p.add_argument("--restarts", type=int, default=1,
+    p.add_argument("--restarts", type=c.positive_int, default=1,
                    help="independent trainings from seeds SEED, SEED+1, ...; the lowest "
                         "held-out error is kept (default 1)")
-    p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     return p
 
 
 def run(args: argparse.Namespace) -> int:
     """Train and report."""
-    if args.max_iterations < 1:
-        raise InputError(f"--max-iterations: must be ≥ 1, got {args.max_iterations}")
-    if not args.target_error >= 0:
-        raise InputError(f"--target-error: must be ≥ 0, got {args.target_error}")
-    if args.restarts < 1:
-        raise InputError(f"--restarts: must be ≥ 1, got {args.restarts}")
-    if not args.lr > 0 or args.lr == float("inf"):
-        raise InputError(f"--lr: must be a finite number > 0, got {args.lr}")
-    if not 0 <= args.momentum < 1:
-        raise InputError(f"--momentum: must be in [0, 1), got {args.momentum}")
-    if not 0 < args.validation_fraction < 1:
-        raise InputError(f"--validation-fraction: must be in (0, 1), "
-                         f"got {args.validation_fraction}")
-    if args.devices < 1:
-        raise InputError(f"--devices: must be ≥ 1, got {args.devices}")
     if args.strategy not in _STRATEGIES:
         raise InputError(f"--strategy: expected one of {', '.join(_STRATEGIES)}, "
                          f"got {args.strategy!r}")
-    from .._io import check_output_dir
+    from .._io import check_input_file, check_output_dir, sidecar_json
 
-    check_output_dir(args.out, option="--out", inputs=(args.patterns,))
+    c.check_devices(args.devices)
+    check_input_file(args.patterns)
+    out = check_output_dir(args.out, option="--out",
+                           inputs=(args.patterns, sidecar_json(args.patterns)))
+    if out.is_dir() and any(out.iterdir()) and not args.overwrite:
+        raise InputError(f"{out}: --out: folder exists and is not empty (choose another "
+                         "RUN_DIR or pass --overwrite)")
     from ..network import train_network
 
     try:
@@ -90,7 +84,8 @@ def run(args: argparse.Namespace) -> int:
                             batch_size=args.batch_size, seed=args.seed,
                             validation_fraction=args.validation_fraction,
                             devices=args.devices, strategy=args.strategy,
-                            progress_bar=not args.no_progress, restarts=args.restarts)
+                            progress_bar=c.progress_enabled(args), restarts=args.restarts,
+                            overwrite=args.overwrite)
     except ParameterError as exc:
         option = _OPTION_OF.get(exc.name)
         if option is None:
@@ -109,6 +104,23 @@ def run(args: argparse.Namespace) -> int:
         if args.restarts > 1:
             print(f"kept restart {res.estimator.metadata['selected_restart']} of "
                   f"{args.restarts} (lowest held-out error)")
-        print(f"wrote {res.weights_path}")
-        print(f"TensorBoard: tensorboard --logdir {res.run_dir / 'tensorboard'}")
+        _print_outputs(res, restarts=args.restarts)
     return 0
+
+
+def _print_outputs(res: object, *, restarts: int) -> None:
+    """Say where every output went."""
+    run = res.run_dir
+    print(f"wrote {run}/:")
+    rows = [("weights", res.weights_path), ("training curve", res.curve_png),
+            ("held-out friction", res.friction_png), ("summary", run / "train_summary.json"),
+            ("best checkpoint", res.checkpoint_path)]
+    if restarts > 1:
+        rows.append(("restarts", run / "restart-*"))
+    for label, path in rows:
+        if path is not None:
+            print(f"  {label + ':':<19}{path}")
+    if restarts > 1:      # one TensorBoard run per restart, compared side by side
+        print(f"TensorBoard: tensorboard --logdir {run}   (kept restart: {res.tensorboard_dir})")
+    elif res.tensorboard_dir is not None:
+        print(f"TensorBoard: tensorboard --logdir {res.tensorboard_dir}")

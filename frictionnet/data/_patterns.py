@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from .._io import read_json, sidecar_json
+from .._io import atomic_paths, json_default, read_json, sidecar_json
 from .._version import __version__
 from ..errors import InputError, ParameterError
 from ..params import CylinderParams
@@ -68,19 +68,11 @@ class Patterns:
         with _atomic_outputs(path, plot) as (data_tmp, json_tmp, plot_tmp):
             _write_frame(self.frame, data_tmp, Path(path))
             json_tmp.write_text(json.dumps(self.metadata, indent=2, allow_nan=False,
-                                           default=_json_default) + "\n")
+                                           default=json_default) + "\n")
             if plot_tmp is not None:
                 from ._plot import plot_patterns
 
                 plot_patterns(self, plot_tmp)
-
-
-def _json_default(obj: Any) -> Any:
-    if isinstance(obj, np.generic):
-        return obj.item()
-    if isinstance(obj, Path):
-        return str(obj)
-    raise TypeError(f"not JSON serialisable: {type(obj).__name__}")
 
 
 def check_output_path(path: str | os.PathLike[str]) -> Path:
@@ -116,67 +108,13 @@ def check_prepare_outputs(log: str | os.PathLike[str], out: str | os.PathLike[st
                 raise InputError(f"{path}: {option} is the same file as {other_option}")
 
 
-def _commit(pairs: list[tuple[Path, Path]]) -> None:
-    """Move every temporary file onto its destination, all or none.
-
-    Existing destinations are first moved aside; if any move fails they are put back, so a
-    failure leaves the previous outputs as they were.
-    """
-    import tempfile
-
-    backups: list[tuple[Path, Path]] = []
-    done: list[Path] = []
-    try:
-        for _, final in pairs:
-            if final.is_dir():
-                raise InputError(f"{final}: is a folder, expected a file path")
-            if final.exists():
-                fd, bak = tempfile.mkstemp(prefix=f".{final.name}.", suffix=".bak",
-                                           dir=final.parent)
-                os.close(fd)
-                os.replace(final, bak)
-                backups.append((final, Path(bak)))
-        for tmp, final in pairs:
-            os.replace(tmp, final)
-            done.append(final)
-    except BaseException:
-        for final in done:
-            with contextlib.suppress(OSError):
-                final.unlink()
-        for final, bak in backups:
-            with contextlib.suppress(OSError):
-                os.replace(bak, final)
-        raise
-    for _, bak in backups:
-        with contextlib.suppress(OSError):
-            bak.unlink()
-
-
 @contextlib.contextmanager
 def _atomic_outputs(path: str | os.PathLike[str], plot: str | os.PathLike[str] | None
                     ) -> Iterator[tuple[Path, Path, Path | None]]:
-    import tempfile
-
     p = check_output_path(path)
     finals = [p, sidecar_json(p), *([Path(plot)] if plot is not None else [])]
-    tmps: list[Path] = []
-    try:
-        for final in finals:
-            final.parent.mkdir(parents=True, exist_ok=True)
-            fd, tmp = tempfile.mkstemp(prefix=f".{final.name}.", suffix=".tmp" + final.suffix,
-                                       dir=final.parent)
-            os.close(fd)
-            tmps.append(Path(tmp))
+    with atomic_paths(*finals) as tmps:
         yield tmps[0], tmps[1], (tmps[2] if plot is not None else None)
-        umask = os.umask(0)
-        os.umask(umask)
-        for tmp in tmps:
-            os.chmod(tmp, 0o666 & ~umask)
-        _commit(list(zip(tmps, finals, strict=True)))
-    finally:
-        for tmp in tmps:
-            with contextlib.suppress(OSError):
-                tmp.unlink()
 
 
 def _write_frame(frame: pd.DataFrame, tmp: Path, final: Path) -> None:

@@ -3,8 +3,13 @@
 from __future__ import annotations
 
 import contextlib
+import dataclasses
+import logging
 import math
 import os
+import signal
+import sys
+import time
 import warnings
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -14,13 +19,14 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from .._io import write_json
+from .._io import human_seconds, staged_folder, write_json
 from .._version import __version__
 from ..errors import InputError, ParameterError
 from ..estimator import NetworkEstimator
 
 __all__ = ["TrainResult", "train_network"]
 
+_log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -83,42 +89,6 @@ def _quiet_lightning_info() -> Iterator[None]:
             lg.setLevel(level)
 
 
-@contextlib.contextmanager
-def _remove_new_on_failure(run_dir: Path) -> Iterator[None]:
-    """If the body fails, remove what it created under ``run_dir`` (and ``run_dir`` itself
-    when it did not exist): a failed training leaves no half run behind (SPEC §8).
-
-    Files that were there before are left alone; the run's own outputs (weights, plots,
-    summary) are written atomically at the very end, so an earlier run's files are not
-    clobbered by a failing one.
-    """
-    existed = run_dir.exists()
-    before = {q for q in run_dir.rglob("*")} if run_dir.is_dir() else set()
-    created_parents = []
-    parent = run_dir.parent
-    while not parent.exists() and parent != parent.parent:
-        created_parents.append(parent)
-        parent = parent.parent
-    try:
-        yield
-    except BaseException:
-        import shutil
-
-        if not existed:
-            shutil.rmtree(run_dir, ignore_errors=True)
-            for q in created_parents:  # innermost first; only if still empty
-                with contextlib.suppress(OSError):
-                    q.rmdir()
-        elif run_dir.is_dir():
-            for q in sorted(set(run_dir.rglob("*")) - before, key=lambda x: -len(x.parts)):
-                with contextlib.suppress(OSError):
-                    if q.is_dir() and not q.is_symlink():
-                        shutil.rmtree(q, ignore_errors=True)
-                    else:
-                        q.unlink()
-        raise
-
-
 def _find_key(obj: Any, names: tuple[str, ...]) -> float | None:
     """First numeric value under any of ``names`` in a nested dict (depth-first)."""
     if isinstance(obj, dict):
@@ -167,7 +137,17 @@ def _progress_bar_class() -> type:
     from lightning.pytorch.callbacks import TQDMProgressBar
 
     class _IterationBar(TQDMProgressBar):
-        """Lightning's TQDM bar (one tick per chunk of iterations) showing the iteration."""
+        """Lightning's TQDM bar (one tick per chunk of iterations) showing the iteration, on
+        stderr (Lightning's own bars write to stdout, where the results go).
+        """
+
+        def init_train_tqdm(self) -> Any:
+            with contextlib.redirect_stdout(sys.stderr):
+                return super().init_train_tqdm()
+
+        def init_validation_tqdm(self) -> Any:
+            with contextlib.redirect_stdout(sys.stderr):
+                return super().init_validation_tqdm()
 
         def get_metrics(self, trainer: Any, pl_module: Any) -> dict[str, Any]:
             items = super().get_metrics(trainer, pl_module)
@@ -187,10 +167,10 @@ def train_network(patterns: pd.DataFrame | str | os.PathLike[str], *,
                   strategy: str = "auto", iterations_per_step: int = 100,
                   validate_every_iterations: int = 1000, threads: int | None = 1,
                   dtype: str = "float32", output_margin: float = 1.25,
-                  progress_bar: bool = True, write_outputs: bool = True,
+                  progress_bar: bool | None = None, write_outputs: bool = True,
                   log_figures: bool = True,
                   patterns_metadata: dict[str, Any] | None = None,
-                  restarts: int = 1) -> TrainResult:
+                  restarts: int = 1, overwrite: bool = False) -> TrainResult:
     """Train the 2-4-1 friction network with Lightning and write ``out_dir/weights.npz``.
 
     Parameters
@@ -236,8 +216,9 @@ def train_network(patterns: pd.DataFrame | str | os.PathLike[str], *,
         float64 either way.
     output_margin : float
         Output-scale head-room over the training friction half-range (see `Normaliser.fit`).
-    progress_bar : bool
-        Show Lightning's TQDM progress bar.
+    progress_bar : bool or None
+        Show Lightning's TQDM progress bar on stderr; None (default): only when stderr is a
+        terminal.
     write_outputs : bool
         Write weights, plots and summary (False: TensorBoard/checkpoints only).
     log_figures : bool
@@ -249,17 +230,27 @@ def train_network(patterns: pd.DataFrame | str | os.PathLike[str], *,
         held-out error is kept (a 4-neuron tanh network has distinct local minima, some of
         which miss the stick region). Each restart's run lives in ``out_dir/restart-K/``;
         the kept one's weights, plots and summary are copied to ``out_dir`` and the weights
-        metadata lists every restart.
+        metadata lists every restart. Progress (restart k of N, time left) is logged at INFO
+        level on the ``frictionnet`` logger.
+    overwrite : bool
+        Replace a non-empty ``out_dir``. The run is written in a stage folder beside
+        ``out_dir`` and renamed into place at the end (`frictionnet._io.staged_folder`): a
+        failed, interrupted (KeyboardInterrupt, exit 130 in the CLI) or killed run leaves
+        ``out_dir`` as it was, and a second run on the same ``out_dir`` is refused.
 
     Returns
     -------
     TrainResult
     """
+    if progress_bar is None:
+        progress_bar = sys.stderr.isatty()
     run_dir = Path(out_dir)
     if run_dir.exists() and not run_dir.is_dir():
         raise InputError(f"{run_dir}: --out: is a file, expected a run folder")
-    with _remove_new_on_failure(run_dir):
-        return _train_network(patterns, out_dir=run_dir, max_iterations=max_iterations,
+    with staged_folder(run_dir, overwrite=overwrite, option="out_dir",
+                       inputs=(None if isinstance(patterns, pd.DataFrame) else patterns,)
+                       ) as staged:
+        res = _train_network(patterns, out_dir=staged.stage, max_iterations=max_iterations,
                               target_error=target_error, lr=lr, momentum=momentum,
                               batch_size=batch_size, seed=seed,
                               validation_fraction=validation_fraction, devices=devices,
@@ -268,7 +259,12 @@ def train_network(patterns: pd.DataFrame | str | os.PathLike[str], *,
                               threads=threads, dtype=dtype, output_margin=output_margin,
                               progress_bar=progress_bar, write_outputs=write_outputs,
                               log_figures=log_figures, patterns_metadata=patterns_metadata,
-                              restarts=restarts)
+                              restarts=restarts, shown=staged.shown)
+    return dataclasses.replace(res, **{k: staged.shown(getattr(res, k)) for k in _PATH_FIELDS})
+
+
+_PATH_FIELDS = ("run_dir", "weights_path", "tensorboard_dir", "checkpoint_path", "curve_png",
+                "friction_png")
 
 
 def _train_network(patterns: pd.DataFrame | str | os.PathLike[str], *, out_dir: Path,
@@ -278,11 +274,13 @@ def _train_network(patterns: pd.DataFrame | str | os.PathLike[str], *, out_dir: 
                    validate_every_iterations: int, threads: int | None, dtype: str,
                    output_margin: float, progress_bar: bool, write_outputs: bool,
                    log_figures: bool, patterns_metadata: dict[str, Any] | None,
-                   restarts: int) -> TrainResult:
-    """`train_network` without the clean-up on failure."""
+                   restarts: int, shown: Any = Path) -> TrainResult:
+    """`train_network` inside its (stage) folder ``out_dir``; ``shown`` maps a path in it to
+    where it ends up (for the summary).
+    """
     if restarts != 1:
         return _train_restarts(patterns, out_dir=out_dir, restarts=restarts, seed=seed,
-                               write_outputs=write_outputs,
+                               write_outputs=write_outputs, shown=shown,
                                options=dict(max_iterations=max_iterations,
                                             target_error=target_error, lr=lr,
                                             momentum=momentum, batch_size=batch_size,
@@ -363,12 +361,23 @@ def _train_network(patterns: pd.DataFrame | str | os.PathLike[str], *, out_dir: 
                             enable_model_summary=False, num_sanity_val_steps=0,
                             log_every_n_steps=1, use_distributed_sampler=False,
                             default_root_dir=str(run_dir))
+        sigint = signal.getsignal(signal.SIGINT)
         try:
-            trainer.fit(module, datamodule=dm)
+            try:
+                trainer.fit(module, datamodule=dm)
+            except SystemExit:
+                # Lightning turns KeyboardInterrupt into a graceful shutdown and sys.exit(1)
+                if trainer.interrupted:
+                    raise KeyboardInterrupt from None
+                raise
+            if trainer.interrupted:       # never write weights after an interruption
+                raise KeyboardInterrupt
             # the final state (ModelCheckpoint keeps the best held-out one)
             trainer.save_checkpoint(run_dir / "checkpoints" / "last.ckpt", weights_only=False)
         finally:
             torch.use_deterministic_algorithms(det_before)
+            with contextlib.suppress(ValueError, TypeError):   # Lightning ignores SIGINT
+                signal.signal(signal.SIGINT, sigint)           # after an interrupt
 
     net = module.net
     train_err, _, _ = _errors(net, dm, dm.train_frame)
@@ -422,8 +431,9 @@ def _train_network(patterns: pd.DataFrame | str | os.PathLike[str], *, out_dir: 
         friction_png = save_figure(friction_figure(dm.val_frame, est_val),
                                    run_dir / "friction_validation.png")
         write_json(run_dir / "train_summary.json",
-                   {**metadata, "weights": str(weights_path), "tensorboard": str(tb_dir),
-                    "checkpoint": str(ckpt_path) if ckpt_path else None})
+                   {**metadata, "weights": str(shown(weights_path)),
+                    "tensorboard": str(shown(tb_dir)),
+                    "checkpoint": str(shown(ckpt_path)) if ckpt_path else None})
     return TrainResult(estimator=estimator, stop_reason=reason, iterations=int(rule.iterations),
                        final_train_error=train_err, final_validation_error=val_err,
                        validation_rms_N=val_rms, validation_rms_true_N=val_rms_true,
@@ -433,17 +443,24 @@ def _train_network(patterns: pd.DataFrame | str | os.PathLike[str], *, out_dir: 
 
 
 def _train_restarts(patterns: Any, *, out_dir: str | os.PathLike[str], restarts: int, seed: int,
-                    write_outputs: bool, options: dict[str, Any]) -> TrainResult:
+                    write_outputs: bool, shown: Any, options: dict[str, Any]) -> TrainResult:
     """`train_network` with several seeds; keep the lowest held-out error (see ``restarts``)."""
-    import dataclasses
     import shutil
 
     if restarts < 1:
         raise ParameterError("restarts", f"must be ≥ 1, got {restarts}")
     run_dir = Path(out_dir)
-    results = [train_network(patterns, out_dir=run_dir / f"restart-{k}", seed=seed + k,
-                             write_outputs=write_outputs, restarts=1, **options)
-               for k in range(restarts)]
+    results: list[TrainResult] = []
+    t0 = last = time.monotonic()
+    for k in range(restarts):
+        now = time.monotonic()
+        if k == 0 or now - last >= 5.0 or k == restarts - 1:
+            eta = "" if k == 0 else f", about {human_seconds((now - t0) / k * (restarts - k))} left"
+            _log.info("restart %d/%d (seed %d)%s", k + 1, restarts, seed + k, eta)
+            last = now
+        results.append(_train_network(patterns, out_dir=run_dir / f"restart-{k}", seed=seed + k,
+                                      write_outputs=write_outputs, restarts=1, shown=shown,
+                                      **options))
     best_k = min(range(restarts), key=lambda k: results[k].final_validation_error)
     best = results[best_k]
     table = [{"seed": seed + k, "stop_reason": r.stop_reason, "iterations": r.iterations,
@@ -461,6 +478,8 @@ def _train_restarts(patterns: Any, *, out_dir: str | os.PathLike[str], restarts:
             if src is not None:
                 paths[name] = Path(shutil.copy2(src, run_dir / Path(src).name))
         write_json(run_dir / "train_summary.json",
-                   {**metadata, "weights": str(paths["weights_path"]),
-                    "restart_dirs": [str(r.run_dir) for r in results]})
+                   {**metadata, "weights": str(shown(paths["weights_path"])),
+                    "tensorboard": str(shown(best.tensorboard_dir)),
+                    "restart_dirs": [str(shown(r.run_dir)) for r in results]})
     return dataclasses.replace(best, estimator=estimator, run_dir=run_dir, **paths)
+

@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from .._io import _json_default, atomic_path, read_json, sidecar_json
+from .._io import atomic_paths, json_default, read_json, sidecar_json
 from ..errors import InputError
 
 __all__ = ["SimulationLog", "read_log_file", "LOG_COLUMNS", "LOG_FORMAT", "LOG_FORMAT_VERSION"]
@@ -42,7 +42,7 @@ LOG_COLUMNS: dict[str, str] = {
 
 def _plain(obj: Any) -> Any:
     """JSON-native copy (tuples become lists, NumPy scalars Python numbers)."""
-    return json.loads(json.dumps(obj, default=_json_default, allow_nan=False))
+    return json.loads(json.dumps(obj, default=json_default, allow_nan=False))
 
 
 @dataclass(frozen=True, eq=False)
@@ -88,7 +88,7 @@ class SimulationLog:
         if json_path == csv_path:
             raise InputError(f"{csv_path}: the log needs a .csv name (its metadata goes to .json)")
         text = json.dumps(self.metadata, indent=2, allow_nan=False) + "\n"
-        with atomic_path(csv_path) as tmp_csv, atomic_path(json_path) as tmp_json:
+        with atomic_paths(csv_path, json_path) as (tmp_csv, tmp_json):
             self.frame.to_csv(tmp_csv, index=False)
             tmp_json.write_text(text)
         return csv_path
