@@ -284,10 +284,10 @@ class StagedFolder:
         if path is None:
             return None
         p = Path(path)
-        try:
-            return self.final / p.relative_to(self.stage)
-        except ValueError:
-            return p
+        for base in (self.stage, self.stage.absolute(), self.stage.resolve()):
+            with contextlib.suppress(ValueError):
+                return self.final / p.relative_to(base)
+        return p
 
 
 @contextlib.contextmanager
@@ -558,7 +558,7 @@ def check_input_file(path: str | os.PathLike[str], *, option: str = "") -> Path:
     except OSError as exc:
         raise InputError(os_error_message(exc, p, f"{what}cannot read".rstrip(": "))) from None
     if stat.S_ISDIR(st.st_mode):
-        raise InputError(f"{p}: {what}is a folder, expected a file")
+        raise InputError(f"{p}: {what}is a folder (directory), expected a file")
     if not stat.S_ISREG(st.st_mode):
         raise InputError(f"{p}: {what}is a pipe or device, not a regular file; save it to a "
                          "file first")

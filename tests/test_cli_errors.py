@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 from _synthlog import make_log
 
+from frictionnet._io import TMP_TAG
 from frictionnet.cli import main
 from frictionnet.estimator import TABLE1
 
@@ -199,7 +200,8 @@ CASES: list[tuple[str, Setup, list[str], list[str]]] = [
      ["train", "@/X.csv", "--out", "@/RUN", "--no-progress"], ["X.csv", "5 rows", "too few"]),
     ("train-too-few-rows-old-run-kept", lambda d: (_run_dir_with_old_weights(d), _write(
         "X.csv", lambda d: "\n".join((d / "P.csv").read_text().splitlines()[:6]) + "\n")(d)),
-     ["train", "@/X.csv", "--out", "@/RUN", "--no-progress"], ["X.csv", "too few"]),
+     ["train", "@/X.csv", "--out", "@/RUN", "--overwrite", "--no-progress"],
+     ["X.csv", "too few"]),
     ("train-lr-zero", None, [*TRAIN, "--lr", "0"], ["--lr", "> 0"]),
     ("train-momentum-one", None, [*TRAIN, "--momentum", "1"], ["--momentum", "[0, 1)"]),
     ("train-validation-fraction-zero", None, [*TRAIN, "--validation-fraction", "0"],
@@ -291,14 +293,14 @@ def test_prepare_failing_commit_keeps_old_outputs(tmp_path: Path, base: Path,
     calls = {"n": 0}
 
     def flaky(src: str | os.PathLike[str], dst: str | os.PathLike[str]) -> None:
-        if Path(dst).suffix == ".png" and str(src).endswith(".tmp.png"):
+        if Path(dst).suffix == ".png" and TMP_TAG in str(src) and "-bak-" not in str(src):
             raise OSError(28, "No space left on device")
         calls["n"] += 1
         real_replace(src, dst)
 
     monkeypatch.setattr(patterns_mod.os, "replace", flaky)
-    with pytest.raises(OSError):
-        main(["prepare", str(base / "LOG.csv"), "--out", str(out), "--decimate", "2"])
+    # an OS error is an input error (exit 2) naming the user's file, not the temporary one
+    assert main(["prepare", str(base / "LOG.csv"), "--out", str(out), "--decimate", "2"]) == 2
     assert calls["n"] > 0  # something was moved (and then put back)
     assert _tree(tmp_path) == before
 
@@ -333,7 +335,7 @@ def test_train_failing_mid_run_keeps_previous_run(tmp_path: Path, base: Path,
     before = _tree(tmp_path)
     with pytest.raises(RuntimeError):
         main(["train", str(base / "P.csv"), "--out", str(run), "--no-progress",
-              "--restarts", "2"])
+              "--restarts", "2", "--overwrite"])
     assert _tree(tmp_path) == before
 
 

@@ -19,9 +19,11 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
 
 def run(args: argparse.Namespace) -> int:
     """Run the benchmarks and print a table."""
-    from .._io import write_json
+    from .._io import check_output_file, write_json
     from ..bench import run_benchmarks
 
+    if args.json:
+        check_output_file(args.json, option="--json")
     res = run_benchmarks(only=tuple(args.only),
                          progress=lambda s: print(s, file=sys.stderr, flush=True))
     width = max(len(k) for k in res if k not in ("targets", "seconds", "machine"))
@@ -35,4 +37,5 @@ def run(args: argparse.Namespace) -> int:
         print(f"{key:<{width}}  {value:14.4g}{mark}")
     if args.json:
         write_json(args.json, res)
+        print(f"wrote {args.json}")
     return 0

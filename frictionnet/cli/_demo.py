@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+from . import _common as c
+
 
 def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     """Register the sub-command."""
@@ -15,14 +17,14 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
                     "paper trajectory; writes a Markdown report with figures.")
     p.add_argument("--out", default="demo-output", help="output folder (new or empty)")
     p.add_argument("--overwrite", action="store_true", help="replace a non-empty --out")
-    p.add_argument("--duration", type=float, default=40.0,
+    p.add_argument("--duration", type=c.positive_float, default=40.0,
                    help="training-log length [s] (40)")
-    p.add_argument("--seed", type=int, default=0, help="seed (0)")
-    p.add_argument("--max-iterations", type=int, default=20000,
+    p.add_argument("--seed", type=c.seed, default=0, help="seed (0)")
+    p.add_argument("--max-iterations", type=c.positive_int, default=20000,
                    help="iteration limit of the stopping rule (20000)")
-    p.add_argument("--target-error", type=float, default=0.002,
+    p.add_argument("--target-error", type=c.nonnegative_float, default=0.002,
                    help="target total output error of the stopping rule (0.002)")
-    p.add_argument("--restarts", type=int, default=4,
+    p.add_argument("--restarts", type=c.positive_int, default=4,
                    help="independent trainings, the best held-out one is kept (4)")
     p.add_argument("--no-sweep", action="store_true", help="skip the robustness sweep")
     return p
@@ -30,23 +32,19 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
 
 def _check_options(args: argparse.Namespace) -> None:
     """Refuse bad options before anything runs (the stages would find them minutes later)."""
-    import math
-
+    from .._io import check_output_dir
     from ..errors import InputError, ParameterError
     from ..trajectory import excitation_trajectory
 
-    if not math.isfinite(args.duration):
-        raise InputError(f"--duration: must be a finite number of seconds, got {args.duration}")
+    c.check_simulation_size(args.duration, 1e-3, None)
     try:
         excitation_trajectory(args.duration, seed=args.seed)
     except ParameterError as exc:
         raise InputError(f"--duration: {str(exc).split(': ', 1)[-1]}") from None
-    if args.max_iterations < 1:
-        raise InputError(f"--max-iterations: must be ≥ 1, got {args.max_iterations}")
-    if not args.target_error >= 0 or args.target_error == float("inf"):
-        raise InputError(f"--target-error: must be a finite number ≥ 0, got {args.target_error}")
-    if args.restarts < 1:
-        raise InputError(f"--restarts: must be ≥ 1, got {args.restarts}")
+    out = check_output_dir(args.out, option="--out")
+    if out.is_dir() and any(out.iterdir()) and not args.overwrite:
+        raise InputError(f"{out}: --out: folder exists and is not empty (choose another "
+                         "--out or pass --overwrite)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -56,11 +54,13 @@ def run(args: argparse.Namespace) -> int:
     _check_options(args)
     res = run_demo(args.out, training_duration_s=args.duration, seed=args.seed,
                    max_iterations=args.max_iterations, target_error=args.target_error,
-                   restarts=args.restarts, sweep=not args.no_sweep, overwrite=args.overwrite)
+                   restarts=args.restarts, sweep=not args.no_sweep, overwrite=args.overwrite,
+                   progress=c.progress_enabled(args))
     s = res.summary
     print(f"RMS tracking error: CC {1e3 * s['cc_rms_error_m']:.3f} mm, "
           f"CCNN {1e3 * s['ccnn_rms_error_m']:.3f} mm, "
           f"oracle {1e3 * s['oracle_rms_error_m']:.3f} mm"
           f"  (CCNN/CC {s['ccnn_over_cc']:.3f}, CCNN/oracle {s['ccnn_over_oracle']:.3f})")
-    print(f"report: {res.report_path}")
+    print(f"wrote {res.out_dir}/: report {res.report_path}, metrics {res.metrics_path}, "
+          f"weights {res.weights_path}")
     return 0

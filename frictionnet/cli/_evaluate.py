@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 
 from ..errors import InputError
+from . import _common as c
 
 
 def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
@@ -16,12 +17,13 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
                     "friction estimate (CCNN) and with the simulator's true friction (oracle), "
                     "same noise seed; metrics, Figs. 13-20 and a Markdown report.")
     p.add_argument("--weights", required=True, metavar="W.npz", help="network weights file")
-    p.add_argument("--lambda", dest="lam", type=float, default=25.0, help="λ [1/s] (25)")
-    p.add_argument("--ts", type=float, default=1e-3, help="sample period [s] (0.001)")
-    p.add_argument("--kp", type=float, default=500.0, help="KP [1/s] (500)")
-    p.add_argument("--kd", type=float, default=11000.0, help="KD [N·s/m] (11000)")
-    p.add_argument("--amplitude", type=float, default=0.3, help="trajectory plateau Y [m] (0.3)")
-    p.add_argument("--seed", type=int, default=0, help="sensor-noise seed (0)")
+    p.add_argument("--lambda", dest="lam", type=c.positive_float, default=25.0, help="λ [1/s] (25)")
+    p.add_argument("--ts", type=c.positive_float, default=1e-3, help="sample period [s] (0.001)")
+    p.add_argument("--kp", type=c.positive_float, default=500.0, help="KP [1/s] (500)")
+    p.add_argument("--kd", type=c.positive_float, default=11000.0, help="KD [N·s/m] (11000)")
+    p.add_argument("--amplitude", type=c.positive_float, default=0.3,
+                   help="trajectory plateau Y [m] (0.3)")
+    p.add_argument("--seed", type=c.seed, default=0, help="sensor-noise seed (0)")
     p.add_argument("--friction", choices=("lugre", "stribeck"), default="lugre",
                    help="rig friction model (lugre)")
     p.add_argument("--json", metavar="METRICS.json", help="write the metrics as JSON")
@@ -44,8 +46,9 @@ MAX_TS_S = 0.02
 
 def _check_outputs(args: argparse.Namespace) -> None:
     """Before the (slow) runs: every output path can be written and none is the weights."""
-    from .._io import check_output_dir, check_output_file, sidecar_json
+    from .._io import check_input_file, check_output_dir, check_output_file, sidecar_json
 
+    check_input_file(args.weights, option="--weights")
     inputs = (args.weights, str(sidecar_json(args.weights)))
     if args.json:
         check_output_file(args.json, option="--json", inputs=inputs)
@@ -70,6 +73,9 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"--ts: must be ≤ {MAX_TS_S:g} s (the controller's sample period), "
                          f"got {args.ts:g}")
     _check_outputs(args)
+    # 3 runs (CC, CCNN, oracle) of the 8 s paper trajectory, 3 more for the second experiment
+    c.check_simulation_size(8.0, args.ts, None, runs=3 if args.no_second else 6,
+                            options=("(8 s paper trajectory)", "--ts", "(sub-steps)"))
     estimator = NetworkEstimator.load(args.weights)
     friction = LuGreFriction() if args.friction == "lugre" else StribeckFriction()
     try:
@@ -84,12 +90,16 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"{option}: {str(exc).split(': ', 1)[-1]}") from None
     result = evaluate(estimator, settings, second=not args.no_second, plots_dir=args.plots,
                       report_path=args.report, json_path=args.json, sweep=args.sweep,
-                      progress=True, notes=(f"Weights: `{Path(args.weights)}`",))
+                      progress=c.progress_enabled(args),
+                      notes=(f"Weights: `{Path(args.weights)}`",))
     print(metrics_table(result.primary.metrics))
     if result.second is not None:
         s = result.second.settings
         print(f"\nsecond experiment (λ = {s.lambda_per_s:g} 1/s, ts = {s.ts_s:g} s):")
         print(metrics_table(result.second.metrics))
-    if result.report_path:
-        print(f"\nreport: {result.report_path}")
+    wrote = [f"metrics {result.json_path}" if result.json_path else "",
+             f"figures in {args.plots}/" if args.plots else "",
+             f"report {result.report_path}" if result.report_path else ""]
+    if any(wrote):
+        print("\nwrote " + ", ".join(w for w in wrote if w))
     return 0

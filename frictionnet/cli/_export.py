@@ -22,10 +22,11 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
 
 def run(args: argparse.Namespace) -> int:
     """Load, validate and export the weights."""
-    from .._io import check_output_file
+    from .._io import check_input_file, check_output_file
     from ..estimator import NetworkEstimator
     from ..export import export_weights
 
+    check_input_file(args.weights)
     if args.out is not None:
         check_output_file(args.out, option="--out", inputs=(args.weights,))
     est = NetworkEstimator.load(args.weights)

@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
+from . import _common as c
+
 __all__ = ["add_parser", "run"]
 
 
@@ -23,11 +25,11 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
                         "friction target")
     p.add_argument("--asymmetric", action="store_true",
                    help="coulomb-viscous: separate Coulomb levels for ẏ > 0 and ẏ < 0")
-    p.add_argument("--decimate", type=int, default=1, metavar="N",
+    p.add_argument("--decimate", type=c.positive_int, default=1, metavar="N",
                    help="IDIM-LS parallel decimation of regressors and target (default 1)")
-    p.add_argument("--min-speed", type=float, default=0.0, metavar="M_PER_S",
+    p.add_argument("--min-speed", type=c.nonnegative_float, default=0.0, metavar="M_PER_S",
                    help="leave out samples with |ẏ| below this speed [m/s] (default 0: keep all)")
-    p.add_argument("--smooth-velocity", type=float, default=1e-3, metavar="M_PER_S",
+    p.add_argument("--smooth-velocity", type=c.positive_float, default=1e-3, metavar="M_PER_S",
                    help="stribeck: ε of the smooth sign tanh(ẏ/ε) [m/s] (default 1e-3)")
     p.add_argument("--validate", metavar="OTHER.csv",
                    help="also report the relative error on a second patterns file")
@@ -54,7 +56,7 @@ def _sidecar(path: str) -> str:
 
 def run(args: argparse.Namespace) -> int:
     """Execute ``fit-baseline``."""
-    from .._io import check_output_file, write_json
+    from .._io import check_input_file, check_output_file, write_json
     from ..baselines import CoulombViscousBaseline, StribeckBaseline
     from ..data import read_patterns
     from ..errors import InputError, ParameterError
@@ -67,6 +69,9 @@ def run(args: argparse.Namespace) -> int:
         check_output_file(args.json, option="--json",
                           inputs=tuple(f(x) for x in (args.patterns, args.validate) if x
                                        for f in (str, _sidecar)))
+    check_input_file(args.patterns)
+    if args.validate:
+        check_input_file(args.validate, option="--validate")
     patterns = read_patterns(args.patterns)
     other = read_patterns(args.validate) if args.validate else None
     try:
@@ -106,4 +111,5 @@ def run(args: argparse.Namespace) -> int:
         print(f"  validation on {args.validate}: {d['validate']['relative_error_percent']:.4f} %")
     if args.json:
         write_json(args.json, d)
+        print(f"wrote {args.json}")
     return 0

@@ -7,6 +7,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import InputError, ParameterError
+from . import _common as c
 
 __all__ = ["add_parser", "run"]
 
@@ -38,9 +39,9 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("log", metavar="LOG.csv", help="the log (a LOG.json beside it is read)")
     p.add_argument("--out", required=True, metavar="PATTERNS.csv",
                    help="patterns file (.csv, or .parquet when pyarrow is installed)")
-    p.add_argument("--mass", type=float, metavar="KG",
+    p.add_argument("--mass", type=c.positive_float, metavar="KG",
                    help="moving mass M [kg] (default: log metadata, else 20.66)")
-    p.add_argument("--area", type=float, metavar="M2",
+    p.add_argument("--area", type=c.positive_float, metavar="M2",
                    help="piston area A [m²] (default: log metadata, else 7.6576e-4)")
     p.add_argument("--column", action="append", metavar="NAME=SOURCE",
                    help="map canonical column NAME (t, y, pa, pb, force, true_friction, "
@@ -50,14 +51,17 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
                         "MPa, psi; N, kN; s, ms; m/s, mm/s); repeatable")
     p.add_argument("--method", default=None, metavar="NAME",
                    help="differentiation: savgol (default) or butter-central")
-    p.add_argument("--window", type=int, help="savgol window [samples, odd] (default 41)")
-    p.add_argument("--polyorder", type=int, help="savgol polynomial order (default 3)")
-    p.add_argument("--cutoff-hz", type=float,
+    p.add_argument("--window", type=c.positive_int,
+                   help="savgol window [samples, odd] (default 41)")
+    p.add_argument("--polyorder", type=c.nonnegative_int,
+                   help="savgol polynomial order (default 3)")
+    p.add_argument("--cutoff-hz", type=c.positive_float,
                    help="butter-central cut-off frequency [Hz] (default 100)")
-    p.add_argument("--filter-order", type=int, help="butter-central Butterworth order (default 4)")
-    p.add_argument("--edge", type=int,
+    p.add_argument("--filter-order", type=c.positive_int,
+                   help="butter-central Butterworth order (default 4)")
+    p.add_argument("--edge", type=c.nonnegative_int,
                    help="butter-central samples dropped at each end (default 50)")
-    p.add_argument("--decimate", type=int, default=1, metavar="N",
+    p.add_argument("--decimate", type=c.positive_int, default=1, metavar="N",
                    help="keep one sample in N after filtering (default 1)")
     p.add_argument("--drop-invalid", action="store_true",
                    help="drop rows with NaN/inf values (counted) instead of failing")
@@ -71,7 +75,10 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
 
 def run(args: argparse.Namespace) -> int:
     """Execute ``prepare``."""
+    from .._io import check_input_file
     from ..data import DEFAULT_METHOD, differentiator_names, prepare
+
+    check_input_file(args.log)
 
     method = args.method or DEFAULT_METHOD
     if method not in differentiator_names():

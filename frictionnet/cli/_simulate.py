@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from . import _common as c
+
 
 def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
     """Register the ``simulate`` sub-command."""
@@ -19,20 +21,20 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     p.add_argument("--weights", metavar="W.npz", help="network weights for --controller ccnn")
     p.add_argument("--trajectory", choices=("paper", "excitation"), default="paper",
                    help="paper: Eq. 24-25, 8 s; excitation: seeded training excitation")
-    p.add_argument("--amplitude", type=float, default=None, metavar="M",
+    p.add_argument("--amplitude", type=c.positive_float, default=None, metavar="M",
                    help="paper plateau Y [m] (default 0.3); for excitation its largest "
                         "|position| [m] (default 0.32)")
-    p.add_argument("--duration", type=float, default=40.0, metavar="S",
+    p.add_argument("--duration", type=c.positive_float, default=40.0, metavar="S",
                    help="excitation length [s] (default 40)")
-    p.add_argument("--lambda", dest="lam", type=float, default=25.0, metavar="L",
+    p.add_argument("--lambda", dest="lam", type=c.positive_float, default=25.0, metavar="L",
                    help="Slotine-Li gain λ [1/s] (default 25)")
-    p.add_argument("--ts", type=float, default=1e-3, metavar="S",
+    p.add_argument("--ts", type=c.positive_float, default=1e-3, metavar="S",
                    help="control / sample period [s] (default 0.001)")
-    p.add_argument("--seed", type=int, default=0, metavar="N",
+    p.add_argument("--seed", type=c.seed, default=0, metavar="N",
                    help="seed of the sensor noise and of the excitation (default 0)")
     p.add_argument("--friction", choices=("lugre", "stribeck"), default="lugre",
                    help="rig friction model (default lugre)")
-    p.add_argument("--substeps", type=int, default=None, metavar="N",
+    p.add_argument("--substeps", type=c.positive_int, default=None, metavar="N",
                    help="RK4 sub-steps per control period (default: sub-step ≤ 0.1 ms)")
     p.add_argument("--plot", metavar="PNG", default=None,
                    help="figure of the run (default: LOG.png beside the log)")
@@ -42,7 +44,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
 
 def run(args: argparse.Namespace) -> int:
     """Simulate, write the log atomically and print a one-line summary."""
-    from .._io import check_output_file
+    from .._io import check_input_file, check_output_file, human_seconds
     from ..control import CascadeController, CascadeGains, OracleEstimator
     from ..errors import InputError, ParameterError
     from ..rig import LuGreFriction, StribeckFriction, simulate
@@ -65,10 +67,10 @@ def run(args: argparse.Namespace) -> int:
     if args.weights and args.controller != "ccnn":
         raise InputError(f"--weights is only used with --controller ccnn, "
                          f"not {args.controller}")
-    if args.seed < 0:
-        raise InputError(f"--seed: must be ≥ 0, got {args.seed}")
-    if args.amplitude is not None and not args.amplitude > 0:
-        raise InputError(f"--amplitude: must be > 0, got {args.amplitude}")
+    if args.weights:
+        check_input_file(args.weights, option="--weights")
+    duration = 8.0 if args.trajectory == "paper" else args.duration
+    _, seconds = c.check_simulation_size(duration, args.ts, args.substeps)
 
     if args.trajectory == "paper":
         traj = paper_trajectory(0.3 if args.amplitude is None else args.amplitude)
@@ -92,6 +94,11 @@ def run(args: argparse.Namespace) -> int:
     gains = CascadeGains(lambda_per_s=args.lam, ts_s=args.ts)
     controller = CascadeController(traj, gains=gains, estimator=estimator)
     friction = LuGreFriction() if args.friction == "lugre" else StribeckFriction()
+    if seconds > c.ANNOUNCE_SECONDS and c.progress_enabled(args):
+        import sys
+
+        print(f"simulating {duration:g} s at ts = {args.ts:g} s: about "
+              f"{human_seconds(seconds)} or more ...", file=sys.stderr, flush=True)
     log = simulate(controller, traj, friction=friction, ts_s=args.ts, substeps=args.substeps,
                    seed=args.seed)
     log.write(out)

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+from . import _common as c
+
 __all__ = ["add_parser", "run"]
 
 _OPTION_OF = {
@@ -24,15 +26,16 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
                     "the matrix N2, its smallest eigenvalue and the radius of the residual set "
                     "the tracking errors converge to for a bounded friction-estimate error.",
     )
-    p.add_argument("--kp", type=float, default=500.0, metavar="KP",
+    p.add_argument("--kp", type=c.positive_float, default=500.0, metavar="KP",
                    help="pressure-loop gain KP [1/s] (default: 500)")
-    p.add_argument("--kd", type=float, default=11000.0, metavar="KD",
+    p.add_argument("--kd", type=c.positive_float, default=11000.0, metavar="KD",
                    help="damping gain KD [N*s/m] (default: 11000)")
-    p.add_argument("--lambda", dest="lambda_", type=float, default=25.0, metavar="LAMBDA",
+    p.add_argument("--lambda", dest="lambda_", type=c.positive_float, default=25.0,
+                   metavar="LAMBDA",
                    help="sliding-surface bandwidth lambda [1/s] (default: 25)")
-    p.add_argument("--area", type=float, default=None, metavar="A",
+    p.add_argument("--area", type=c.positive_float, default=None, metavar="A",
                    help="piston area A [m^2] (default: the paper's 7.6576e-4)")
-    p.add_argument("--friction-error", type=float, default=1000.0, metavar="N",
+    p.add_argument("--friction-error", type=c.nonnegative_float, default=1000.0, metavar="N",
                    help="bound of the friction-estimate error |FA - FA_hat| [N] (default: "
                         "1000, which bounds plain CC on the default simulated rig)")
     p.add_argument("--json", default=None, metavar="OUT",
