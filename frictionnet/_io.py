@@ -33,7 +33,7 @@ from .errors import InputError
 __all__ = ["atomic_path", "atomic_paths", "staged_folder", "fresh_output_folder", "write_json",
            "read_json", "sidecar_json", "json_default", "check_output_file",
            "check_output_dir", "check_input_file", "os_error_message", "human_seconds",
-           "StagedFolder", "TMP_TAG"]
+           "shown_path", "StagedFolder", "TMP_TAG"]
 
 #: Marker in every temporary file or folder name this package creates.
 TMP_TAG = "frictionnet-tmp"
@@ -280,14 +280,35 @@ class StagedFolder:
         return str(self.stage)
 
     def shown(self, path: str | os.PathLike[str] | None) -> Path | None:
-        """The final location of ``path`` (a path inside the stage folder)."""
-        if path is None:
-            return None
-        p = Path(path)
+        """The final location of ``path`` (a path inside the stage folder, or inside the
+        stage of an enclosing staged folder).
+        """
+        return shown_path(path)
+
+    def _map(self, p: Path) -> Path | None:
         for base in (self.stage, self.stage.absolute(), self.stage.resolve()):
             with contextlib.suppress(ValueError):
                 return self.final / p.relative_to(base)
-        return p
+        return None
+
+
+_ACTIVE: list[StagedFolder] = []      # staged folders being written, innermost last
+
+
+def shown_path(path: Any) -> Any:
+    """Where ``path`` will be once every staged folder being written is in place.
+
+    Library code that records a path in its outputs (a source file in metadata) records
+    ``shown_path(p)``, so no output mentions a hidden stage folder. None stays None.
+    """
+    if path is None:
+        return None
+    p = Path(path)
+    for staged in reversed(_ACTIVE):
+        mapped = staged._map(p)
+        if mapped is not None:
+            p = mapped
+    return p
 
 
 @contextlib.contextmanager
@@ -349,10 +370,13 @@ def staged_folder(path: str | os.PathLike[str], *, overwrite: bool = False,
         except OSError as exc:
             raise InputError(os_error_message(exc, out, f"{option}: cannot write")) from None
         os.environ[key] = str(stage.absolute())
+        staged = StagedFolder(stage, out)
+        _ACTIVE.append(staged)
         try:
-            yield StagedFolder(stage, out)
+            yield staged
         finally:
             os.environ.pop(key, None)
+            _ACTIVE.remove(staged)
         os.chmod(stage, _umask_mode(0o777))
         if out.exists():
             old = Path(tempfile.mkdtemp(prefix=_tmp_prefix(out, "old-"), dir=parent))

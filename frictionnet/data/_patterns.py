@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from .._io import atomic_paths, json_default, read_json, sidecar_json
+from .._io import atomic_paths, json_default, read_json, shown_path, sidecar_json
 from .._version import __version__
 from ..errors import InputError, ParameterError
 from ..params import CylinderParams
@@ -142,7 +142,7 @@ def _choose(name: str, option: float | None, log: LogData, default: float
         return float(option), "option"
     meta = _rig_value(log.metadata, name)
     if meta is not None and math.isfinite(meta) and meta > 0:
-        return meta, f"log metadata ({log.info.get('sidecar')})"
+        return meta, f"log metadata ({shown_path(log.info.get('sidecar'))})"
     return default, "CylinderParams default"
 
 
@@ -235,7 +235,7 @@ def make_patterns(log: LogData, *, method: str = DEFAULT_METHOD,
     patterns = pd.DataFrame({k: out[k] for k in (*PATTERN_COLUMNS, *truth)}, copy=False)
     metadata = {
         "format": _FORMAT, "format_version": 1, "software_version": __version__,
-        "source_log": str(log.path), "log_format": log.metadata.get("format"),
+        "source_log": str(shown_path(log.path)), "log_format": log.metadata.get("format"),
         "input": log.input_kind, "force_source": force_src,
         "columns_mapping": log.info.get("columns"), "units": log.info.get("units"),
         "method": method, "params": diff.params(), "filter_force": bool(filter_force),

@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from .._io import human_seconds, staged_folder, write_json
+from .._io import human_seconds, shown_path, staged_folder, write_json
 from .._version import __version__
 from ..errors import InputError, ParameterError
 from ..estimator import NetworkEstimator
@@ -308,7 +308,7 @@ def _train_network(patterns: pd.DataFrame | str | os.PathLike[str], *, out_dir: 
 
         read = read_patterns(patterns, required=("force", "velocity", "friction"))
         frame, meta = read.frame, read.metadata
-        source = str(Path(patterns))
+        source = str(shown_path(patterns))
     if devices < 1:
         raise ParameterError("devices", f"must be ≥ 1, got {devices}")
     if "spawn" in str(strategy):
