@@ -172,16 +172,16 @@ def check_simulation_size(duration_s: float, ts_s: float, substeps: int | None, 
     o_dur, o_ts, o_sub = options
     samples = duration_s / ts_s + 1
     sub = substeps if substeps is not None else max(1, math.ceil(ts_s / 1e-4 - 1e-9))
-    if ts_s / sub < MIN_SUBSTEP_S:
-        raise InputError(f"{o_sub} {sub}: the RK4 sub-step ts/{o_sub} = {ts_s / sub:.3g} s is "
-                         f"below {MIN_SUBSTEP_S:g} s (the default is 1e-4 s); use fewer "
-                         "sub-steps")
     need = samples * SIM_BYTES_PER_SAMPLE
     mem = available_memory_bytes()
     if mem is not None and need > mem:
         raise InputError(f"{o_dur} {duration_s:g} / {o_ts} {ts_s:g}: {samples:.3g} samples need "
                          f"about {human_bytes(need)} of memory, only {human_bytes(mem)} is "
                          f"available; use a shorter {o_dur} or a larger {o_ts}")
+    if substeps is not None and ts_s / sub < MIN_SUBSTEP_S:
+        raise InputError(f"{o_sub} {sub}: the RK4 sub-step ts/{o_sub} = {ts_s / sub:.3g} s is "
+                         f"below {MIN_SUBSTEP_S:g} s (the default is 1e-4 s); use fewer "
+                         "sub-steps")
     seconds = runs * samples * sub * SIM_SECONDS_PER_SUBSTEP
     if seconds > MAX_SIM_SECONDS:
         raise InputError(f"{o_dur} {duration_s:g} / {o_ts} {ts_s:g} / {o_sub} {sub}: "

@@ -27,6 +27,7 @@ from ..estimator import NetworkEstimator
 __all__ = ["TrainResult", "train_network"]
 
 _log = logging.getLogger(__name__)
+_clock = time.monotonic         # of the restart progress messages
 
 
 @dataclass(frozen=True)
@@ -451,9 +452,11 @@ def _train_restarts(patterns: Any, *, out_dir: str | os.PathLike[str], restarts:
         raise ParameterError("restarts", f"must be ≥ 1, got {restarts}")
     run_dir = Path(out_dir)
     results: list[TrainResult] = []
-    t0 = last = time.monotonic()
+    t0 = last = 0.0
     for k in range(restarts):
-        now = time.monotonic()
+        now = _clock()
+        if k == 0:
+            t0 = now
         if k == 0 or now - last >= 5.0 or k == restarts - 1:
             eta = "" if k == 0 else f", about {human_seconds((now - t0) / k * (restarts - k))} left"
             _log.info("restart %d/%d (seed %d)%s", k + 1, restarts, seed + k, eta)
