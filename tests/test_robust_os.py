@@ -10,8 +10,7 @@ import threading
 from pathlib import Path
 
 import pytest
-from _robust import (assert_refused, copy_inputs, leftovers, make_inputs, run_cli, run_main,
-                     tree)
+from _robust import assert_refused, copy_inputs, leftovers, make_inputs, run_cli, run_main, tree
 
 LONG = "n" * 300     # longer than any file system's NAME_MAX (255 bytes)
 
