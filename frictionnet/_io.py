@@ -283,7 +283,10 @@ class StagedFolder:
         """The final location of ``path`` (a path inside the stage folder, or inside the
         stage of an enclosing staged folder).
         """
-        return shown_path(path)
+        if path is None:
+            return None
+        p = Path(path)
+        return shown_path(self._map(p) or p)
 
     def _map(self, p: Path) -> Path | None:
         for base in (self.stage, self.stage.absolute(), self.stage.resolve()):
