@@ -30,10 +30,10 @@ from typing import Any
 
 from .errors import InputError
 
-__all__ = ["atomic_path", "atomic_paths", "staged_folder", "fresh_output_folder", "write_json",
+__all__ = ["atomic_path", "atomic_paths", "staged_folder", "write_json",
            "read_json", "sidecar_json", "json_default", "check_output_file",
            "check_output_dir", "check_input_file", "os_error_message", "human_seconds",
-           "shown_path", "StagedFolder", "TMP_TAG"]
+           "shown_path", "is_special_file", "StagedFolder", "TMP_TAG"]
 
 #: Marker in every temporary file or folder name this package creates.
 TMP_TAG = "frictionnet-tmp"
@@ -117,16 +117,21 @@ def _umask_mode(mode: int) -> int:
     return mode & ~umask
 
 
-def _is_special(p: Path) -> bool:
-    """True for a path that must be written in place: FIFO, device, ``/dev/…``, ``/proc/…``."""
+def is_special_file(p: Path) -> bool:
+    """True for a path that must be written in place: a FIFO, a device, anything under
+    ``/proc``, or a link such as ``/dev/stdout`` or ``/dev/fd/1`` (even when it leads to a
+    regular file: that file is the shell's redirection, renaming onto it would lose it).
+    """
     text = str(p.absolute())
-    if text.startswith(("/dev/", "/proc/")):
+    if text.startswith("/proc/"):
         return True
     try:
         st = os.stat(p)
     except OSError:
         return False
-    return not (stat.S_ISREG(st.st_mode) or stat.S_ISDIR(st.st_mode))
+    if not (stat.S_ISREG(st.st_mode) or stat.S_ISDIR(st.st_mode)):
+        return True
+    return text.startswith("/dev/") and p.is_symlink()
 
 
 # ----------------------------------------------------------------------------- atomic files
@@ -150,7 +155,7 @@ def atomic_paths(*paths: str | os.PathLike[str]) -> Iterator[list[Path]]:
     """
     finals = [Path(p) for p in paths]
     tmps: list[Path] = []
-    special = [_is_special(f) for f in finals]
+    special = [is_special_file(f) for f in finals]
     try:
         for final, direct in zip(finals, special, strict=True):
             if direct:
@@ -404,14 +409,6 @@ def staged_folder(path: str | os.PathLike[str], *, overwrite: bool = False,
             lock.release()
 
 
-@contextlib.contextmanager
-def fresh_output_folder(path: str | os.PathLike[str], *, overwrite: bool = False,
-                        option: str = "--out") -> Iterator[Path]:
-    """`staged_folder` yielding the stage path only (for writers that need a plain `Path`)."""
-    with staged_folder(path, overwrite=overwrite, option=option) as staged:
-        yield staged.stage
-
-
 def human_seconds(s: float) -> str:
     """A duration for messages: ``"42 s"``, ``"3.5 min"``, ``"2.1 h"``, ``"12 days"``."""
     if s < 120:
@@ -541,7 +538,7 @@ def check_output_file(path: str | os.PathLike[str], *, option: str,
             raise InputError(f"{p}: {option}: the output would overwrite the input {src}")
     if p.is_dir():
         raise InputError(f"{p}: {option}: is a folder, expected a file path")
-    if _is_special(p):
+    if is_special_file(p):
         if not p.exists():
             raise InputError(f"{p}: {option}: cannot create a file under {p.parent}")
         if not os.access(p, os.W_OK):
@@ -562,7 +559,7 @@ def check_output_dir(path: str | os.PathLike[str], *, option: str,
             raise InputError(f"{p}: {option}: the output would overwrite the input {src}")
     if p.exists() and not p.is_dir():
         raise InputError(f"{p}: {option}: is a file, expected a folder")
-    if _is_special(p):
+    if is_special_file(p):
         raise InputError(f"{p}: {option}: cannot write a run folder under {p.parent}")
     if p.is_dir() and not os.access(p, os.W_OK | os.X_OK):
         raise InputError(f"{p}: {option}: folder is not writable")

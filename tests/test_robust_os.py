@@ -179,3 +179,51 @@ def test_output_folder_is_a_file(d: Path, capsys: pytest.CaptureFixture[str]) ->
                               capsys)
     assert_refused(status, err, "simulate", [str(d / "blocker")])
     assert (d / "blocker").read_text() == "a file"
+
+
+def test_dev_stdout_redirected_to_a_file_is_not_replaced(d: Path) -> None:
+    """``--out /dev/stdout > file``: the file holds exactly the output (no rename onto the
+    shell's file, no ``wrote`` line inside it)."""
+    target = d / "redirected.json"
+    with open(target, "wb") as fh:
+        proc = __import__("subprocess").run(
+            [__import__("sys").executable, "-m", "frictionnet", "export", str(d / "W.npz"),
+             "--format", "json", "--out", "/dev/stdout"], stdout=fh, stderr=-1,
+            env={**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[1])})
+    assert proc.returncode == 0, proc.stderr.decode()
+    assert json_load(target)["format"] == "frictionnet-weights"
+
+
+def json_load(p: Path) -> dict:
+    import json
+
+    return json.loads(p.read_text())
+
+
+def test_reader_gone_is_not_an_error(capsys: pytest.CaptureFixture[str],
+                                     monkeypatch: pytest.MonkeyPatch) -> None:
+    """``frictionnet ... | head -1``: the pipe closing early is exit 141 (SIGPIPE), silently,
+    while any other OS error is exit 2 with a message."""
+    import frictionnet.cli._stability as stab
+
+    def closed(args: object) -> int:
+        raise BrokenPipeError(errno.EPIPE, "Broken pipe")
+
+    monkeypatch.setattr(stab, "run", closed)
+    status, out, err = run_main(["stability"], capsys)
+    assert status == 141 and err == ""
+
+
+def test_regular_files_under_dev_shm_are_still_atomic(tmp_path: Path) -> None:
+    from frictionnet._io import is_special_file
+
+    assert is_special_file(Path("/dev/stdout")) and is_special_file(Path("/dev/null"))
+    assert is_special_file(Path("/proc/x.csv"))
+    assert not is_special_file(tmp_path / "x.csv")
+    if Path("/dev/shm").is_dir():
+        f = Path("/dev/shm") / f"frictionnet-test-{os.getpid()}.csv"
+        f.write_text("x")
+        try:
+            assert not is_special_file(f)
+        finally:
+            f.unlink()

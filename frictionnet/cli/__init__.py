@@ -163,6 +163,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     except InputError as exc:
         print(f"{prog}: error: {_one_line(exc)}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # `frictionnet ... | head`: the reader has gone, say nothing
+        import os
+
+        with contextlib.suppress(OSError):
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 128 + signal.SIGPIPE
     except OSError as exc:  # what the OS refuses is the user's to fix (SPEC §8)
         print(f"{prog}: error: {_one_line(os_error_message(exc))}", file=sys.stderr)
         return 2

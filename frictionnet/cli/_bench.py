@@ -37,5 +37,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"{key:<{width}}  {value:14.4g}{mark}")
     if args.json:
         write_json(args.json, res)
-        print(f"wrote {args.json}")
+        from ._common import wrote
+
+        wrote(args.json)
     return 0

@@ -16,7 +16,7 @@ from ..errors import InputError
 __all__ = ["positive_int", "nonnegative_int", "seed", "positive_float", "nonnegative_float",
            "finite_float", "open_unit_interval", "momentum", "cpu_count",
            "available_memory_bytes", "check_devices", "check_simulation_size",
-           "progress_enabled", "human_bytes", "human_seconds"]
+           "progress_enabled", "human_bytes", "wrote"]
 
 #: Largest seed (NumPy and Lightning's ``seed_everything`` take 32-bit seeds).
 MAX_SEED = 2**32 - 1
@@ -188,6 +188,18 @@ def check_simulation_size(duration_s: float, ts_s: float, substeps: int | None, 
                          f"{samples:.3g} samples × {sub} sub-steps would run for at least "
                          f"{human_seconds(seconds)} (limit {human_seconds(MAX_SIM_SECONDS)})")
     return int(samples), seconds
+
+
+def wrote(path: object) -> None:
+    """Print ``wrote PATH`` on stdout, unless PATH is stdout itself or another special file
+    (the message would land inside the output).
+    """
+    from pathlib import Path
+
+    from .._io import is_special_file
+
+    if not is_special_file(Path(str(path))):
+        print(f"wrote {path}")
 
 
 def progress_enabled(args: argparse.Namespace) -> bool:

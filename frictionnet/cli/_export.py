@@ -32,5 +32,7 @@ def run(args: argparse.Namespace) -> int:
     est = NetworkEstimator.load(args.weights)
     path = export_weights(est, args.fmt, args.out)
     if path is not None:
-        print(f"wrote {path}")
+        from ._common import wrote
+
+        wrote(path)
     return 0

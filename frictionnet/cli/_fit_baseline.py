@@ -111,5 +111,5 @@ def run(args: argparse.Namespace) -> int:
         print(f"  validation on {args.validate}: {d['validate']['relative_error_percent']:.4f} %")
     if args.json:
         write_json(args.json, d)
-        print(f"wrote {args.json}")
+        c.wrote(args.json)
     return 0

@@ -63,5 +63,5 @@ def run(args: argparse.Namespace) -> int:
     print(report.format())
     if args.json:
         write_json(args.json, report.to_dict())
-        print(f"wrote {args.json}")
+        c.wrote(args.json)
     return 0

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import sys
 from typing import Any
 
 from ._experiment import ExperimentSettings, run_comparison
@@ -60,7 +61,7 @@ def sweep_cases(
 
 
 def run_sweep(estimator: Any, base: ExperimentSettings | None = None, *,
-              progress: bool = True, **case_options: Any) -> list[dict[str, Any]]:
+              progress: bool | None = None, **case_options: Any) -> list[dict[str, Any]]:
     """Run CC, CCNN and oracle on every sweep case; one row of figures per case.
 
     Parameters
@@ -69,8 +70,8 @@ def run_sweep(estimator: Any, base: ExperimentSettings | None = None, *,
         The CCNN friction estimate (trained on the nominal rig's training log).
     base : ExperimentSettings, optional
         The nominal experiment.
-    progress : bool
-        Show a progress bar (tqdm) on stderr.
+    progress : bool or None
+        Show a progress bar (tqdm) on stderr; None (default): only when stderr is a terminal.
     **case_options
         Passed to `sweep_cases`.
 
@@ -85,7 +86,10 @@ def run_sweep(estimator: Any, base: ExperimentSettings | None = None, *,
     base = base or ExperimentSettings()
     cases = sweep_cases(base, **case_options)
     rows = []
-    for group, label, settings in tqdm(cases, desc="sweep", unit="case", disable=not progress):
+    if progress is None:
+        progress = sys.stderr.isatty()
+    for group, label, settings in tqdm(cases, desc="sweep", unit="case", disable=not progress,
+                                       file=sys.stderr):
         comp = run_comparison(estimator, settings)
         row: dict[str, Any] = {"group": group, "case": label}
         for kind, m in comp.metrics.items():
