@@ -45,6 +45,8 @@ class _Parser(argparse.ArgumentParser):
     """Usage errors (bad option value, missing option) as one line, exit status 2 (SPEC §8)."""
 
     def error(self, message: str) -> NoReturn:  # noqa: D102
+        if message.startswith("argument "):    # "argument --kp: …" -> "--kp: …"
+            message = message.removeprefix("argument ")
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
@@ -154,7 +156,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     from .._io import os_error_message
 
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:     # a usage error is returned (2); --help, --version exit 0
+        if exc.code in (0, None):
+            raise
+        return exc.code if isinstance(exc.code, int) else 2
     _terminated.clear()
     prog = f"frictionnet {args.command}"
     try:
