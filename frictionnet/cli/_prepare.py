@@ -39,9 +39,9 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("log", metavar="LOG.csv", help="the log (a LOG.json beside it is read)")
     p.add_argument("--out", required=True, metavar="PATTERNS.csv",
                    help="patterns file (.csv, or .parquet when pyarrow is installed)")
-    p.add_argument("--mass", type=c.positive_float, metavar="KG",
+    p.add_argument("--mass", type=float, metavar="KG",
                    help="moving mass M [kg] (default: log metadata, else 20.66)")
-    p.add_argument("--area", type=c.positive_float, metavar="M2",
+    p.add_argument("--area", type=float, metavar="M2",
                    help="piston area A [m²] (default: log metadata, else 7.6576e-4)")
     p.add_argument("--column", action="append", metavar="NAME=SOURCE",
                    help="map canonical column NAME (t, y, pa, pb, force, true_friction, "
