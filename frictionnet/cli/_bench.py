@@ -48,6 +48,9 @@ def run(args: argparse.Namespace) -> int:
         print(f"{key:<{width}}  {res[key]:14.4g}{mark}")
     if args.json:
         write_json(args.json, res)
+        from ._common import wrote
+
+        wrote(args.json)
     missed = unmet_targets(res)
     if args.check and missed:
         print(f"frictionnet bench: {len(missed)} target(s) not met: {', '.join(missed)}",

@@ -6,6 +6,8 @@ import argparse
 import math
 from typing import Any
 
+from . import _common as c
+
 __all__ = ["add_parser", "run"]
 
 _FAMILIES = ("coulomb-viscous", "asymmetric", "stribeck", "lugre-static")
@@ -50,9 +52,9 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
                         "floor(sample rate / the patterns' filter cutoff) from PATTERNS.json "
                         "(1 kHz filtered at 100 Hz gives 10; no decimation without a recorded "
                         "cutoff); 1 turns it off")
-    p.add_argument("--min-speed", type=float, default=0.0, metavar="M_PER_S",
+    p.add_argument("--min-speed", type=c.nonnegative_float, default=0.0, metavar="M_PER_S",
                    help="leave out samples with |ẏ| below this speed [m/s] (default 0: keep all)")
-    p.add_argument("--smooth-velocity", type=float, default=1e-3, metavar="M_PER_S",
+    p.add_argument("--smooth-velocity", type=c.positive_float, default=1e-3, metavar="M_PER_S",
                    help="stribeck: ε of the smooth sign tanh(ẏ/ε) [m/s] (default 1e-3)")
     p.add_argument("--validate", metavar="OTHER.csv",
                    help="also report the relative error on a second patterns file")
@@ -80,7 +82,7 @@ def _sidecar(path: str) -> str:
 
 def run(args: argparse.Namespace) -> int:
     """Execute ``fit-baseline``."""
-    from .._io import check_output_file, write_json
+    from .._io import check_input_file, check_output_file, write_json
     from ..data import data_warnings, extrapolation_fraction, extrapolation_warning, read_patterns
     from ..errors import InputError, ParameterError
     from ..estimators import BASELINE_FAMILIES
@@ -94,6 +96,9 @@ def run(args: argparse.Namespace) -> int:
         check_output_file(args.json, option="--json",
                           inputs=tuple(f(x) for x in (args.patterns, args.validate) if x
                                        for f in (str, _sidecar)))
+    check_input_file(args.patterns)
+    if args.validate:
+        check_input_file(args.validate, option="--validate")
     patterns = read_patterns(args.patterns)
     other = read_patterns(args.validate) if args.validate else None
     kwargs: dict[str, Any] = {"estimate_mass": args.estimate_mass, "decimate": args.decimate,
@@ -152,4 +157,5 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         write_json(args.json, {k: (None if isinstance(v, float) and not math.isfinite(v)
                                    else v) for k, v in d.items()})
+        c.wrote(args.json)
     return 0

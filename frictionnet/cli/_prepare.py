@@ -7,6 +7,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import InputError, ParameterError
+from . import _common as c
 
 __all__ = ["add_parser", "run"]
 
@@ -67,15 +68,18 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
                    help="differentiation: butter-central (default: Butterworth + "
                         "sosfiltfilt + central differences, cut-off chosen from the position "
                         "spectrum's noise floor) or savgol")
-    p.add_argument("--window", type=int, help="savgol window [samples, odd] (default 41)")
-    p.add_argument("--polyorder", type=int, help="savgol polynomial order (default 3)")
-    p.add_argument("--cutoff-hz", type=float,
+    p.add_argument("--window", type=c.positive_int,
+                   help="savgol window [samples, odd] (default 41)")
+    p.add_argument("--polyorder", type=c.nonnegative_int,
+                   help="savgol polynomial order (default 3)")
+    p.add_argument("--cutoff-hz", type=c.positive_float,
                    help="butter-central cut-off frequency [Hz] (default: from the data)")
-    p.add_argument("--filter-order", type=int, help="butter-central Butterworth order (default 4)")
-    p.add_argument("--edge", type=int,
+    p.add_argument("--filter-order", type=c.positive_int,
+                   help="butter-central Butterworth order (default 4)")
+    p.add_argument("--edge", type=c.nonnegative_int,
                    help="butter-central samples dropped at each end (default 50, or one "
                         "cut-off period if longer)")
-    p.add_argument("--decimate", type=int, default=1, metavar="N",
+    p.add_argument("--decimate", type=c.positive_int, default=1, metavar="N",
                    help="keep one sample in N after filtering (default 1)")
     p.add_argument("--drop-invalid", action="store_true",
                    help="drop rows with NaN/inf or implausible values (counted) instead of "
@@ -90,7 +94,10 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
 
 def run(args: argparse.Namespace) -> int:
     """Execute ``prepare``."""
+    from .._io import check_input_file
     from ..data import DEFAULT_METHOD, differentiator_names, prepare
+
+    check_input_file(args.log)
 
     method = args.method or DEFAULT_METHOD
     if method not in differentiator_names():

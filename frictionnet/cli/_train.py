@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 
 from ..errors import InputError, ParameterError
+from . import _common as c
 
 __all__ = ["add_parser", "run"]
 
@@ -44,7 +45,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
                     "PNG plots and train_summary.json (SGD also TensorBoard logs and "
                     "checkpoints); prints honest held-out metrics.")
     p.add_argument("patterns", metavar="PATTERNS", help="patterns CSV (or .parquet)")
-    p.add_argument("--out", metavar="RUN_DIR", required=True, help="run folder")
+    p.add_argument("--out", metavar="RUN_DIR", required=True,
+                   help="run folder (new or empty; written beside it and renamed at the end)")
+    p.add_argument("--overwrite", action="store_true", help="replace a non-empty RUN_DIR")
     p.add_argument("--inputs", default="force,velocity", metavar="NAMES",
                    help="network inputs, comma list of force, velocity, position "
                         "(default force,velocity, the paper's Eq. 12)")
@@ -55,29 +58,30 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     p.add_argument("--optimizer", default="sgd", choices=OPTIMIZERS,
                    help="sgd (default: the paper's SGD + momentum and stopping rule), lbfgs "
                         "(torch L-BFGS, full batch) or lm (Levenberg-Marquardt)")
-    p.add_argument("--max-iterations", type=int, default=None,
+    p.add_argument("--max-iterations", type=c.positive_int, default=None,
                    help="iteration limit (default: sgd 10000, the paper's; lbfgs 500; "
                         "lm 150 function evaluations)")
-    p.add_argument("--target-error", type=float, default=0.01,
+    p.add_argument("--target-error", type=c.nonnegative_float, default=0.01,
                    help="target total output error, normalised (default 0.01)")
-    p.add_argument("--lr", type=float, default=0.5, help="SGD learning rate (default 0.5)")
-    p.add_argument("--momentum", type=float, default=0.9, help="SGD momentum (default 0.9)")
+    p.add_argument("--lr", type=c.positive_float, default=0.5,
+                   help="SGD learning rate (default 0.5)")
+    p.add_argument("--momentum", type=c.momentum, default=0.9, help="SGD momentum (default 0.9)")
     p.add_argument("--batch-size", type=_batch_size, default=None, metavar="full|N",
                    help="full batch (default, the paper's rule) or mini-batches of N")
-    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-    p.add_argument("--validation-fraction", type=float, default=0.2,
+    p.add_argument("--seed", type=c.seed, default=0, help="random seed (default 0)")
+    p.add_argument("--validation-fraction", type=c.open_unit_interval, default=0.2,
                    help="held-out last block in time (default 0.2)")
-    p.add_argument("--devices", type=int, default=1, help="CPU processes (default 1)")
+    p.add_argument("--devices", type=c.positive_int, default=1,
+                   help="CPU processes, at most the machine's cores (default 1)")
     p.add_argument("--strategy", default="auto",
                    help="Lightning strategy: auto or ddp (default auto)")
-    p.add_argument("--restarts", type=int, default=1,
+    p.add_argument("--restarts", type=c.positive_int, default=1,
                    help="independent trainings from seeds SEED, SEED+1, ...; the one with the "
                         "lowest error on an inner validation block carved from the training "
                         "part is kept, never by the held-out block (default 1)")
-    p.add_argument("--inner-validation-fraction", type=float, default=0.2,
+    p.add_argument("--inner-validation-fraction", type=c.open_unit_interval, default=0.2,
                    help="inner validation block for --restarts, fraction of the training "
                         "part (default 0.2)")
-    p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     return p
 
 
@@ -95,7 +99,7 @@ def _config(args: argparse.Namespace) -> object:
                        restarts=args.restarts,
                        inner_validation_fraction=args.inner_validation_fraction,
                        devices=args.devices, strategy=args.strategy,
-                       progress_bar=not args.no_progress)
+                       progress_bar=c.progress_enabled(args))
 
 
 def run(args: argparse.Namespace) -> int:
@@ -108,13 +112,19 @@ def run(args: argparse.Namespace) -> int:
     except ParameterError as exc:
         option = _OPTION_OF.get(exc.name, f"--{exc.name.replace('_', '-')}")
         raise InputError(f"{option}: {str(exc).split(': ', 1)[-1]}") from None
-    from .._io import check_output_dir
+    from .._io import check_input_file, check_output_dir, sidecar_json
 
-    check_output_dir(args.out, option="--out", inputs=(args.patterns,))
+    c.check_devices(args.devices)
+    check_input_file(args.patterns)
+    out = check_output_dir(args.out, option="--out",
+                           inputs=(args.patterns, sidecar_json(args.patterns)))
+    if out.is_dir() and any(out.iterdir()) and not args.overwrite:
+        raise InputError(f"{out}: --out: folder exists and is not empty (choose another "
+                         "RUN_DIR or pass --overwrite)")
     from ..network import train_network
 
     try:
-        res = train_network(args.patterns, config, out_dir=args.out)
+        res = train_network(args.patterns, config, out_dir=args.out, overwrite=args.overwrite)
     except ParameterError as exc:
         option = _OPTION_OF.get(exc.name)
         if option is None:
@@ -146,7 +156,23 @@ def run(args: argparse.Namespace) -> int:
         if config.restarts > 1:
             print(f"kept restart {m['selected_restart']} of {config.restarts} "
                   f"({m['selection']})")
-        print(f"wrote {res.weights_path}")
-        if res.tensorboard_dir is not None:
-            print(f"TensorBoard: tensorboard --logdir {res.run_dir / 'tensorboard'}")
+        _print_outputs(res, restarts=config.restarts)
     return 0
+
+
+def _print_outputs(res: object, *, restarts: int) -> None:
+    """Say where every output went."""
+    run = res.run_dir
+    print(f"wrote {run}/:")
+    rows = [("weights", res.weights_path), ("training curve", res.curve_png),
+            ("held-out friction", res.friction_png), ("summary", run / "train_summary.json"),
+            ("best checkpoint", res.checkpoint_path)]
+    if restarts > 1:
+        rows.append(("restarts", run / "restart-*"))
+    for label, path in rows:
+        if path is not None:
+            print(f"  {label + ':':<19}{path}")
+    if restarts > 1:      # one TensorBoard run per restart, compared side by side
+        print(f"TensorBoard: tensorboard --logdir {run}   (kept restart: {res.tensorboard_dir})")
+    elif res.tensorboard_dir is not None:
+        print(f"TensorBoard: tensorboard --logdir {res.tensorboard_dir}")

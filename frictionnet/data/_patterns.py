@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from .._io import read_json, sidecar_json
+from .._io import atomic_paths, json_default, read_json, shown_path, sidecar_json
 from .._version import __version__
 from ..bounds import check_bounds
 from ..errors import InputError, ParameterError
@@ -70,19 +70,11 @@ class Patterns:
         with _atomic_outputs(path, plot) as (data_tmp, json_tmp, plot_tmp):
             _write_frame(self.frame, data_tmp, Path(path))
             json_tmp.write_text(json.dumps(self.metadata, indent=2, allow_nan=False,
-                                           default=_json_default) + "\n")
+                                           default=json_default) + "\n")
             if plot_tmp is not None:
                 from ._plot import plot_patterns
 
                 plot_patterns(self, plot_tmp)
-
-
-def _json_default(obj: Any) -> Any:
-    if isinstance(obj, np.generic):
-        return obj.item()
-    if isinstance(obj, Path):
-        return str(obj)
-    raise TypeError(f"not JSON serialisable: {type(obj).__name__}")
 
 
 def check_output_path(path: str | os.PathLike[str]) -> Path:
@@ -118,67 +110,13 @@ def check_prepare_outputs(log: str | os.PathLike[str] | None, out: str | os.Path
                 raise InputError(f"{path}: {option} is the same file as {other_option}")
 
 
-def _commit(pairs: list[tuple[Path, Path]]) -> None:
-    """Move every temporary file onto its destination, all or none.
-
-    Existing destinations are first moved aside; if any move fails they are put back, so a
-    failure leaves the previous outputs as they were.
-    """
-    import tempfile
-
-    backups: list[tuple[Path, Path]] = []
-    done: list[Path] = []
-    try:
-        for _, final in pairs:
-            if final.is_dir():
-                raise InputError(f"{final}: is a folder, expected a file path")
-            if final.exists():
-                fd, bak = tempfile.mkstemp(prefix=f".{final.name}.", suffix=".bak",
-                                           dir=final.parent)
-                os.close(fd)
-                os.replace(final, bak)
-                backups.append((final, Path(bak)))
-        for tmp, final in pairs:
-            os.replace(tmp, final)
-            done.append(final)
-    except BaseException:
-        for final in done:
-            with contextlib.suppress(OSError):
-                final.unlink()
-        for final, bak in backups:
-            with contextlib.suppress(OSError):
-                os.replace(bak, final)
-        raise
-    for _, bak in backups:
-        with contextlib.suppress(OSError):
-            bak.unlink()
-
-
 @contextlib.contextmanager
 def _atomic_outputs(path: str | os.PathLike[str], plot: str | os.PathLike[str] | None
                     ) -> Iterator[tuple[Path, Path, Path | None]]:
-    import tempfile
-
     p = check_output_path(path)
     finals = [p, sidecar_json(p), *([Path(plot)] if plot is not None else [])]
-    tmps: list[Path] = []
-    try:
-        for final in finals:
-            final.parent.mkdir(parents=True, exist_ok=True)
-            fd, tmp = tempfile.mkstemp(prefix=f".{final.name}.", suffix=".tmp" + final.suffix,
-                                       dir=final.parent)
-            os.close(fd)
-            tmps.append(Path(tmp))
+    with atomic_paths(*finals) as tmps:
         yield tmps[0], tmps[1], (tmps[2] if plot is not None else None)
-        umask = os.umask(0)
-        os.umask(umask)
-        for tmp in tmps:
-            os.chmod(tmp, 0o666 & ~umask)
-        _commit(list(zip(tmps, finals, strict=True)))
-    finally:
-        for tmp in tmps:
-            with contextlib.suppress(OSError):
-                tmp.unlink()
 
 
 def _write_frame(frame: pd.DataFrame, tmp: Path, final: Path) -> None:
@@ -208,7 +146,7 @@ def _option(name: str, quantity: str, value: float | None, log: LogData
     if meta is not None:
         where = log.info.get("sidecar") or log.source
         check_bounds(quantity, meta, source=str(where), column=f"rig.{name}")
-        return meta, f"log metadata ({where})"
+        return meta, f"log metadata ({shown_path(where)})"
     return None, None
 
 
@@ -405,7 +343,7 @@ def make_patterns(log: LogData, *, method: str = DEFAULT_METHOD,
     params_out = diff.params()
     metadata = {
         "format": _FORMAT, "format_version": 1, "software_version": __version__,
-        "source_log": src, "log_format": log.metadata.get("format"),
+        "source_log": str(shown_path(src)), "log_format": log.metadata.get("format"),
         "input": log.input_kind, "force_source": force_src, "velocity_source": vel_src,
         "columns_mapping": log.info.get("columns"), "units": log.info.get("units"),
         "method": method, "params": params_out,

@@ -15,8 +15,11 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import logging
 import math
 import os
+import signal
+import sys
 import time
 import warnings
 from collections.abc import Iterator
@@ -27,7 +30,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from .._io import write_json
+from .._io import human_seconds, shown_path, staged_folder, write_json
 from .._version import __version__
 from ..errors import InputError, ParameterError
 from ..estimators import NetSpec
@@ -37,6 +40,8 @@ __all__ = ["TrainConfig", "TrainResult", "train_network", "OPTIMIZERS", "honest_
 
 #: Optimizers `TrainConfig.optimizer` accepts.
 OPTIMIZERS = ("sgd", "lbfgs", "lm")
+_log = logging.getLogger(__name__)
+_clock = time.monotonic         # of the restart progress messages
 _SELECTIONS = ("inner", "holdout")
 #: Iteration limit of each optimizer when `TrainConfig.max_iterations` is None.
 DEFAULT_ITERATIONS = {"sgd": 10000, "lbfgs": 500, "lm": 150}
@@ -102,8 +107,9 @@ class TrainConfig:
         run in float64).
     output_margin : float
         Output-scale head-room over the training friction half-range (`Normaliser.fit`).
-    progress_bar : bool
-        Show Lightning's TQDM progress bar (SGD).
+    progress_bar : bool or None
+        Show Lightning's TQDM progress bar on stderr (SGD); None (default): only when stderr
+        is a terminal.
     write_outputs : bool
         Write weights, plots and summary (False: TensorBoard/checkpoints only).
     log_figures : bool
@@ -131,7 +137,7 @@ class TrainConfig:
     threads: int | None = 1
     dtype: str = "float32"
     output_margin: float = 1.25
-    progress_bar: bool = True
+    progress_bar: bool | None = None
     write_outputs: bool = True
     log_figures: bool = True
 
@@ -263,8 +269,6 @@ def _quiet_lightning_info() -> Iterator[None]:
 
     Warnings and errors still show; the run's own progress bar and summary are unaffected.
     """
-    import logging
-
     loggers = [logging.getLogger(name) for name in ("lightning.pytorch", "lightning.fabric")]
     levels = [lg.level for lg in loggers]
     for lg in loggers:
@@ -274,42 +278,6 @@ def _quiet_lightning_info() -> Iterator[None]:
     finally:
         for lg, level in zip(loggers, levels, strict=True):
             lg.setLevel(level)
-
-
-@contextlib.contextmanager
-def _remove_new_on_failure(run_dir: Path) -> Iterator[None]:
-    """If the body fails, remove what it created under ``run_dir`` (and ``run_dir`` itself
-    when it did not exist): a failed training leaves no half run behind (SPEC §8).
-
-    Files that were there before are left alone; the run's own outputs (weights, plots,
-    summary) are written atomically at the very end, so an earlier run's files are not
-    clobbered by a failing one.
-    """
-    existed = run_dir.exists()
-    before = {q for q in run_dir.rglob("*")} if run_dir.is_dir() else set()
-    created_parents = []
-    parent = run_dir.parent
-    while not parent.exists() and parent != parent.parent:
-        created_parents.append(parent)
-        parent = parent.parent
-    try:
-        yield
-    except BaseException:
-        import shutil
-
-        if not existed:
-            shutil.rmtree(run_dir, ignore_errors=True)
-            for q in created_parents:  # innermost first; only if still empty
-                with contextlib.suppress(OSError):
-                    q.rmdir()
-        elif run_dir.is_dir():
-            for q in sorted(set(run_dir.rglob("*")) - before, key=lambda x: -len(x.parts)):
-                with contextlib.suppress(OSError):
-                    if q.is_dir() and not q.is_symlink():
-                        shutil.rmtree(q, ignore_errors=True)
-                    else:
-                        q.unlink()
-        raise
 
 
 def _find_key(obj: Any, names: tuple[str, ...]) -> float | None:
@@ -344,7 +312,17 @@ def _progress_bar_class() -> type:
     from lightning.pytorch.callbacks import TQDMProgressBar
 
     class _IterationBar(TQDMProgressBar):
-        """Lightning's TQDM bar (one tick per chunk of iterations) showing the iteration."""
+        """Lightning's TQDM bar (one tick per chunk of iterations) showing the iteration, on
+        stderr (Lightning's own bars write to stdout, where the results go).
+        """
+
+        def init_train_tqdm(self) -> Any:
+            with contextlib.redirect_stdout(sys.stderr):
+                return super().init_train_tqdm()
+
+        def init_validation_tqdm(self) -> Any:
+            with contextlib.redirect_stdout(sys.stderr):
+                return super().init_validation_tqdm()
 
         def get_metrics(self, trainer: Any, pl_module: Any) -> dict[str, Any]:
             items = super().get_metrics(trainer, pl_module)
@@ -462,20 +440,32 @@ def _fit_sgd(dm: Any, cfg: TrainConfig, *, seed: int, run_dir: Path) -> _Fit:
                                monitor="val/total_output_error", mode="min", save_top_k=1,
                                save_last=False, auto_insert_metric_name=False)
         callbacks: list[Any] = [rule, ckpt]
-        if cfg.progress_bar:
+        show = sys.stderr.isatty() if cfg.progress_bar is None else bool(cfg.progress_bar)
+        if show:
             callbacks.append(_progress_bar_class()(refresh_rate=1))
         trainer = L.Trainer(accelerator="cpu", devices=cfg.devices, strategy=cfg.strategy,
                             max_epochs=math.ceil(cfg.iterations / (k * dm.steps_per_epoch)),
                             logger=logger, callbacks=callbacks, deterministic=True,
-                            enable_progress_bar=cfg.progress_bar, enable_model_summary=False,
+                            enable_progress_bar=show, enable_model_summary=False,
                             num_sanity_val_steps=0, log_every_n_steps=1,
                             use_distributed_sampler=False, default_root_dir=str(run_dir))
+        sigint = signal.getsignal(signal.SIGINT)
         try:
-            trainer.fit(module, datamodule=dm)
+            try:
+                trainer.fit(module, datamodule=dm)
+            except SystemExit:
+                # Lightning turns KeyboardInterrupt into a graceful shutdown and sys.exit(1)
+                if trainer.interrupted:
+                    raise KeyboardInterrupt from None
+                raise
+            if trainer.interrupted:       # never write weights after an interruption
+                raise KeyboardInterrupt
             # the final state (ModelCheckpoint keeps the best one by validation error)
             trainer.save_checkpoint(run_dir / "checkpoints" / "last.ckpt", weights_only=False)
         finally:
             torch.use_deterministic_algorithms(det_before)
+            with contextlib.suppress(ValueError, TypeError):   # Lightning ignores SIGINT
+                signal.signal(signal.SIGINT, sigint)           # after an interrupt
     return _Fit(net=module.net, dm=dm, reason=rule.reason or "interrupted",
                 iterations=int(rule.iterations), history=list(rule.history),
                 val_history=list(module.val_history), fit_time_s=time.perf_counter() - t0,
@@ -518,7 +508,7 @@ def _load(patterns: Any, patterns_metadata: dict[str, Any] | None, spec: NetSpec
 
         read = read_patterns(patterns, required=(*spec.inputs, "friction"))
         frame, meta = read.frame, read.metadata
-        source = str(Path(patterns))
+        source = str(shown_path(patterns))
     for col in (*spec.inputs, "friction"):
         if col not in frame.columns:
             extra = "" if col == "friction" else \
@@ -529,7 +519,7 @@ def _load(patterns: Any, patterns_metadata: dict[str, Any] | None, spec: NetSpec
 
 def train_network(patterns: pd.DataFrame | str | os.PathLike[str],
                   config: TrainConfig | None = None, *, out_dir: str | os.PathLike[str],
-                  patterns_metadata: dict[str, Any] | None = None,
+                  patterns_metadata: dict[str, Any] | None = None, overwrite: bool = False,
                   **options: Any) -> TrainResult:
     """Train a friction network and write ``out_dir/weights.npz``.
 
@@ -549,6 +539,11 @@ def train_network(patterns: pd.DataFrame | str | os.PathLike[str],
         restart's TensorBoard and checkpoints live in ``out_dir/restart-K/``.
     patterns_metadata : dict, optional
         Metadata of in-memory patterns (rig mass/area are looked up in it).
+    overwrite : bool
+        Replace a non-empty ``out_dir``. The run is written in a stage folder beside
+        ``out_dir`` and renamed into place at the end (`frictionnet._io.staged_folder`): a
+        failed, interrupted (KeyboardInterrupt, exit 130 in the CLI) or killed run leaves
+        ``out_dir`` as it was, and a second run on the same ``out_dir`` is refused.
     **options
         Deprecated: the `TrainConfig` fields as keywords (the first API). They emit a
         DeprecationWarning; restarts keep that API's selection by the held-out error
@@ -572,16 +567,23 @@ def train_network(patterns: pd.DataFrame | str | os.PathLike[str],
     run_dir = Path(out_dir)
     if run_dir.exists() and not run_dir.is_dir():
         raise InputError(f"{run_dir}: --out: is a file, expected a run folder")
-    with _remove_new_on_failure(run_dir), _torch_threads(cfg.threads):
-        return _train_network(patterns, cfg, run_dir=run_dir,
-                              patterns_metadata=patterns_metadata)
+    with staged_folder(run_dir, overwrite=overwrite, option="out_dir",
+                       inputs=(None if isinstance(patterns, pd.DataFrame) else patterns,)
+                       ) as staged, _torch_threads(cfg.threads):
+        res = _train_network(patterns, cfg, run_dir=staged.stage,
+                             patterns_metadata=patterns_metadata, shown=staged.shown)
+    return dataclasses.replace(res, **{k: staged.shown(getattr(res, k)) for k in _PATH_FIELDS})
+
+
+_PATH_FIELDS = ("run_dir", "weights_path", "tensorboard_dir", "checkpoint_path", "curve_png",
+                "friction_png")
 
 
 def _train_network(patterns: Any, cfg: TrainConfig, *, run_dir: Path,
-                   patterns_metadata: dict[str, Any] | None) -> TrainResult:
-    """`train_network` without the clean-up on failure."""
-    import logging
-
+                   patterns_metadata: dict[str, Any] | None, shown: Any = Path) -> TrainResult:
+    """`train_network` inside its (stage) folder ``run_dir``; ``shown`` maps a path in it to
+    where it ends up (for the summary).
+    """
     from ..data import data_warnings, extrapolation_warning, holdout_split
     from ._convert import make_estimator
     from ._lightning import FrictionDataModule, FrictionLightningModule
@@ -617,7 +619,16 @@ def _train_network(patterns: Any, cfg: TrainConfig, *, run_dir: Path,
     run_dir.mkdir(parents=True, exist_ok=True)
 
     fits = []
+    t0 = last = 0.0
     for r in range(cfg.restarts):
+        now = _clock()
+        if r == 0:
+            t0 = now
+        if cfg.restarts > 1 and (r == 0 or now - last >= 5.0 or r == cfg.restarts - 1):
+            eta = "" if r == 0 else \
+                f", about {human_seconds((now - t0) / r * (cfg.restarts - r))} left"
+            _log.info("restart %d/%d (seed %d)%s", r + 1, cfg.restarts, cfg.seed + r, eta)
+            last = now
         sub = run_dir / f"restart-{r}" if cfg.restarts > 1 else run_dir
         if cfg.optimizer == "sgd":
             fits.append(_fit_sgd(datamodule(), cfg, seed=cfg.seed + r, run_dir=sub))
@@ -641,7 +652,7 @@ def _train_network(patterns: Any, cfg: TrainConfig, *, run_dir: Path,
     if ext:
         warns.append(ext)
     for w in warns:
-        logging.getLogger(__name__).warning("%s: %s", source, w)
+        _log.warning("%s: %s", source, w)
     mass = _find_key(meta, ("mass_kg", "mass"))
     area = _find_key(meta, ("area_m2", "area"))
     nz = dm.normaliser
@@ -723,10 +734,10 @@ def _train_network(patterns: Any, cfg: TrainConfig, *, run_dir: Path,
             friction_png = save_figure(friction_figure(held, est_held),
                                        run_dir / "friction_validation.png")
         write_json(run_dir / "train_summary.json",
-                   {**metadata, "weights": str(weights_path),
-                    "tensorboard": str(best.tb_dir) if best.tb_dir else None,
-                    "checkpoint": str(best.ckpt_path) if best.ckpt_path else None,
-                    **({"restart_dirs": [str(run_dir / f"restart-{r}")
+                   {**metadata, "weights": str(shown(weights_path)),
+                    "tensorboard": str(shown(best.tb_dir)) if best.tb_dir else None,
+                    "checkpoint": str(shown(best.ckpt_path)) if best.ckpt_path else None,
+                    **({"restart_dirs": [str(shown(run_dir / f"restart-{r}"))
                                          for r in range(cfg.restarts)]}
                        if cfg.restarts > 1 else {})})
     return TrainResult(estimator=estimator, stop_reason=best.reason,
