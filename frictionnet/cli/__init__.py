@@ -28,6 +28,7 @@ _COMMANDS = {
     "stability": "_stability",
     "demo": "_demo",
     "bench": "_bench",
+    "rig": "_rig",
 }
 
 

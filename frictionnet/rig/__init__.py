@@ -12,6 +12,9 @@ LuGreFriction, StribeckFriction, FrictionModel
     see `frictionnet.rig._friction` for a worked example).
 SensorParams
     Sensor noise, quantisation and filters.
+RigConfig, Provenance, load_rig, save_rig, paper_rig, rig_from_dict
+    The rig file (TOML): one actuator, its sensors, its controller and where the values
+    come from (`frictionnet.rig._rigfile` documents the layout).
 LOG_COLUMNS
     Log column names and their SI units.
 
@@ -28,6 +31,7 @@ from __future__ import annotations
 
 from ._friction import FrictionModel, LuGreFriction, StribeckFriction
 from ._log import LOG_COLUMNS, SimulationLog, read_log_file
+from ._rigfile import Provenance, RigConfig, load_rig, paper_rig, rig_from_dict, save_rig
 from ._runner import simulate
 from ._sensors import SensorParams
 
@@ -40,4 +44,10 @@ __all__ = [
     "FrictionModel",
     "SensorParams",
     "LOG_COLUMNS",
+    "RigConfig",
+    "Provenance",
+    "load_rig",
+    "save_rig",
+    "paper_rig",
+    "rig_from_dict",
 ]

@@ -1,0 +1,640 @@
+"""The rig file: one TOML file describing an actuator, its sensors and its controller.
+
+A rig file has one table per parameter dataclass, the keys being the dataclass field names::
+
+    format_version = 1
+    [cylinder]      # CylinderParams: mass_kg, area_m2, volume_m3, bulk_modulus_Pa, ...
+    [valve]         # ValveParams: ce_V, cd_V, u_max_V, spool_order, ...
+    [friction]      # model = "lugre" | "stribeck", then that model's fields
+    [sensors]       # SensorParams
+    [controller]    # CascadeGains fields (kp_per_s, kd_N_s_per_m, lambda_per_s, ts_s, ...)
+                    # and delay_samples (computation delay, whole control periods)
+    [controller.cylinder]   # optional: what the controller believes, where it differs
+    [controller.valve]      # optional: the same for the valve
+    [identification]        # optional: identified = [...], assumed = [...], source = "..."
+    [identification.std]    # optional: "table.key" = standard deviation (same unit)
+
+An optional field whose value is None is an absent key. Every other key must be present:
+the file is complete (``frictionnet rig init`` writes one with the paper's values).
+Reading uses `tomllib` (``tomli`` on Python 3.10), writing ``tomli-w`` plus one comment line
+per key (its description and unit, from the dataclass docstring).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+import re
+import sys
+import textwrap
+from collections.abc import Mapping
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+from ..control import CascadeController, CascadeGains
+from ..errors import InputError, ParameterError
+from ..params import CylinderParams, ValveParams
+from ._friction import LuGreFriction, StribeckFriction
+from ._sensors import SensorParams
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - Python 3.10
+    import tomli as tomllib
+
+__all__ = ["RigConfig", "Provenance", "load_rig", "save_rig", "paper_rig", "rig_from_dict",
+           "RIG_FORMAT_VERSION", "FRICTION_MODELS"]
+
+#: Version of the rig-file layout (top-level key ``format_version``).
+RIG_FORMAT_VERSION = 1
+#: ``[friction] model`` value -> friction dataclass.
+FRICTION_MODELS: dict[str, type] = {"lugre": LuGreFriction, "stribeck": StribeckFriction}
+#: Largest accepted computation delay [control periods].
+_MAX_DELAY_SAMPLES = 1000
+
+
+@dataclass(frozen=True)
+class Provenance:
+    """Where a rig file's values come from (the ``[identification]`` table).
+
+    Parameters
+    ----------
+    identified : tuple of str
+        Parameters estimated from data, as ``"table.key"`` (``"cylinder.mass_kg"``).
+    assumed : tuple of str
+        Parameters kept from the starting file or a datasheet (not estimated).
+    source : str
+        What they were identified from (a log file name, a note).
+    std : mapping of str to float
+        Standard deviation of identified parameters, ``"table.key"`` -> σ in the
+        parameter's own unit.
+    """
+
+    identified: tuple[str, ...] = ()
+    assumed: tuple[str, ...] = ()
+    source: str = ""
+    std: Mapping[str, float] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "identified", tuple(str(v) for v in self.identified))
+        object.__setattr__(self, "assumed", tuple(str(v) for v in self.assumed))
+        object.__setattr__(self, "std", {str(k): float(v) for k, v in dict(self.std).items()})
+        known = set(_parameter_names())
+        for group in ("identified", "assumed"):
+            for name in getattr(self, group):
+                if name not in known:
+                    raise ParameterError(f"identification.{group}",
+                                         f"{name!r} is not a rig parameter (table.key)")
+        both = set(self.identified) & set(self.assumed)
+        if both:
+            raise ParameterError("identification.assumed",
+                                 f"{sorted(both)[0]!r} is also listed as identified")
+        for name, sigma in self.std.items():
+            if name not in known:
+                raise ParameterError("identification.std",
+                                     f"{name!r} is not a rig parameter (table.key)")
+            if not (math.isfinite(sigma) and sigma >= 0):
+                raise ParameterError(f"identification.std.{name}",
+                                     f"must be finite and ≥ 0, got {sigma}")
+
+    def to_dict(self) -> dict[str, Any]:
+        """The ``[identification]`` table (empty entries left out)."""
+        out: dict[str, Any] = {"identified": list(self.identified),
+                               "assumed": list(self.assumed)}
+        if self.source:
+            out["source"] = self.source
+        if self.std:
+            out["std"] = dict(self.std)
+        return out
+
+
+@dataclass(frozen=True)
+class RigConfig:
+    """One actuator, its sensors and its controller: the content of a rig file.
+
+    The defaults are the paper's rig (`paper_rig`).
+
+    Parameters
+    ----------
+    cylinder : CylinderParams
+        The rig's true cylinder and valve-flow parameters.
+    valve : ValveParams
+        The rig's valve dead zone, saturation and (optional) spool dynamics.
+    friction : LuGreFriction or StribeckFriction
+        The rig's friction.
+    sensors : SensorParams
+        Sensor noise, quantisation and filters.
+    gains : CascadeGains
+        The controller's gains, control period ts and guards.
+    delay_samples : int
+        Computation delay of the controller [whole control periods, ≥ 0]: the command
+        computed from sample k reaches the valve at sample k + delay_samples (paper: 0).
+    controller_cylinder : CylinderParams or None
+        What the controller believes about the cylinder, when it differs from ``cylinder``
+        (None: the controller knows the rig; a value equal to ``cylinder`` becomes None).
+    controller_valve : ValveParams or None
+        The same for the valve (dead-zone edges and saturation the compensation uses).
+    provenance : Provenance or None
+        Which parameters were identified and which assumed (None: not recorded).
+    """
+
+    cylinder: CylinderParams = field(default_factory=CylinderParams)
+    valve: ValveParams = field(default_factory=ValveParams)
+    friction: LuGreFriction | StribeckFriction = field(default_factory=LuGreFriction)
+    sensors: SensorParams = field(default_factory=SensorParams)
+    gains: CascadeGains = field(default_factory=CascadeGains)
+    delay_samples: int = 0
+    controller_cylinder: CylinderParams | None = None
+    controller_valve: ValveParams | None = None
+    provenance: Provenance | None = None
+
+    def __post_init__(self) -> None:
+        expected = (("cylinder", CylinderParams), ("valve", ValveParams),
+                    ("friction", tuple(FRICTION_MODELS.values())),
+                    ("sensors", SensorParams), ("gains", CascadeGains),
+                    ("controller_cylinder", (CylinderParams, type(None))),
+                    ("controller_valve", (ValveParams, type(None))),
+                    ("provenance", (Provenance, type(None))))
+        for name, cls in expected:
+            if not isinstance(getattr(self, name), cls):
+                raise ParameterError(f"RigConfig.{name}",
+                                     f"wrong type {type(getattr(self, name)).__name__}")
+        d = self.delay_samples
+        if isinstance(d, bool) or not isinstance(d, int) or not 0 <= d <= _MAX_DELAY_SAMPLES:
+            raise ParameterError("RigConfig.delay_samples",
+                                 f"must be an integer in [0, {_MAX_DELAY_SAMPLES}], got {d!r}")
+        if self.controller_cylinder == self.cylinder:
+            object.__setattr__(self, "controller_cylinder", None)
+        if self.controller_valve == self.valve:
+            object.__setattr__(self, "controller_valve", None)
+
+    # -- what the controller uses -------------------------------------------------------
+    @property
+    def believed_cylinder(self) -> CylinderParams:
+        """The cylinder parameters the controller uses (``controller_cylinder`` or the rig's)."""
+        return self.controller_cylinder or self.cylinder
+
+    @property
+    def believed_valve(self) -> ValveParams:
+        """The valve parameters the controller uses (``controller_valve`` or the rig's)."""
+        return self.controller_valve or self.valve
+
+    @property
+    def ts_s(self) -> float:
+        """Control / sample period [s] (``gains.ts_s``)."""
+        return self.gains.ts_s
+
+    def controller(self, trajectory: Any, estimator: Any = None) -> CascadeController:
+        """A `CascadeController` with this rig's gains and believed parameters."""
+        return CascadeController(trajectory, cylinder=self.believed_cylinder,
+                                 valve=self.believed_valve, gains=self.gains,
+                                 estimator=estimator)
+
+    def simulate_kwargs(self) -> dict[str, Any]:
+        """Keyword arguments of `frictionnet.rig.simulate` for this rig.
+
+        ``delay_samples`` is included only when it is not 0, so the call stays valid on a
+        runner without computation delay.
+        """
+        out: dict[str, Any] = {"cylinder": self.cylinder, "valve": self.valve,
+                               "friction": self.friction, "sensors": self.sensors,
+                               "ts_s": self.gains.ts_s}
+        if self.delay_samples:
+            out["delay_samples"] = self.delay_samples
+        return out
+
+    def replace(self, **changes: Any) -> RigConfig:
+        """A copy with some fields changed (validated again)."""
+        return dataclasses.replace(self, **changes)
+
+    def with_gains(self, **changes: float) -> RigConfig:
+        """A copy with some `CascadeGains` fields changed."""
+        return self.replace(gains=self.gains.with_(**changes))
+
+    # -- serialisation -------------------------------------------------------------------
+    def to_dict(self) -> dict[str, Any]:
+        """The rig file as nested dictionaries (the TOML layout; None fields left out)."""
+        controller: dict[str, Any] = {**_table(self.gains), "delay_samples": self.delay_samples}
+        if self.controller_cylinder is not None:
+            controller["cylinder"] = _diff(self.controller_cylinder, self.cylinder)
+        if self.controller_valve is not None:
+            controller["valve"] = _diff(self.controller_valve, self.valve)
+        out: dict[str, Any] = {
+            "format_version": RIG_FORMAT_VERSION,
+            "cylinder": _table(self.cylinder),
+            "valve": _table(self.valve),
+            "friction": {"model": self.friction.name, **_table(self.friction)},
+            "sensors": _table(self.sensors),
+            "controller": controller,
+        }
+        if self.provenance is not None:
+            out["identification"] = self.provenance.to_dict()
+        return out
+
+    def to_toml(self) -> str:
+        """The rig file text: tomli-w values, one comment line per key."""
+        return _dumps(self)
+
+
+def paper_rig() -> RigConfig:
+    """The paper's rig (SPEC §2–3): the defaults of every parameter dataclass, no delay."""
+    return RigConfig()
+
+
+# -- reading -----------------------------------------------------------------------------
+
+def load_rig(path: str | os.PathLike[str]) -> RigConfig:
+    """Read a rig file.
+
+    Parameters
+    ----------
+    path : path-like
+        The TOML file.
+
+    Returns
+    -------
+    RigConfig
+
+    Raises
+    ------
+    InputError
+        File missing or unreadable, TOML syntax error (with its line), unknown key, missing
+        table or key, wrong type or non-physical value; the message names the file, the
+        ``table.key`` and its line.
+    """
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise InputError(f"{p}: rig file not found") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"{p}: cannot read the rig file ({exc})") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        # Python ≥ 3.14 has exc.lineno / exc.msg; before, the position ends the message
+        msg = getattr(exc, "msg", None) or str(exc)
+        line = getattr(exc, "lineno", None)
+        m = re.search(r"\s*\(at line (\d+), column \d+\)$", msg)
+        if m:
+            line = line or int(m.group(1))
+            msg = msg[: m.start()]
+        where = f"line {line}: " if line else ""
+        raise InputError(f"{p}: {where}TOML syntax error: {msg}") from None
+    return rig_from_dict(data, source=str(p), text=text)
+
+
+def rig_from_dict(data: Mapping[str, Any], *, source: str = "<rig>",
+                  text: str | None = None) -> RigConfig:
+    """Build a `RigConfig` from the rig-file layout (`RigConfig.to_dict`), checking it.
+
+    Parameters
+    ----------
+    data : mapping
+        The parsed file (tables as nested mappings).
+    source : str
+        File name for the messages.
+    text : str, optional
+        The file text, to give line numbers in the messages.
+
+    Raises
+    ------
+    InputError
+        As `load_rig`.
+    """
+    ctx = _Context(source, text)
+    if not isinstance(data, Mapping):
+        raise InputError(f"{source}: expected a table of tables")
+    top_known = {"format_version", "cylinder", "valve", "friction", "sensors", "controller",
+                 "identification"}
+    for key in data:
+        if key not in top_known:
+            ctx.fail(None, key, f"unknown table or key (known: {', '.join(sorted(top_known))})")
+    version = data.get("format_version", RIG_FORMAT_VERSION)
+    if isinstance(version, bool) or not isinstance(version, int):
+        ctx.fail(None, "format_version", f"must be an integer, got {version!r}")
+    if version != RIG_FORMAT_VERSION:
+        ctx.fail(None, "format_version",
+                 f"unsupported version {version} (this frictionnet reads {RIG_FORMAT_VERSION})")
+    for table in ("cylinder", "valve", "friction", "sensors", "controller"):
+        if table not in data:
+            ctx.fail(table, None, "missing table")
+        if not isinstance(data[table], Mapping):
+            ctx.fail(None, table, "must be a table")
+
+    cylinder = ctx.build(CylinderParams, "cylinder", data["cylinder"])
+    valve = ctx.build(ValveParams, "valve", data["valve"])
+    fr = dict(data["friction"])
+    model = fr.pop("model", None)
+    if model is None:
+        ctx.fail("friction", "model", f"missing key (one of {', '.join(FRICTION_MODELS)})")
+    if not isinstance(model, str) or model not in FRICTION_MODELS:
+        ctx.fail("friction", "model",
+                 f"expected one of {', '.join(map(repr, FRICTION_MODELS))}, got {model!r}")
+    friction = ctx.build(FRICTION_MODELS[model], "friction", fr)
+    sensors = ctx.build(SensorParams, "sensors", data["sensors"])
+
+    ctl = dict(data["controller"])
+    believed_cyl = ctl.pop("cylinder", None)
+    believed_valve = ctl.pop("valve", None)
+    delay = ctl.pop("delay_samples", None)
+    if delay is None:
+        ctx.fail("controller", "delay_samples", "missing key")
+    if isinstance(delay, bool) or not isinstance(delay, int):
+        ctx.fail("controller", "delay_samples", f"must be an integer, got {delay!r}")
+    if not 0 <= delay <= _MAX_DELAY_SAMPLES:
+        ctx.fail("controller", "delay_samples",
+                 f"must be in [0, {_MAX_DELAY_SAMPLES}] control periods, got {delay}")
+    extra = ("delay_samples", "cylinder", "valve")
+    gains = ctx.build(CascadeGains, "controller", ctl, extra_known=extra)
+    controller_cylinder = None
+    if believed_cyl is not None:
+        controller_cylinder = ctx.override(cylinder, "controller.cylinder", believed_cyl)
+    controller_valve = None
+    if believed_valve is not None:
+        controller_valve = ctx.override(valve, "controller.valve", believed_valve)
+
+    provenance = None
+    if "identification" in data:
+        provenance = ctx.provenance(data["identification"])
+    return RigConfig(cylinder=cylinder, valve=valve, friction=friction, sensors=sensors,
+                     gains=gains, delay_samples=delay, controller_cylinder=controller_cylinder,
+                     controller_valve=controller_valve, provenance=provenance)
+
+
+class _Context:
+    """Error messages naming the file, ``table.key`` and (when the text is known) the line."""
+
+    def __init__(self, source: str, text: str | None) -> None:
+        self.source = source
+        self.lines = _key_lines(text) if text is not None else {}
+
+    def fail(self, table: str | None, key: str | None, message: str) -> None:
+        name = ".".join(v for v in (table, key) if v)
+        line = self.lines.get((table or "", key or ""))
+        if line is None and table:
+            line = self.lines.get((table, ""))
+        where = f"line {line}: " if line else ""
+        raise InputError(f"{self.source}: {where}{name}: {message}")
+
+    def _values(self, cls: type, table: str, values: Mapping[str, Any],
+                extra_known: tuple[str, ...] = ()) -> dict[str, Any]:
+        """Checked keyword arguments of ``cls`` from ``values`` (types; unknown keys)."""
+        if not isinstance(values, Mapping):
+            self.fail(None, table, "must be a table")
+        known = {f.name: f for f in fields(cls)}
+        for key in values:
+            if key not in known and key not in extra_known:
+                self.fail(table, key, f"unknown key (known: {', '.join(known)})")
+        return {key: self._value(table, key, known[key], values[key])
+                for key in values if key in known}
+
+    def _value(self, table: str, key: str, f: dataclasses.Field, value: Any) -> Any:
+        kind = _field_kind(f)
+        if kind == "int":
+            if isinstance(value, bool) or not isinstance(value, int):
+                self.fail(table, key, f"must be an integer, got {_show(value)}")
+            return value
+        if kind == "float":
+            if isinstance(value, bool) or not isinstance(value, int | float):
+                self.fail(table, key, f"must be a number, got {_show(value)}")
+            out = float(value)
+            if not math.isfinite(out):
+                self.fail(table, key, f"must be finite, got {value}")
+            return out
+        return value  # pragma: no cover - every parameter field is int or float
+
+    def build(self, cls: type, table: str, values: Mapping[str, Any],
+              extra_known: tuple[str, ...] = ()) -> Any:
+        """``cls(**values)`` with every required key present; errors name ``table.key``."""
+        kwargs = self._values(cls, table, values, extra_known)
+        for f in fields(cls):
+            if f.name in kwargs:
+                continue
+            if not _optional(f):
+                self.fail(table, f.name, "missing key")
+            kwargs[f.name] = None  # an optional parameter that is absent is off
+        return self._construct(cls, table, kwargs)
+
+    def override(self, base: Any, table: str, values: Mapping[str, Any]) -> Any:
+        """``base`` with the keys of ``values`` changed (a partial table)."""
+        kwargs = self._values(type(base), table, values)
+        return self._construct(type(base), table, {**_table(base), **kwargs})
+
+    def _construct(self, cls: type, table: str, kwargs: dict[str, Any]) -> Any:
+        try:
+            obj = cls(**kwargs)
+        except ParameterError as exc:
+            key = exc.name.rsplit(".", 1)[-1]
+            self.fail(table, key if key in kwargs or key in _names(cls) else None,
+                      str(exc).split(": ", 1)[-1])
+        return obj
+
+    def provenance(self, values: Any) -> Provenance:
+        if not isinstance(values, Mapping):
+            self.fail(None, "identification", "must be a table")
+        known = ("identified", "assumed", "source", "std")
+        for key in values:
+            if key not in known:
+                self.fail("identification", key, f"unknown key (known: {', '.join(known)})")
+        for key in ("identified", "assumed"):
+            items = values.get(key, [])
+            if not isinstance(items, list) or not all(isinstance(v, str) for v in items):
+                self.fail("identification", key, "must be a list of \"table.key\" strings")
+        source = values.get("source", "")
+        if not isinstance(source, str):
+            self.fail("identification", "source", f"must be a string, got {_show(source)}")
+        std = values.get("std", {})
+        if not isinstance(std, Mapping):
+            self.fail("identification", "std", "must be a table of \"table.key\" = σ")
+        for key, sigma in std.items():
+            if isinstance(sigma, bool) or not isinstance(sigma, int | float):
+                self.fail("identification.std", key, f"must be a number, got {_show(sigma)}")
+        try:
+            return Provenance(identified=tuple(values.get("identified", [])),
+                              assumed=tuple(values.get("assumed", [])), source=source,
+                              std=std)
+        except ParameterError as exc:
+            table, _, key = exc.name.rpartition(".")
+            self.fail(table or None, key, str(exc).split(": ", 1)[-1])
+            raise  # pragma: no cover
+
+
+def _show(value: Any) -> str:
+    return f"{type(value).__name__} {value!r}"
+
+
+def _names(cls: type) -> set[str]:
+    return {f.name for f in fields(cls)}
+
+
+def _field_kind(f: dataclasses.Field) -> str:
+    ann = f.type if isinstance(f.type, str) else getattr(f.type, "__name__", str(f.type))
+    base = ann.replace("| None", "").replace("None |", "").strip()
+    return {"float": "float", "int": "int"}.get(base, base)
+
+
+def _optional(f: dataclasses.Field) -> bool:
+    """A field that may be None (None = off): an absent key in the file."""
+    ann = f.type if isinstance(f.type, str) else str(f.type)
+    return "None" in ann
+
+
+def _table(obj: Any) -> dict[str, Any]:
+    """Dataclass fields as a TOML table (None left out)."""
+    return {f.name: getattr(obj, f.name) for f in fields(obj) if getattr(obj, f.name) is not None}
+
+
+def _diff(obj: Any, base: Any) -> dict[str, Any]:
+    """The fields of ``obj`` that differ from ``base``."""
+    return {k: v for k, v in _table(obj).items() if getattr(base, k) != v}
+
+
+def _parameter_names() -> list[str]:
+    """Every ``table.key`` a rig file can hold (for the provenance lists)."""
+    names = [f"cylinder.{f.name}" for f in fields(CylinderParams)]
+    names += [f"valve.{f.name}" for f in fields(ValveParams)]
+    fr: list[str] = []
+    for cls in FRICTION_MODELS.values():
+        fr += [f"friction.{f.name}" for f in fields(cls) if f"friction.{f.name}" not in fr]
+    names += fr
+    names += [f"sensors.{f.name}" for f in fields(SensorParams)]
+    names += [f"controller.{f.name}" for f in fields(CascadeGains)]
+    names.append("controller.delay_samples")
+    return names
+
+
+_HEADER = re.compile(r"^\s*\[\s*([A-Za-z0-9_.\-\" ]+?)\s*\]\s*(#.*)?$")
+_KEY = re.compile(r"^\s*(\"[^\"]*\"|[A-Za-z0-9_\-]+)\s*=")
+
+
+def _key_lines(text: str) -> dict[tuple[str, str], int]:
+    """(table, key) -> 1-based line of its definition; (table, "") the table header."""
+    out: dict[tuple[str, str], int] = {}
+    table = ""
+    for i, line in enumerate(text.splitlines(), start=1):
+        m = _HEADER.match(line)
+        if m:
+            table = m.group(1).replace('"', "").replace(" ", "")
+            out.setdefault((table, ""), i)
+            continue
+        m = _KEY.match(line)
+        if m:
+            out.setdefault((table, m.group(1).strip('"')), i)
+    return out
+
+
+# -- writing -----------------------------------------------------------------------------
+
+def save_rig(rig: RigConfig, path: str | os.PathLike[str]) -> Path:
+    """Write ``rig`` as a complete, commented rig file, atomically; returns the path."""
+    from .._io import atomic_path
+
+    if not isinstance(rig, RigConfig):
+        raise ParameterError("rig", f"expected RigConfig, got {type(rig).__name__}")
+    p = Path(path)
+    with atomic_path(p) as tmp:
+        tmp.write_text(rig.to_toml(), encoding="utf-8")
+    return p
+
+
+_TABLE_TITLES = {
+    "cylinder": "Cylinder and valve flow (frictionnet.params.CylinderParams)",
+    "valve": "Valve card: dead zone, saturation, spool dynamics (frictionnet.params.ValveParams)",
+    "friction": "Friction of the rig (model = \"lugre\" | \"stribeck\", then its parameters)",
+    "sensors": "Sensor noise, quantisation and filters (frictionnet.rig.SensorParams)",
+    "controller": "Cascade controller: gains, control period, guards "
+                  "(frictionnet.control.CascadeGains) and computation delay",
+    "controller.cylinder": "What the controller believes about the cylinder, where it differs "
+                           "from [cylinder]",
+    "controller.valve": "What the controller believes about the valve, where it differs "
+                        "from [valve]",
+    "identification": "Provenance: which parameters were identified from data, which assumed",
+    "identification.std": "Standard deviation of identified parameters (same units)",
+}
+
+
+def _dumps(rig: RigConfig) -> str:
+    import tomli_w
+
+    def line(key: str, value: Any, comment: str | None) -> list[str]:
+        text = tomli_w.dumps({key: value}).rstrip("\n")
+        notes = textwrap.wrap(comment, width=96) if comment else []
+        return [f"# {n}" for n in notes] + [text]
+
+    def table(name: str, values: Mapping[str, Any], docs: Mapping[str, str],
+              cls: type | None = None) -> list[str]:
+        out = ["", f"# {_TABLE_TITLES[name]}", f"[{name}]"]
+        for key, value in values.items():
+            out += line(key, value, docs.get(key))
+        for f in fields(cls) if cls is not None else ():
+            if f.name not in values and _optional(f):  # an optional parameter that is off
+                notes = textwrap.wrap(f"(optional, absent = off) {docs.get(f.name, '')}",
+                                      width=96)
+                out += [f"# {n}" for n in notes] + [f"# {f.name} = <{_field_kind(f)}>"]
+        return out
+
+    d = rig.to_dict()
+    lines = ["# frictionnet rig file: one actuator, its sensors and its controller.",
+             "# Keys are the parameter dataclass field names, SI units; an optional "
+             "parameter that is off",
+             "# (None) is an absent key. Read with frictionnet.rig.load_rig.",
+             *line("format_version", d["format_version"], None)]
+    lines += table("cylinder", d["cylinder"], _field_docs(CylinderParams))
+    lines += table("valve", d["valve"], _field_docs(ValveParams), ValveParams)
+    fr_docs = {"model": "Friction model: \"lugre\" (LuGre with Stribeck curve) or "
+                        "\"stribeck\" (static Stribeck + viscous with a stick rule).",
+               **_field_docs(type(rig.friction))}
+    lines += table("friction", d["friction"], fr_docs)
+    lines += table("sensors", d["sensors"], _field_docs(SensorParams), SensorParams)
+    ctl = dict(d["controller"])
+    believed = {k: ctl.pop(k) for k in ("cylinder", "valve") if k in ctl}
+    ctl_docs = {**_field_docs(CascadeGains),
+                "delay_samples": "Computation delay [whole control periods]: the command "
+                                 "computed at sample k reaches the valve at k + delay_samples."}
+    lines += table("controller", ctl, ctl_docs)
+    if "cylinder" in believed:
+        lines += table("controller.cylinder", believed["cylinder"], _field_docs(CylinderParams))
+    if "valve" in believed:
+        lines += table("controller.valve", believed["valve"], _field_docs(ValveParams))
+    if "identification" in d:
+        ident = dict(d["identification"])
+        std = ident.pop("std", None)
+        docs = {"identified": "Estimated from data (table.key).",
+                "assumed": "Kept from the starting file or a datasheet, not estimated.",
+                "source": "What the identified values come from."}
+        lines += table("identification", ident, docs)
+        if std:
+            lines += table("identification.std", std, {})
+    return "\n".join(lines) + "\n"
+
+
+def _field_docs(cls: type) -> dict[str, str]:
+    """Field name -> one-line description from the numpydoc ``Parameters`` section."""
+    doc = cls.__doc__ or ""
+    out: dict[str, str] = {}
+    lines = doc.splitlines()
+    names = _names(cls)
+    i = 0
+    while i < len(lines):
+        m = re.match(r"^\s*([A-Za-z_][A-Za-z0-9_]*(?:\s*,\s*[A-Za-z_][A-Za-z0-9_]*)*)\s*:",
+                     lines[i])
+        if m and all(n.strip() in names for n in m.group(1).split(",")):
+            indent = len(lines[i]) - len(lines[i].lstrip())
+            body: list[str] = []
+            j = i + 1
+            while j < len(lines) and (not lines[j].strip()
+                                      or len(lines[j]) - len(lines[j].lstrip()) > indent):
+                if not lines[j].strip():
+                    break
+                body.append(lines[j].strip())
+                j += 1
+            text = " ".join(body)
+            for n in m.group(1).split(","):
+                out.setdefault(n.strip(), text)
+            i = j
+        else:
+            i += 1
+    return out
