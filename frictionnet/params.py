@@ -96,6 +96,15 @@ class CylinderParams:
         """A·(ps − p0) [N], the largest hydraulic force."""
         return self.area_m2 * (self.supply_pressure_Pa - self.return_pressure_Pa)
 
+    def max_speed_m_per_s(self, opening_V: float) -> float:
+        """No-load piston speed at valve opening ue [V]: Ks·ue·√(ps − p0)/A [m/s].
+
+        With pΔ = 0 both chamber drops are (ps − p0)/2, so each valve flow is
+        √2·Ks·ue·√((ps − p0)/2) = Ks·ue·√(ps − p0) (SPEC §2).
+        """
+        dp = self.supply_pressure_Pa - self.return_pressure_Pa
+        return self.valve_gain * float(opening_V) * math.sqrt(dp) / self.area_m2
+
     def to_dict(self) -> dict[str, float]:
         """Field values, for metadata."""
         return asdict(self)

@@ -1,23 +1,32 @@
-"""Desired trajectories (SPEC §4): the paper's eight-segment profile and a training excitation.
+"""Desired trajectories (SPEC §4): the paper's eight-segment profile, a training excitation
+and a reference read from a CSV file.
 
-One implementation serves both the simulated rig and the controller: a trajectory is a
+One implementation serves both the simulated rig and the controller: a `Trajectory` is a
 sequence of smooth 7th-order steps (zero velocity, acceleration and jerk at both ends) and
-rests. It evaluates analytically, one instant at a time (``traj(t)``, for a real-time loop)
-or on a whole time grid (``traj.sample(t)``). NumPy only.
+rests; a `SampledTrajectory` is a quintic interpolating spline through sampled positions (a
+user's reference, ``t, yd`` in a CSV file). Both evaluate one instant at a time
+(``traj(t)``, for a real-time loop) or on a whole time grid (``traj.sample(t)``) with NumPy
+only; scipy is used once, to build the spline.
 """
 
 from __future__ import annotations
 
 import bisect
 import math
-from dataclasses import dataclass
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 __all__ = [
     "Trajectory",
+    "SampledTrajectory",
     "paper_trajectory",
     "excitation_trajectory",
+    "reference_trajectory",
+    "read_reference_csv",
     "smooth_step",
 ]
 
@@ -253,3 +262,262 @@ def excitation_trajectory(
     return Trajectory(tuple(t), tuple(y), name=f"excitation(seed={seed})")
 
 
+# -- a sampled reference (CSV) -------------------------------------------------------------
+
+#: Degree of the interpolating spline of a sampled reference (C⁴: smooth acceleration).
+SPLINE_DEGREE = 5
+
+
+@dataclass(frozen=True)
+class SampledTrajectory:
+    """A desired trajectory through sampled positions: a quintic interpolating spline.
+
+    Velocity and acceleration are the spline's first and second derivatives
+    (``scipy.interpolate.make_interp_spline`` with k = 5, not-a-knot ends), so any sampling,
+    regular or not, gives a smooth feed-forward. Before the first and after the last sample
+    the position is held (velocity and acceleration 0). Evaluation is NumPy only (the spline
+    is kept as piecewise-polynomial coefficients).
+
+    Parameters
+    ----------
+    t_knots_s : sequence of float
+        Strictly increasing sample times [s] (≥ 6 samples).
+    y_knots_m : sequence of float
+        Desired position at each sample [m].
+    name : str
+        Label written into log metadata.
+    source : str
+        Where the samples come from (a file name), for error messages.
+    first_line : int
+        File line of the first sample (header = line 1), for error messages.
+    """
+
+    t_knots_s: tuple[float, ...]
+    y_knots_m: tuple[float, ...]
+    name: str = "sampled"
+    source: str = "<reference>"
+    first_line: int = 1
+    _x: np.ndarray = field(init=False, repr=False, compare=False)
+    _c: np.ndarray = field(init=False, repr=False, compare=False)
+    _pieces: tuple = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        from scipy.interpolate import PPoly, make_interp_spline
+
+        from .errors import InputError
+
+        t = np.asarray(self.t_knots_s, dtype=float)
+        y = np.asarray(self.y_knots_m, dtype=float)
+        where = self.source
+        if t.ndim != 1 or t.shape != y.shape:
+            raise InputError(f"{where}: t and yd must be 1-D and of equal length")
+        if t.size < SPLINE_DEGREE + 1:
+            raise InputError(f"{where}: too few rows ({t.size}); a reference needs at least "
+                             f"{SPLINE_DEGREE + 1} samples")
+        for values, col in ((t, "t"), (y, "yd")):
+            bad = np.flatnonzero(~np.isfinite(values))
+            if bad.size:
+                raise InputError(f"{where}: row {self.first_line + bad[0]}: {col} is not a "
+                                 f"finite number ({values[bad[0]]})")
+        steps = np.diff(t)
+        bad = np.flatnonzero(steps <= 0)
+        if bad.size:
+            i = bad[0] + 1
+            raise InputError(f"{where}: row {self.first_line + i}: time {t[i]:.9g} s does not "
+                             f"increase (previous row {t[i - 1]:.9g} s); t must be strictly "
+                             f"increasing")
+        if t[0] < 0:
+            raise InputError(f"{where}: row {self.first_line}: time starts at {t[0]:g} s; "
+                             f"it must start at ≥ 0 s")
+        spline = make_interp_spline(t, y, k=SPLINE_DEGREE)
+        pp = PPoly.from_spline(spline)
+        x = np.ascontiguousarray(pp.x, dtype=float)
+        c = np.ascontiguousarray(pp.c, dtype=float)  # (k+1, intervals), highest power first
+        object.__setattr__(self, "t_knots_s", tuple(float(v) for v in t))
+        object.__setattr__(self, "y_knots_m", tuple(float(v) for v in y))
+        object.__setattr__(self, "_x", x)
+        object.__setattr__(self, "_c", c)
+        object.__setattr__(self, "_pieces", (tuple(x.tolist()), tuple(map(tuple, c.T.tolist()))))
+
+    @classmethod
+    def from_csv(cls, path: str | os.PathLike[str]) -> SampledTrajectory:
+        """Read a reference from a CSV of ``t`` [s] and ``yd`` [m] (`read_reference_csv`)."""
+        return read_reference_csv(path)
+
+    @property
+    def duration_s(self) -> float:
+        """Time of the last sample [s]."""
+        return self.t_knots_s[-1]
+
+    @property
+    def max_abs_position_m(self) -> float:
+        """Largest |position| of the samples [m]."""
+        return max(abs(v) for v in self.y_knots_m)
+
+    def __call__(self, t_s: float) -> tuple[float, float, float]:
+        """Evaluate at one instant: (yd [m], ẏd [m/s], ÿd [m/s²]). Pure Python, no arrays."""
+        tk, yk = self.t_knots_s, self.y_knots_m
+        if not math.isfinite(t_s):
+            return math.nan, math.nan, math.nan
+        if t_s <= tk[0]:
+            return yk[0], 0.0, 0.0
+        if t_s >= tk[-1]:
+            return yk[-1], 0.0, 0.0
+        x, coef = self._pieces
+        i = min(max(bisect.bisect_right(x, t_s) - 1, 0), len(coef) - 1)
+        h = t_s - x[i]
+        y = v = a = 0.0
+        for ck in coef[i]:  # Horner for the value and its first two derivatives
+            a = a * h + 2.0 * v
+            v = v * h + y
+            y = y * h + ck
+        return y, v, a
+
+    def sample(self, t_s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Evaluate on an array of times; returns (yd [m], ẏd [m/s], ÿd [m/s²]) arrays."""
+        t = np.asarray(t_s, dtype=float)
+        x, c = self._x, self._c
+        i = np.clip(np.searchsorted(x, t, side="right") - 1, 0, c.shape[1] - 1)
+        h = t - x[i]
+        y = np.zeros_like(h)
+        v = np.zeros_like(h)
+        a = np.zeros_like(h)
+        for k in range(c.shape[0]):
+            a = a * h + 2.0 * v
+            v = v * h + y
+            y = y * h + c[k, i]
+        t0, t1 = self.t_knots_s[0], self.t_knots_s[-1]
+        before, after = t <= t0, t >= t1
+        y = np.where(before, self.y_knots_m[0], np.where(after, self.y_knots_m[-1], y))
+        v = np.where(before | after, 0.0, v)
+        a = np.where(before | after, 0.0, a)
+        return y, v, a
+
+    def check_within(self, cylinder: Any, valve: Any, *, stroke_fraction: float = 0.9) -> None:
+        """Raise `InputError` (file and row) if the rig cannot follow this reference.
+
+        Checked at the samples: |yd| inside ``stroke_fraction``·v/(2A); |ẏd| below the
+        no-load speed at full valve opening (`CylinderParams.max_speed_m_per_s`); M·|ÿd|
+        below the largest hydraulic force A·(ps − p0).
+
+        Parameters
+        ----------
+        cylinder : CylinderParams
+            The rig's cylinder.
+        valve : ValveParams
+            The rig's valve (saturation and dead zone set the largest opening).
+        stroke_fraction : float
+            Usable fraction of the stroke (the rig's `STROKE_FRACTION`).
+        """
+        from .errors import InputError
+
+        t = np.asarray(self.t_knots_s)
+        stroke = stroke_fraction * cylinder.singular_position_m
+        v_max = cylinder.max_speed_m_per_s(valve.u_max_V - valve.cd_V)
+        f_max = cylinder.max_force_N
+
+        def fail(row: int, message: str) -> None:
+            raise InputError(f"{self.source}: row {self.first_line + row}: {message}")
+
+        y = np.abs(np.asarray(self.y_knots_m))
+        bad = np.flatnonzero(y >= stroke)
+        if bad.size:
+            fail(int(bad[0]), f"yd = {self.y_knots_m[bad[0]]:.6g} m is beyond the usable stroke "
+                              f"±{stroke:.4g} m ({stroke_fraction:g}·v/(2A))")
+        # derivatives at each sample's left limit and mid-interval (the ends are held at 0)
+        eps = 1e-9 * np.maximum(np.abs(t[1:]), 1.0)
+        at = np.concatenate([t[1:] - eps, 0.5 * (t[1:] + t[:-1])])
+        row = np.concatenate([np.arange(1, t.size), np.arange(t.size - 1)])
+        _, v, a = self.sample(at)
+        for values, limit, message in (
+            (np.abs(v), v_max, lambda x: f"too fast for the rig: |dyd/dt| = {x:.4g} m/s "
+                                         f"exceeds the no-load speed at full valve opening "
+                                         f"{v_max:.4g} m/s"),
+            (cylinder.mass_kg * np.abs(a), f_max,
+             lambda x: f"too fast for the rig: M·|d²yd/dt²| = {x:.4g} N exceeds the largest "
+                       f"hydraulic force A·(ps − p0) = {f_max:.4g} N"),
+        ):
+            bad = np.flatnonzero(values >= limit)
+            if bad.size:
+                k = bad[np.argmin(row[bad])]
+                fail(int(row[k]), message(float(values[k])))
+
+
+def reference_trajectory(t_s: Any, yd_m: Any, *, name: str = "reference",
+                         source: str = "<reference>", first_line: int = 1) -> SampledTrajectory:
+    """A `SampledTrajectory` through (t [s], yd [m]); the time is shifted to start at 0.
+
+    Parameters
+    ----------
+    t_s, yd_m : array_like
+        Strictly increasing sample times [s] and desired positions [m].
+    name : str
+        Label for log metadata.
+    source, first_line : str, int
+        For error messages: where the samples come from and the line of the first one.
+    """
+    t = np.asarray(t_s, dtype=float)
+    if t.ndim == 1 and t.size and np.isfinite(t[0]):
+        t = t - t[0]
+    return SampledTrajectory(tuple(t.tolist()), tuple(np.asarray(yd_m, dtype=float).tolist()),
+                             name=name, source=source, first_line=first_line)
+
+
+def read_reference_csv(path: str | os.PathLike[str]) -> SampledTrajectory:
+    """Read a reference trajectory from CSV: columns ``t`` [s] and ``yd`` [m].
+
+    A header line naming ``t`` and ``yd`` is optional (without one the file has exactly two
+    columns, t then yd); further columns are ignored. The time is shifted to start at 0 and
+    the run lasts until the last sample. Sampling may be irregular.
+
+    Raises
+    ------
+    InputError
+        The message names the file and the row (file line): unreadable numbers, NaN,
+        non-increasing time, fewer than 6 rows.
+    """
+    import csv
+
+    from .errors import InputError
+
+    p = Path(path)
+    try:
+        with p.open(newline="", encoding="utf-8") as fh:
+            rows = [(i, r) for i, r in enumerate(csv.reader(fh), start=1)
+                    if r and any(c.strip() for c in r)]
+    except FileNotFoundError:
+        raise InputError(f"{p}: reference file not found") from None
+    except (OSError, UnicodeDecodeError, csv.Error) as exc:
+        raise InputError(f"{p}: cannot read the reference CSV ({exc})") from None
+    if not rows:
+        raise InputError(f"{p}: empty reference file (expected columns t [s], yd [m])")
+    head = [c.strip() for c in rows[0][1]]
+    try:
+        [float(c) for c in head[:2]]
+        cols = (0, 1)
+        if len(head) != 2:
+            raise InputError(f"{p}: row {rows[0][0]}: without a header the file must have "
+                             f"exactly two columns (t, yd), found {len(head)}")
+    except ValueError:
+        names = [c.lower() for c in head]
+        missing = [c for c in ("t", "yd") if c not in names]
+        if missing:
+            raise InputError(f"{p}: row {rows[0][0]}: header {head} lacks column(s) "
+                             f"{', '.join(missing)} (expected t [s], yd [m])") from None
+        cols = (names.index("t"), names.index("yd"))
+        rows = rows[1:]
+    if rows and any(i != rows[0][0] + k for k, (i, _) in enumerate(rows)):
+        first_blank = next(rows[0][0] + k for k, (i, _) in enumerate(rows)
+                           if i != rows[0][0] + k)
+        raise InputError(f"{p}: row {first_blank}: blank line inside the data")
+    t = np.empty(len(rows))
+    y = np.empty(len(rows))
+    for k, (line, r) in enumerate(rows):
+        for arr, col, label in ((t, cols[0], "t"), (y, cols[1], "yd")):
+            try:
+                arr[k] = float(r[col])
+            except (ValueError, IndexError):
+                cell = r[col] if col < len(r) else ""
+                raise InputError(f"{p}: row {line}: {label} = {cell!r} is not a number") from None
+    first = rows[0][0] if rows else 1
+    return reference_trajectory(t, y, name=f"csv({p.name})", source=str(p), first_line=first)

@@ -11,8 +11,7 @@ from typing import Any
 
 from ..errors import InputError
 
-__all__ = ["add_parser", "run", "add_rig_option", "rig_from_args", "derived_figures",
-           "max_speed_m_per_s"]
+__all__ = ["add_parser", "run", "add_rig_option", "rig_from_args", "derived_figures"]
 
 #: ``--preset`` name -> description
 _PRESETS = {"paper": "the paper's test bench (SPEC §2-3): 20.66 kg, LuGre friction, no delay"}
@@ -56,14 +55,6 @@ def rig_from_args(args: argparse.Namespace, **gain_options: str) -> Any:
     return rig
 
 
-def max_speed_m_per_s(cylinder: Any, valve: Any) -> float:
-    """No-load speed at full valve opening, Ks·(u_max − cd)·√(ps − p0)/A [m/s] (extending)."""
-    opening = valve.u_max_V - valve.cd_V
-    return (cylinder.valve_gain * opening
-            * math.sqrt(cylinder.supply_pressure_Pa - cylinder.return_pressure_Pa)
-            / cylinder.area_m2)
-
-
 def derived_figures(rig: Any) -> dict[str, float]:
     """Figures that follow from a rig's parameters (for ``rig show`` and the reports)."""
     c, v = rig.cylinder, rig.valve
@@ -73,7 +64,7 @@ def derived_figures(rig: Any) -> dict[str, float]:
         "natural_frequency_Hz": omega / (2.0 * math.pi),
         "max_force_N": c.max_force_N,
         "singular_position_m": c.singular_position_m,
-        "max_speed_m_per_s": max_speed_m_per_s(c, v),
+        "max_speed_m_per_s": c.max_speed_m_per_s(v.u_max_V - v.cd_V),
         "loop_rate_Hz": 1.0 / rig.gains.ts_s,
         "delay_s": rig.delay_samples * rig.gains.ts_s,
     }
