@@ -54,6 +54,8 @@ def run_demo(
     overwrite: bool = False,
     progress: bool = True,
     echo: Callable[[str], None] | None = None,
+    rig: Any = None,
+    rig_source: str | None = None,
 ) -> DemoResult:
     """Run simulate → prepare → train → export → evaluate into a fresh folder.
 
@@ -85,18 +87,30 @@ def run_demo(
         Progress bars (training, sweep).
     echo : callable, optional
         Receives one line per stage (default: print to stderr).
+    rig : RigConfig, optional
+        The simulated rig, its sensors and its controller (gains, beliefs, delay) for both
+        the training log and the evaluation (default: `frictionnet.rig.paper_rig`, which
+        gives exactly the numbers without it).
+    rig_source : str, optional
+        The rig file's name, for the report.
 
     Returns
     -------
     DemoResult
     """
     from ._io import fresh_output_folder
+    from .errors import ParameterError
+    from .rig import RigConfig, paper_rig
 
+    rig = paper_rig() if rig is None else rig
+    if not isinstance(rig, RigConfig):
+        raise ParameterError("rig", f"expected RigConfig, got {type(rig).__name__}")
     with fresh_output_folder(out_dir, overwrite=overwrite) as out:
         return _run_stages(out, training_duration_s=training_duration_s, seed=seed,
                            decimate=decimate, max_iterations=max_iterations,
                            target_error=target_error, restarts=restarts, sweep=sweep,
-                           progress=progress, say=echo or _stderr)
+                           progress=progress, say=echo or _stderr, rig=rig,
+                           rig_source=rig_source)
 
 
 def _stderr(line: str) -> None:
@@ -105,11 +119,12 @@ def _stderr(line: str) -> None:
 
 def _run_stages(out: Path, *, training_duration_s: float, seed: int, decimate: int,
                 max_iterations: int, target_error: float, restarts: int, sweep: bool,
-                progress: bool, say: Callable[[str], None]) -> DemoResult:
+                progress: bool, say: Callable[[str], None], rig: Any,
+                rig_source: str | None) -> DemoResult:
     """The five stages of `run_demo` inside its (fresh) output folder."""
     from . import data
     from .baselines import StribeckBaseline
-    from .control import CascadeController, stability_report
+    from .control import stability_report
     from .evaluation import ExperimentSettings, evaluate
     from .export import export_weights
     from .network import FrictionDataModule, train_network
@@ -123,8 +138,11 @@ def _run_stages(out: Path, *, training_duration_s: float, seed: int, decimate: i
         return time.perf_counter()
 
     t0 = stage(1, f"simulate a {training_duration_s:g} s training log (excitation, CC)")
-    traj = excitation_trajectory(training_duration_s, seed=seed)
-    log = simulate(CascadeController(traj), traj, seed=seed)
+    # the paper's excitation, kept inside a smaller rig's stroke
+    reach = min(0.32, 0.6 * rig.cylinder.singular_position_m)
+    traj = excitation_trajectory(training_duration_s, seed=seed, max_position_m=reach)
+    log = simulate(rig.controller(traj), traj, seed=seed, **rig.simulate_kwargs())
+    log.metadata["rig_config"] = rig.to_dict()
     log_path = log.write(out / "training_log.csv")
     times["simulate_s"] = time.perf_counter() - t0
 
@@ -158,8 +176,8 @@ def _run_stages(out: Path, *, training_duration_s: float, seed: int, decimate: i
 
     t0 = stage(5, "evaluate CC vs CCNN vs oracle on the paper trajectory"
                   + (" + robustness sweep" if sweep else ""))
-    settings = ExperimentSettings(seed=seed)
-    stab = stability_report(settings.gains, friction_error_bound_N=1000.0).to_dict()
+    settings = ExperimentSettings.from_rig(rig, seed=seed, rig_source=rig_source)
+    stab = stability_report(settings.gains, rig.cylinder, friction_error_bound_N=1000.0).to_dict()
     notes = (
         f"Training log: `{log_path.name}` ({training_duration_s:g} s excitation, CC, seed {seed}); "
         f"{len(patterns)} patterns.",

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+from ._rig import add_rig_option, rig_from_args
+
 
 def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     """Register the sub-command."""
@@ -25,6 +27,7 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p.add_argument("--restarts", type=int, default=4,
                    help="independent trainings, the best held-out one is kept (4)")
     p.add_argument("--no-sweep", action="store_true", help="skip the robustness sweep")
+    add_rig_option(p, "the training log and the evaluation")
     return p
 
 
@@ -54,9 +57,11 @@ def run(args: argparse.Namespace) -> int:
     from ..pipeline import run_demo
 
     _check_options(args)
+    rig = rig_from_args(args)
     res = run_demo(args.out, training_duration_s=args.duration, seed=args.seed,
                    max_iterations=args.max_iterations, target_error=args.target_error,
-                   restarts=args.restarts, sweep=not args.no_sweep, overwrite=args.overwrite)
+                   restarts=args.restarts, sweep=not args.no_sweep, overwrite=args.overwrite,
+                   rig=rig, rig_source=args.rig)
     s = res.summary
     print(f"RMS tracking error: CC {1e3 * s['cc_rms_error_m']:.3f} mm, "
           f"CCNN {1e3 * s['ccnn_rms_error_m']:.3f} mm, "

@@ -6,6 +6,13 @@ import argparse
 from pathlib import Path
 
 from ..errors import InputError
+from ._rig import (
+    GAIN_OPTIONS,
+    add_rig_option,
+    friction_override,
+    reference_from_option,
+    rig_from_args,
+)
 
 
 def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
@@ -16,14 +23,21 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
                     "friction estimate (CCNN) and with the simulator's true friction (oracle), "
                     "same noise seed; metrics, Figs. 13-20 and a Markdown report.")
     p.add_argument("--weights", required=True, metavar="W.npz", help="network weights file")
-    p.add_argument("--lambda", dest="lam", type=float, default=25.0, help="λ [1/s] (25)")
-    p.add_argument("--ts", type=float, default=1e-3, help="sample period [s] (0.001)")
-    p.add_argument("--kp", type=float, default=500.0, help="KP [1/s] (500)")
-    p.add_argument("--kd", type=float, default=11000.0, help="KD [N·s/m] (11000)")
-    p.add_argument("--amplitude", type=float, default=0.3, help="trajectory plateau Y [m] (0.3)")
+    p.add_argument("--lambda", dest="lam", type=float, default=None,
+                   help="λ [1/s] (the rig's: 25)")
+    p.add_argument("--ts", type=float, default=None, help="sample period [s] (the rig's: 0.001)")
+    p.add_argument("--kp", type=float, default=None, help="KP [1/s] (the rig's: 500)")
+    p.add_argument("--kd", type=float, default=None, help="KD [N·s/m] (the rig's: 11000)")
+    p.add_argument("--amplitude", type=float, default=None,
+                   help="paper-trajectory plateau Y [m] (0.3)")
+    p.add_argument("--trajectory", default="paper", metavar="paper|excitation|REF.csv",
+                   help="desired trajectory: paper (Eq. 24-25), excitation (the 40 s training "
+                        "excitation, seeded by --seed) or REF.csv of t [s], yd [m] (default "
+                        "paper)")
     p.add_argument("--seed", type=int, default=0, help="sensor-noise seed (0)")
-    p.add_argument("--friction", choices=("lugre", "stribeck"), default="lugre",
-                   help="rig friction model (lugre)")
+    p.add_argument("--friction", choices=("lugre", "stribeck"), default=None,
+                   help="rig friction model (the rig's: lugre); a model other than the rig "
+                        "file's takes its default parameters")
     p.add_argument("--json", metavar="METRICS.json", help="write the metrics as JSON")
     p.add_argument("--plots", metavar="DIR", help="write the PNG figures here")
     p.add_argument("--report", metavar="REPORT.md", help="write a Markdown report (with figures)")
@@ -31,6 +45,7 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
                    help="robustness sweep: seeds, parameter mismatch, changed rig friction")
     p.add_argument("--no-second", action="store_true",
                    help="skip the paper's other experiment (λ=30, ts=0.5 ms) used for Fig. 20")
+    add_rig_option(p, "the evaluation runs (e.g. a twin from `frictionnet identify`)")
     return p
 
 
@@ -46,7 +61,8 @@ def _check_outputs(args: argparse.Namespace) -> None:
     """Before the (slow) runs: every output path can be written and none is the weights."""
     from .._io import check_output_dir, check_output_file, sidecar_json
 
-    inputs = (args.weights, str(sidecar_json(args.weights)))
+    inputs = (args.weights, str(sidecar_json(args.weights)), args.rig,
+              None if args.trajectory in ("paper", "excitation") else args.trajectory)
     if args.json:
         check_output_file(args.json, option="--json", inputs=inputs)
     if args.report:
@@ -64,18 +80,29 @@ def run(args: argparse.Namespace) -> int:
     from ..errors import ParameterError
     from ..estimator import NetworkEstimator
     from ..evaluation import ExperimentSettings, evaluate, metrics_table
-    from ..rig import LuGreFriction, StribeckFriction
+    from ..trajectory import excitation_trajectory
 
-    if args.ts > MAX_TS_S:
+    if args.ts is not None and args.ts > MAX_TS_S:
         raise InputError(f"--ts: must be ≤ {MAX_TS_S:g} s (the controller's sample period), "
                          f"got {args.ts:g}")
+    rig = rig_from_args(args, GAIN_OPTIONS)
+    rig = friction_override(rig, args.friction)
+    if rig.gains.ts_s > MAX_TS_S:
+        raise InputError(f"{args.rig}: controller.ts_s: must be ≤ {MAX_TS_S:g} s for "
+                         f"evaluate, got {rig.gains.ts_s:g}")
     _check_outputs(args)
+    if args.amplitude is not None and args.trajectory != "paper":
+        raise InputError(f"--amplitude applies to --trajectory paper, not {args.trajectory}")
+    reference = None
+    if args.trajectory == "excitation":
+        reference = excitation_trajectory(40.0, seed=args.seed)
+    elif args.trajectory != "paper":
+        reference = reference_from_option(args.trajectory, rig)
     estimator = NetworkEstimator.load(args.weights)
-    friction = LuGreFriction() if args.friction == "lugre" else StribeckFriction()
     try:
-        settings = ExperimentSettings(lambda_per_s=args.lam, ts_s=args.ts, kp_per_s=args.kp,
-                                      kd_N_s_per_m=args.kd, amplitude_m=args.amplitude,
-                                      seed=args.seed, friction=friction)
+        settings = ExperimentSettings.from_rig(
+            rig, amplitude_m=0.3 if args.amplitude is None else args.amplitude,
+            seed=args.seed, reference=reference, rig_source=args.rig)
     except ParameterError as exc:
         field = exc.name.rsplit(".", 1)[-1]
         option = _OPTION_OF.get(field)

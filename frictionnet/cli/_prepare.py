@@ -7,6 +7,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import InputError, ParameterError
+from ._rig import add_rig_option, rig_from_args
 
 __all__ = ["add_parser", "run"]
 
@@ -66,6 +67,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--plot", metavar="PNG",
                    help="figure path (default: PATTERNS.png beside the patterns)")
     p.add_argument("--no-plot", action="store_true", help="do not write the figure")
+    add_rig_option(p, "the mass and area (used where --mass / --area are not given)")
     return p
 
 
@@ -89,6 +91,14 @@ def run(args: argparse.Namespace) -> int:
                 raise InputError(f"--{key.replace('_', '-')} applies to --method {m}, "
                                  f"not {method}")
             params[key] = val
+    rig = None
+    from_rig: dict[str, str] = {}
+    if args.rig is not None:  # mass and area from the rig file unless given as options
+        rig = rig_from_args(args)
+        if args.mass is None:
+            args.mass, from_rig["mass_source"] = rig.cylinder.mass_kg, f"rig file {args.rig}"
+        if args.area is None:
+            args.area, from_rig["area_source"] = rig.cylinder.area_m2, f"rig file {args.rig}"
     out = Path(args.out)
     log = Path(args.log)
     plot = None if args.no_plot else Path(args.plot) if args.plot else out.with_suffix(".png")
@@ -104,6 +114,11 @@ def run(args: argparse.Namespace) -> int:
             raise
         raise InputError(f"{option} ({exc})") from None
     md = patterns.metadata
+    if rig is not None:  # PATTERNS.json records the rig the patterns were made for
+        from .._io import sidecar_json, write_json
+
+        md.update(from_rig, rig_file=args.rig, rig_config=rig.to_dict())
+        write_json(sidecar_json(out), md)
     print(f"{out}: {md['n_patterns']} patterns from {log} ({md['method']} {md['params']}, "
           f"M = {md['mass_kg']:g} kg, A = {md['area_m2']:g} m², dropped "
           f"{md['rows_dropped_invalid']} invalid + {md['rows_dropped_edges']} edge rows)")

@@ -11,7 +11,9 @@ from typing import Any
 
 from ..errors import InputError
 
-__all__ = ["add_parser", "run", "add_rig_option", "rig_from_args", "derived_figures"]
+__all__ = ["add_parser", "run", "add_rig_option", "rig_from_args", "GAIN_OPTIONS",
+           "friction_override",
+           "reference_from_option", "derived_figures"]
 
 #: ``--preset`` name -> description
 _PRESETS = {"paper": "the paper's test bench (SPEC §2-3): 20.66 kg, LuGre friction, no delay"}
@@ -24,16 +26,18 @@ def add_rig_option(p: argparse.ArgumentParser, what: str = "the simulated rig") 
                         f"init`); options given on the command line override it")
 
 
-def rig_from_args(args: argparse.Namespace, **gain_options: str) -> Any:
+def rig_from_args(args: argparse.Namespace,
+                  gain_options: dict[str, tuple[str, str]] | None = None) -> Any:
     """The rig of ``--rig`` (or the paper's), with the gain options that were given applied.
 
     Parameters
     ----------
     args : Namespace
         Parsed options; ``args.rig`` is the file or None.
-    **gain_options
-        `CascadeGains` field -> attribute of ``args`` (e.g. ``lambda_per_s="lam"``); an
-        attribute that is None (option not given) keeps the file's value.
+    gain_options : dict, optional
+        `CascadeGains` field -> (attribute of ``args``, option name), e.g.
+        ``{"lambda_per_s": ("lam", "--lambda")}``; an attribute that is None (option not
+        given) keeps the file's value.
 
     Returns
     -------
@@ -43,16 +47,44 @@ def rig_from_args(args: argparse.Namespace, **gain_options: str) -> Any:
     from ..rig import load_rig, paper_rig
 
     rig = paper_rig() if getattr(args, "rig", None) is None else load_rig(args.rig)
-    changes = {name: getattr(args, attr) for name, attr in gain_options.items()
+    options = gain_options or {}
+    changes = {name: getattr(args, attr) for name, (attr, _) in options.items()
                if getattr(args, attr, None) is not None}
     if changes:
         try:
             rig = rig.with_gains(**changes)
         except ParameterError as exc:
             field = exc.name.rsplit(".", 1)[-1]
-            option = "--" + gain_options.get(field, field).replace("_", "-")
+            option = options[field][1] if field in options else field
             raise InputError(f"{option}: {str(exc).split(': ', 1)[-1]}") from None
     return rig
+
+
+#: The gain options of simulate / evaluate: CascadeGains field -> (attribute, option).
+GAIN_OPTIONS = {"lambda_per_s": ("lam", "--lambda"), "ts_s": ("ts", "--ts"),
+                "kp_per_s": ("kp", "--kp"), "kd_N_s_per_m": ("kd", "--kd")}
+
+
+def friction_override(rig: Any, model: str | None) -> Any:
+    """``rig`` with the ``--friction`` model: kept when it is the rig's, else its defaults."""
+    from ..rig import FRICTION_MODELS
+
+    if model is None or rig.friction.name == model:
+        return rig
+    return rig.replace(friction=FRICTION_MODELS[model]())
+
+
+def reference_from_option(value: str, rig: Any) -> Any:
+    """The ``--trajectory REF.csv`` reference, checked against the rig (stroke, speed, force)."""
+    from ..trajectory import read_reference_csv
+
+    path = Path(value)
+    if path.suffix.lower() != ".csv":
+        raise InputError(f"--trajectory {value!r}: expected paper, excitation or a .csv file "
+                         f"of t [s], yd [m]")
+    traj = read_reference_csv(path)
+    traj.check_within(rig.cylinder, rig.valve)
+    return traj
 
 
 def derived_figures(rig: Any) -> dict[str, float]:

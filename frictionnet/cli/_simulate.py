@@ -5,6 +5,14 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from ._rig import (
+    GAIN_OPTIONS,
+    add_rig_option,
+    friction_override,
+    reference_from_option,
+    rig_from_args,
+)
+
 
 def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
     """Register the ``simulate`` sub-command."""
@@ -17,35 +25,38 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
                    help="cc: no friction compensation; ccnn: network feed-forward "
                         "(needs --weights); oracle: the simulator's true friction (default cc)")
     p.add_argument("--weights", metavar="W.npz", help="network weights for --controller ccnn")
-    p.add_argument("--trajectory", choices=("paper", "excitation"), default="paper",
-                   help="paper: Eq. 24-25, 8 s; excitation: seeded training excitation")
+    p.add_argument("--trajectory", default="paper", metavar="paper|excitation|REF.csv",
+                   help="paper: Eq. 24-25, 8 s; excitation: seeded training excitation; "
+                        "REF.csv: a reference of t [s], yd [m] (quintic spline; default paper)")
     p.add_argument("--amplitude", type=float, default=None, metavar="M",
                    help="paper plateau Y [m] (default 0.3); for excitation its largest "
                         "|position| [m] (default 0.32)")
     p.add_argument("--duration", type=float, default=40.0, metavar="S",
                    help="excitation length [s] (default 40)")
-    p.add_argument("--lambda", dest="lam", type=float, default=25.0, metavar="L",
-                   help="Slotine-Li gain λ [1/s] (default 25)")
-    p.add_argument("--ts", type=float, default=1e-3, metavar="S",
-                   help="control / sample period [s] (default 0.001)")
+    p.add_argument("--lambda", dest="lam", type=float, default=None, metavar="L",
+                   help="Slotine-Li gain λ [1/s] (default: the rig's, 25)")
+    p.add_argument("--ts", type=float, default=None, metavar="S",
+                   help="control / sample period [s] (default: the rig's, 0.001)")
     p.add_argument("--seed", type=int, default=0, metavar="N",
                    help="seed of the sensor noise and of the excitation (default 0)")
-    p.add_argument("--friction", choices=("lugre", "stribeck"), default="lugre",
-                   help="rig friction model (default lugre)")
+    p.add_argument("--friction", choices=("lugre", "stribeck"), default=None,
+                   help="rig friction model (default: the rig's, lugre); a model other than "
+                        "the rig file's takes its default parameters")
     p.add_argument("--substeps", type=int, default=None, metavar="N",
                    help="RK4 sub-steps per control period (default: sub-step ≤ 0.1 ms)")
     p.add_argument("--plot", metavar="PNG", default=None,
                    help="figure of the run (default: LOG.png beside the log)")
     p.add_argument("--no-plot", action="store_true", help="do not write the figure")
+    add_rig_option(p)
     return p
 
 
 def run(args: argparse.Namespace) -> int:
     """Simulate, write the log atomically and print a one-line summary."""
     from .._io import check_output_file
-    from ..control import CascadeController, CascadeGains, OracleEstimator
+    from ..control import OracleEstimator
     from ..errors import InputError, ParameterError
-    from ..rig import LuGreFriction, StribeckFriction, simulate
+    from ..rig import simulate
     from ..trajectory import excitation_trajectory, paper_trajectory
 
     out = Path(args.out)
@@ -53,7 +64,7 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"--out {out}: expected a .csv file name (metadata goes beside it "
                          f"as .json)")
     png = None if args.no_plot else Path(args.plot) if args.plot else out.with_suffix(".png")
-    inputs = (args.weights,) if args.weights else ()
+    inputs = tuple(p for p in (args.weights, args.rig, args.trajectory) if p)
     for path, option in ((out, "--out"), (out.with_suffix(".json"), "--out (metadata)"),
                          (png, "--plot")):
         if path is not None:
@@ -70,8 +81,14 @@ def run(args: argparse.Namespace) -> int:
     if args.amplitude is not None and not args.amplitude > 0:
         raise InputError(f"--amplitude: must be > 0, got {args.amplitude}")
 
+    rig = friction_override(rig_from_args(args, GAIN_OPTIONS), args.friction)
     if args.trajectory == "paper":
         traj = paper_trajectory(0.3 if args.amplitude is None else args.amplitude)
+    elif args.trajectory != "excitation":
+        if args.amplitude is not None:
+            raise InputError("--amplitude applies to --trajectory paper or excitation, not to "
+                             "a reference file")
+        traj = reference_from_option(args.trajectory, rig)
     else:
         kw = {} if args.amplitude is None else {"max_position_m": args.amplitude}
         try:
@@ -89,11 +106,11 @@ def run(args: argparse.Namespace) -> int:
     elif args.controller == "oracle":
         estimator = OracleEstimator()
 
-    gains = CascadeGains(lambda_per_s=args.lam, ts_s=args.ts)
-    controller = CascadeController(traj, gains=gains, estimator=estimator)
-    friction = LuGreFriction() if args.friction == "lugre" else StribeckFriction()
-    log = simulate(controller, traj, friction=friction, ts_s=args.ts, substeps=args.substeps,
-                   seed=args.seed)
+    controller = rig.controller(traj, estimator)
+    log = simulate(controller, traj, substeps=args.substeps, seed=args.seed,
+                   **rig.simulate_kwargs())
+    log.metadata["rig_file"] = args.rig
+    log.metadata["rig_config"] = rig.to_dict()
     log.write(out)
     if png is not None:
         from ..evaluation import plot_log

@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
+
+from ._rig import add_rig_option, rig_from_args
 
 __all__ = ["add_parser", "run"]
 
@@ -24,19 +27,20 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
                     "the matrix N2, its smallest eigenvalue and the radius of the residual set "
                     "the tracking errors converge to for a bounded friction-estimate error.",
     )
-    p.add_argument("--kp", type=float, default=500.0, metavar="KP",
-                   help="pressure-loop gain KP [1/s] (default: 500)")
-    p.add_argument("--kd", type=float, default=11000.0, metavar="KD",
-                   help="damping gain KD [N*s/m] (default: 11000)")
-    p.add_argument("--lambda", dest="lambda_", type=float, default=25.0, metavar="LAMBDA",
-                   help="sliding-surface bandwidth lambda [1/s] (default: 25)")
+    p.add_argument("--kp", type=float, default=None, metavar="KP",
+                   help="pressure-loop gain KP [1/s] (default: the rig's, 500)")
+    p.add_argument("--kd", type=float, default=None, metavar="KD",
+                   help="damping gain KD [N*s/m] (default: the rig's, 11000)")
+    p.add_argument("--lambda", dest="lambda_", type=float, default=None, metavar="LAMBDA",
+                   help="sliding-surface bandwidth lambda [1/s] (default: the rig's, 25)")
     p.add_argument("--area", type=float, default=None, metavar="A",
-                   help="piston area A [m^2] (default: the paper's 7.6576e-4)")
+                   help="piston area A [m^2] (default: the rig's, the paper's 7.6576e-4)")
     p.add_argument("--friction-error", type=float, default=1000.0, metavar="N",
                    help="bound of the friction-estimate error |FA - FA_hat| [N] (default: "
                         "1000, which bounds plain CC on the default simulated rig)")
     p.add_argument("--json", default=None, metavar="OUT",
                    help="also write the report as JSON to OUT (atomically)")
+    add_rig_option(p, "the gains and the piston area")
     return p
 
 
@@ -45,20 +49,27 @@ def run(args: argparse.Namespace) -> int:
     from .._io import check_output_file, write_json
     from ..control import CascadeGains, stability_report
     from ..errors import InputError, ParameterError
-    from ..params import CylinderParams
 
     if args.json:
-        check_output_file(args.json, option="--json")
+        check_output_file(args.json, option="--json", inputs=(args.rig,))
 
+    rig = rig_from_args(args)
     try:
-        gains = CascadeGains(kp_per_s=args.kp, kd_N_s_per_m=args.kd, lambda_per_s=args.lambda_)
-        cylinder = CylinderParams() if args.area is None else CylinderParams(area_m2=args.area)
+        given = {name: value for name, value in (("kp_per_s", args.kp),
+                                                 ("kd_N_s_per_m", args.kd),
+                                                 ("lambda_per_s", args.lambda_))
+                 if value is not None}
+        gains = CascadeGains(**{**rig.gains.to_dict(), **given})
+        cylinder = rig.cylinder if args.area is None else dataclasses.replace(
+            rig.cylinder, area_m2=args.area)
         report = stability_report(gains, cylinder, args.friction_error)
     except ParameterError as exc:
         option = _OPTION_OF.get(exc.name, exc.name)
         raise InputError(f"{option}: {str(exc).split(': ', 1)[-1]}") from None
     print(report.format())
     if args.json:
-        write_json(args.json, report.to_dict())
+        write_json(args.json, {**report.to_dict(), "rig_file": args.rig,
+                               "rig_config": rig.replace(gains=gains, cylinder=cylinder)
+                               .to_dict()})
         print(f"wrote {args.json}")
     return 0

@@ -1,5 +1,6 @@
 """The paper's closed-loop experiments on the simulated rig: CC, CCNN and oracle runs on the
-paper trajectory with the same noise seed (SPEC §3–4).
+paper trajectory (or a user's reference) with the same noise seed (SPEC §3–4), on the paper's
+rig or on one described by a rig file (`ExperimentSettings.from_rig`).
 """
 
 from __future__ import annotations
@@ -12,7 +13,15 @@ from typing import Any
 from ..control import CascadeController, CascadeGains, OracleEstimator
 from ..errors import ParameterError
 from ..params import CylinderParams, ValveParams
-from ..rig import LuGreFriction, SensorParams, SimulationLog, simulate
+from ..rig import (
+    LuGreFriction,
+    Provenance,
+    RigConfig,
+    SensorParams,
+    SimulationLog,
+    StribeckFriction,
+    simulate,
+)
 from ..trajectory import Trajectory, paper_trajectory
 from ._metrics import tracking_metrics
 
@@ -50,6 +59,19 @@ class ExperimentSettings:
         The rig's friction model (LuGre with the SPEC defaults).
     sensors : SensorParams
         Sensor noise and filters.
+    controller_valve : ValveParams or None
+        The valve the controller believes (``None``: the rig's).
+    delay_samples : int
+        Computation delay of the controller [whole control periods] (paper: 0).
+    guards : CascadeGains
+        Where the controller's other `CascadeGains` fields come from (lc_V, eps_p_Pa, the
+        fault guards); its KP, KD, λ and ts are replaced by the fields above.
+    reference : Trajectory or SampledTrajectory or None
+        The desired trajectory (``None``: the paper trajectory with ``amplitude_m``).
+    provenance : Provenance or None
+        Which rig parameters were identified and which assumed (for the report).
+    rig_source : str or None
+        The rig file these settings came from (for the report; None: built in code).
     """
 
     lambda_per_s: float = 25.0
@@ -63,23 +85,83 @@ class ExperimentSettings:
     valve: ValveParams = field(default_factory=ValveParams)
     friction: Any = field(default_factory=LuGreFriction)
     sensors: SensorParams = field(default_factory=SensorParams)
+    controller_valve: ValveParams | None = None
+    delay_samples: int = 0
+    guards: CascadeGains = field(default_factory=CascadeGains)
+    reference: Any = None
+    provenance: Provenance | None = None
+    rig_source: str | None = None
 
     def __post_init__(self) -> None:
         for name in ("lambda_per_s", "ts_s", "kp_per_s", "kd_N_s_per_m", "amplitude_m"):
             value = getattr(self, name)
             if not value > 0:
                 raise ParameterError(f"ExperimentSettings.{name}", f"must be > 0, got {value}")
+        d = self.delay_samples
+        if isinstance(d, bool) or not isinstance(d, int) or d < 0:
+            raise ParameterError("ExperimentSettings.delay_samples",
+                                 f"must be an integer ≥ 0, got {d!r}")
+        if self.reference is not None and not (callable(self.reference)
+                                               and hasattr(self.reference, "sample")):
+            raise ParameterError("ExperimentSettings.reference",
+                                 "must be a Trajectory or SampledTrajectory")
+
+    @classmethod
+    def from_rig(cls, rig: RigConfig, *, amplitude_m: float = 0.3, seed: int = 0,
+                 reference: Any = None, rig_source: str | None = None) -> ExperimentSettings:
+        """The experiment on the rig of a rig file (its gains, beliefs, delay and sensors).
+
+        ``ExperimentSettings.from_rig(paper_rig())`` equals ``ExperimentSettings()``.
+
+        Parameters
+        ----------
+        rig : RigConfig
+            The actuator, its sensors and its controller.
+        amplitude_m : float
+            Paper-trajectory plateau Y [m] (used when ``reference`` is None).
+        seed : int
+            Sensor-noise seed.
+        reference : Trajectory or SampledTrajectory, optional
+            The desired trajectory (default: the paper trajectory).
+        rig_source : str, optional
+            The rig file's name, for the report.
+        """
+        if not isinstance(rig, RigConfig):
+            raise ParameterError("rig", f"expected RigConfig, got {type(rig).__name__}")
+        g = rig.gains
+        return cls(lambda_per_s=g.lambda_per_s, ts_s=g.ts_s, kp_per_s=g.kp_per_s,
+                   kd_N_s_per_m=g.kd_N_s_per_m, amplitude_m=amplitude_m, seed=seed,
+                   cylinder=rig.cylinder, controller_cylinder=rig.controller_cylinder,
+                   valve=rig.valve, friction=rig.friction, sensors=rig.sensors,
+                   controller_valve=rig.controller_valve, delay_samples=rig.delay_samples,
+                   guards=g, reference=reference, provenance=rig.provenance,
+                   rig_source=rig_source)
+
+    @property
+    def rig(self) -> RigConfig:
+        """These settings as a `RigConfig` (friction must be LuGre or Stribeck)."""
+        if not isinstance(self.friction, LuGreFriction | StribeckFriction):
+            raise ParameterError("ExperimentSettings.friction",
+                                 f"a rig file holds LuGre or Stribeck friction, not "
+                                 f"{type(self.friction).__name__}")
+        return RigConfig(cylinder=self.cylinder, valve=self.valve, friction=self.friction,
+                         sensors=self.sensors, gains=self.gains,
+                         delay_samples=self.delay_samples,
+                         controller_cylinder=self.controller_cylinder,
+                         controller_valve=self.controller_valve, provenance=self.provenance)
 
     @property
     def trajectory(self) -> Trajectory:
-        """The paper trajectory with this amplitude."""
+        """The desired trajectory: ``reference``, else the paper trajectory with this amplitude."""
+        if self.reference is not None:
+            return self.reference
         return paper_trajectory(self.amplitude_m)
 
     @property
     def gains(self) -> CascadeGains:
-        """The controller gains of this experiment."""
-        return CascadeGains(kp_per_s=self.kp_per_s, kd_N_s_per_m=self.kd_N_s_per_m,
-                            lambda_per_s=self.lambda_per_s, ts_s=self.ts_s)
+        """The controller gains of this experiment (``guards`` with KP, KD, λ, ts set)."""
+        return self.guards.with_(kp_per_s=self.kp_per_s, kd_N_s_per_m=self.kd_N_s_per_m,
+                                 lambda_per_s=self.lambda_per_s, ts_s=self.ts_s)
 
     def replace(self, **changes: Any) -> ExperimentSettings:
         """A copy with some fields changed."""
@@ -102,6 +184,10 @@ class ExperimentSettings:
             "friction": {"model": type(fr).__name__, **dataclasses.asdict(fr)}
             if dataclasses.is_dataclass(fr) else {"model": type(fr).__name__},
             "sensors": dataclasses.asdict(self.sensors),
+            "delay_samples": self.delay_samples,
+            "rig_file": self.rig_source,
+            "rig_config": self.rig.to_dict()
+            if isinstance(fr, LuGreFriction | StribeckFriction) else None,
         }
 
 
@@ -145,15 +231,17 @@ def _controller(kind: str, settings: ExperimentSettings, estimator: Any) -> Casc
     return CascadeController(
         settings.trajectory,
         cylinder=settings.controller_cylinder or settings.cylinder,
-        valve=settings.valve,
+        valve=settings.controller_valve or settings.valve,
         gains=settings.gains,
         estimator=est,
     )
 
 
 def run_one(kind: str, settings: ExperimentSettings, estimator: Any = None) -> SimulationLog:
-    """Run one controller (``"cc"``, ``"ccnn"`` or ``"oracle"``) on the paper trajectory."""
+    """Run one controller (``"cc"``, ``"ccnn"`` or ``"oracle"``) on the settings' trajectory."""
     controller = _controller(kind, settings, estimator)
+    # the computation delay is passed only when there is one: a zero delay is today's runner
+    delay = {"delay_samples": settings.delay_samples} if settings.delay_samples else {}
     return simulate(
         controller,
         settings.trajectory,
@@ -163,6 +251,7 @@ def run_one(kind: str, settings: ExperimentSettings, estimator: Any = None) -> S
         sensors=settings.sensors,
         ts_s=settings.ts_s,
         seed=settings.seed,
+        **delay,
     )
 
 

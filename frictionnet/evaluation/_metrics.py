@@ -23,9 +23,21 @@ METRIC_UNITS = {
 
 
 def _plateaus(trajectory: Trajectory) -> list[tuple[float, float, float]]:
-    """(start [s], end [s], position [m]) of each rest of the trajectory."""
+    """(start [s], end [s], position [m]) of each rest of the trajectory.
+
+    Adjacent rests at the same position are one plateau (a sampled reference holds its
+    position over many samples).
+    """
     tk, yk = trajectory.t_knots_s, trajectory.y_knots_m
-    return [(tk[i], tk[i + 1], yk[i]) for i in range(len(tk) - 1) if yk[i] == yk[i + 1]]
+    out: list[tuple[float, float, float]] = []
+    for i in range(len(tk) - 1):
+        if yk[i] != yk[i + 1]:
+            continue
+        if out and out[-1][1] == tk[i] and out[-1][2] == yk[i]:
+            out[-1] = (out[-1][0], tk[i + 1], yk[i])
+        else:
+            out.append((tk[i], tk[i + 1], yk[i]))
+    return out
 
 
 def tracking_metrics(

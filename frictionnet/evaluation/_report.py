@@ -64,7 +64,49 @@ def _settings_table(settings: Mapping[str, Any]) -> str:
     lines += [f"| {k} | {settings[k]} |" for k in keys if k in settings]
     fr = settings.get("friction", {})
     lines.append(f"| rig friction | {fr.get('model', '?')} |")
+    if "delay_samples" in settings:
+        lines.append(f"| computation delay [samples] | {settings['delay_samples']} |")
     return "\n".join(lines)
+
+
+def _rig_section(settings: Mapping[str, Any]) -> list[str]:
+    """Which rig the runs used (file, key parameters) and which values were identified."""
+    rig = settings.get("rig_config")
+    if not rig:
+        return []
+    source = settings.get("rig_file")
+    out = ["## Rig", "",
+           f"Rig file: `{source}`." if source else
+           "Rig: the paper's test bench (built-in defaults, `frictionnet rig init`).", ""]
+    c, v, fr = rig["cylinder"], rig["valve"], rig["friction"]
+    rows = [("mass M [kg]", c["mass_kg"]), ("area A [m²]", c["area_m2"]),
+            ("bulk modulus β [Pa]", c["bulk_modulus_Pa"]), ("valve gain Ks", c["valve_gain"]),
+            ("leakage Cl [m³/(s·Pa)]", c["leakage_m3_per_s_Pa"]),
+            ("dead zone ce, cd [V]", f"{v['ce_V']:g}, {v['cd_V']:g}"),
+            ("spool dynamics", "ideal" if not v.get("spool_order") else
+             f"order {v['spool_order']}, ωv = {v['spool_bandwidth_rad_per_s']:g} rad/s"),
+            ("friction", f"{fr['model']}: Fc = {fr['coulomb_N']:g} N, Fs = {fr['static_N']:g} N"),
+            ("computation delay [samples]", rig["controller"]["delay_samples"])]
+    believed = {k: rig["controller"][k] for k in ("cylinder", "valve") if k in rig["controller"]}
+    rows.append(("controller believes", "; ".join(
+        f"{t}: " + ", ".join(f"{k} = {val:g}" for k, val in d.items())
+        for t, d in believed.items()) or "the rig's values"))
+    out += ["| parameter | value |", "|---|---|"]
+    out += [f"| {k} | {val:.6g} |" if isinstance(val, float) else f"| {k} | {val} |"
+            for k, val in rows]
+    ident = rig.get("identification")
+    out.append("")
+    if ident:
+        src = f" from `{ident['source']}`" if ident.get("source") else ""
+        std = ident.get("std", {})
+        names = [f"{n} (σ {std[n]:.3g})" if n in std else n for n in ident["identified"]]
+        out += [f"Identified{src}: " + (", ".join(f"`{n}`" for n in names) or "none") + ".",
+                "", "Assumed (not identified): "
+                + (", ".join(f"`{n}`" for n in ident["assumed"]) or "none") + ".", ""]
+    else:
+        out += ["Provenance: not recorded (no `[identification]` table): every value is as "
+                "written in the rig file.", ""]
+    return out
 
 
 def write_report(
@@ -103,8 +145,12 @@ def write_report(
     rel = lambda p: os.path.relpath(Path(p), path.parent)  # noqa: E731
     out = [f"# {title}", ""]
     out += list(notes) + ([""] if notes else [])
-    out += ["## Settings", "", _settings_table(primary.to_dict()["settings"]), ""]
-    out += ["## Tracking on the paper trajectory", "", metrics_table(primary.metrics), ""]
+    settings = primary.to_dict()["settings"]
+    out += ["## Settings", "", _settings_table(settings), ""]
+    out += _rig_section(settings)
+    trajectory = str(settings.get("trajectory", "paper"))
+    where = "the paper trajectory" if trajectory.startswith("paper") else f"`{trajectory}`"
+    out += [f"## Tracking on {where}", "", metrics_table(primary.metrics), ""]
     if second is not None:
         s = second.settings
         out += [f"### Second experiment: λ = {s.lambda_per_s:g} 1/s, ts = {1e3 * s.ts_s:g} ms",

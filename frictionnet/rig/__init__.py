@@ -31,7 +31,15 @@ from __future__ import annotations
 
 from ._friction import FrictionModel, LuGreFriction, StribeckFriction
 from ._log import LOG_COLUMNS, SimulationLog, read_log_file
-from ._rigfile import Provenance, RigConfig, load_rig, paper_rig, rig_from_dict, save_rig
+from ._rigfile import (
+    FRICTION_MODELS,
+    Provenance,
+    RigConfig,
+    load_rig,
+    paper_rig,
+    rig_from_dict,
+    save_rig,
+)
 from ._runner import simulate
 from ._sensors import SensorParams
 
@@ -50,4 +58,5 @@ __all__ = [
     "save_rig",
     "paper_rig",
     "rig_from_dict",
+    "FRICTION_MODELS",
 ]
