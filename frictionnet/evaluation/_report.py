@@ -103,9 +103,11 @@ def _rig_section(settings: Mapping[str, Any]) -> list[str]:
         out += [f"Identified{src}: " + (", ".join(f"`{n}`" for n in names) or "none") + ".",
                 "", "Assumed (not identified): "
                 + (", ".join(f"`{n}`" for n in ident["assumed"]) or "none") + ".", ""]
+    elif source:
+        out += ["Provenance: not recorded (the rig file has no `[identification]` table): "
+                "every value is as written in the file, none marked identified.", ""]
     else:
-        out += ["Provenance: not recorded (no `[identification]` table): every value is as "
-                "written in the rig file.", ""]
+        out += ["Provenance: the paper's published values, none identified.", ""]
     return out
 
 
