@@ -275,3 +275,17 @@ def test_demo_with_the_paper_rig_file_gives_the_same_numbers(tmp_path, capsys):
         (tmp_path / "b" / "training_log.csv").read_bytes()
     meta = json.loads((tmp_path / "b" / "training_log.json").read_text())
     assert meta["rig_config"] == paper_rig().to_dict()
+
+
+def test_sampled_reference_runs_the_same_in_python_and_compiled():
+    from frictionnet.rig import simulate
+
+    t = np.arange(401) * 5e-3  # 2 s of the paper trajectory at 5 ms
+    y, _, _ = paper_trajectory(ti_s=0.25).sample(t * 1.0)
+    ref = reference_trajectory(t, y)
+    rig = paper_rig()
+    logs = [simulate(rig.controller(ref), ref, seed=3, fast=fast, **rig.simulate_kwargs())
+            for fast in (True, False)]
+    a, b = (log.frame["true_y"].to_numpy() for log in logs)
+    assert np.max(np.abs(a - b)) < 1e-9  # the scalar spline evaluation = the array one
+    assert np.array_equal(logs[0].frame["yd"], logs[1].frame["yd"])
