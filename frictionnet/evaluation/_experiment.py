@@ -54,15 +54,17 @@ class ExperimentSettings:
     controller_cylinder : CylinderParams or None
         The parameters the controller believes (``None``: the rig's; differ for a mismatch study).
     valve : ValveParams
-        Valve dead zone and saturation.
+        The rig's valve: dead zone, saturation and spool dynamics (``spool_order`` 0, the
+        paper's ideal valve, by default). The controller compensates this valve's dead zone.
     friction : object
         The rig's friction model (LuGre with the SPEC defaults).
     sensors : SensorParams
         Sensor noise and filters.
+    delay_samples : int
+        Computation delay of the rig in whole samples (`frictionnet.rig.simulate`); 0, the
+        paper's, by default.
     controller_valve : ValveParams or None
         The valve the controller believes (``None``: the rig's).
-    delay_samples : int
-        Computation delay of the controller [whole control periods] (paper: 0).
     guards : CascadeGains
         Where the controller's other `CascadeGains` fields come from (lc_V, eps_p_Pa, the
         fault guards); its KP, KD, λ and ts are replaced by the fields above.
@@ -85,22 +87,22 @@ class ExperimentSettings:
     valve: ValveParams = field(default_factory=ValveParams)
     friction: Any = field(default_factory=LuGreFriction)
     sensors: SensorParams = field(default_factory=SensorParams)
-    controller_valve: ValveParams | None = None
     delay_samples: int = 0
+    controller_valve: ValveParams | None = None
     guards: CascadeGains = field(default_factory=CascadeGains)
     reference: Any = None
     provenance: Provenance | None = None
     rig_source: str | None = None
 
     def __post_init__(self) -> None:
-        for name in ("lambda_per_s", "ts_s", "kp_per_s", "kd_N_s_per_m", "amplitude_m"):
-            value = getattr(self, name)
-            if not value > 0:
-                raise ParameterError(f"ExperimentSettings.{name}", f"must be > 0, got {value}")
         d = self.delay_samples
         if isinstance(d, bool) or not isinstance(d, int) or d < 0:
             raise ParameterError("ExperimentSettings.delay_samples",
                                  f"must be an integer ≥ 0, got {d!r}")
+        for name in ("lambda_per_s", "ts_s", "kp_per_s", "kd_N_s_per_m", "amplitude_m"):
+            value = getattr(self, name)
+            if not value > 0:
+                raise ParameterError(f"ExperimentSettings.{name}", f"must be > 0, got {value}")
         if self.reference is not None and not (callable(self.reference)
                                                and hasattr(self.reference, "sample")):
             raise ParameterError("ExperimentSettings.reference",
