@@ -164,7 +164,8 @@ def test_unknown_table_and_bad_provenance(paper_file):
     text = paper_file.read_text()
     bad = paper_file.with_name("bad.toml")
     bad.write_text(text + "\n[pump]\nflow = 1.0\n")
-    with pytest.raises(InputError, match=r"pump: unknown table"):
+    line = len(text.splitlines()) + 2
+    with pytest.raises(InputError, match=rf"line {line}: pump: unknown table"):
         load_rig(bad)
     bad.write_text(text + '\n[identification]\nidentified = ["cylinder.mass"]\n')
     with pytest.raises(InputError, match=r"identification.identified: 'cylinder.mass' is not"):

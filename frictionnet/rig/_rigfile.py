@@ -373,9 +373,9 @@ class _Context:
 
     def fail(self, table: str | None, key: str | None, message: str) -> None:
         name = ".".join(v for v in (table, key) if v)
-        line = self.lines.get((table or "", key or ""))
-        if line is None and table:
-            line = self.lines.get((table, ""))
+        # the key's line, else the line of a table of that name, else its table's header
+        line = (self.lines.get((table or "", key or "")) or self.lines.get((name, ""))
+                or (self.lines.get((table, "")) if table else None))
         where = f"line {line}: " if line else ""
         raise InputError(f"{self.source}: {where}{name}: {message}")
 
