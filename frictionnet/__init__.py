@@ -25,6 +25,9 @@ _EXPORTS = {
     "Trajectory": ".trajectory",
     "paper_trajectory": ".trajectory",
     "excitation_trajectory": ".trajectory",
+    "SampledTrajectory": ".trajectory",
+    "read_reference_csv": ".trajectory",
+    "reference_trajectory": ".trajectory",
     "InputError": ".errors",
     "ParameterError": ".errors",
     # log -> patterns
@@ -51,6 +54,11 @@ _EXPORTS = {
     "StribeckFriction": ".rig",
     "SensorParams": ".rig",
     "SimulationLog": ".rig",
+    # rig file (one actuator, its sensors and its controller)
+    "RigConfig": ".rig",
+    "load_rig": ".rig",
+    "save_rig": ".rig",
+    "paper_rig": ".rig",
     # evaluation
     "ExperimentSettings": ".evaluation",
     "evaluate": ".evaluation",

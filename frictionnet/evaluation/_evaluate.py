@@ -87,6 +87,7 @@ def evaluate(
     progress: bool = False,
     notes: tuple[str, ...] = (),
     stability: dict[str, Any] | None = None,
+    rig: Any = None,
 ) -> EvaluationResult:
     """CC vs CCNN vs oracle on the paper trajectory, with figures and a Markdown report.
 
@@ -112,11 +113,20 @@ def evaluate(
         Extra Markdown lines for the report.
     stability : dict, optional
         A stability report to include.
+    rig : RigConfig, optional
+        Run on this rig instead (``ExperimentSettings.from_rig(rig)``; not with ``settings``).
 
     Returns
     -------
     EvaluationResult
     """
+    if rig is not None:
+        if settings is not None:
+            from ..errors import ParameterError
+
+            raise ParameterError("rig", "give settings or rig, not both "
+                                        "(ExperimentSettings.from_rig(rig, ...) combines them)")
+        settings = ExperimentSettings.from_rig(rig)
     settings = settings or ExperimentSettings()
     primary = run_comparison(estimator, settings)
     other = run_comparison(estimator, second_experiment(settings)) if second else None
