@@ -396,9 +396,10 @@ class SampledTrajectory:
     def check_within(self, cylinder: Any, valve: Any, *, stroke_fraction: float = 0.9) -> None:
         """Raise `InputError` (file and row) if the rig cannot follow this reference.
 
-        Checked at the samples: |yd| inside ``stroke_fraction``·v/(2A); |ẏd| below the
-        no-load speed at full valve opening (`CylinderParams.max_speed_m_per_s`); M·|ÿd|
-        below the largest hydraulic force A·(ps − p0).
+        Checked at the samples (and between them): |yd| inside ``stroke_fraction``·v/(2A);
+        |ẏd| below the no-load speed at full valve opening in that direction
+        (`CylinderParams.max_speed_m_per_s` of u_max − cd extending, u_max + ce retracting);
+        M·|ÿd| below the largest hydraulic force A·(ps − p0).
 
         Parameters
         ----------
@@ -413,7 +414,6 @@ class SampledTrajectory:
 
         t = np.asarray(self.t_knots_s)
         stroke = stroke_fraction * cylinder.singular_position_m
-        v_max = cylinder.max_speed_m_per_s(valve.u_max_V - valve.cd_V)
         f_max = cylinder.max_force_N
 
         def fail(row: int, message: str) -> None:
@@ -429,18 +429,22 @@ class SampledTrajectory:
         at = np.concatenate([t[1:] - eps, 0.5 * (t[1:] + t[:-1])])
         row = np.concatenate([np.arange(1, t.size), np.arange(t.size - 1)])
         _, v, a = self.sample(at)
-        for values, limit, message in (
-            (np.abs(v), v_max, lambda x: f"too fast for the rig: |dyd/dt| = {x:.4g} m/s "
-                                         f"exceeds the no-load speed at full valve opening "
-                                         f"{v_max:.4g} m/s"),
-            (cylinder.mass_kg * np.abs(a), f_max,
-             lambda x: f"too fast for the rig: M·|d²yd/dt²| = {x:.4g} N exceeds the largest "
-                       f"hydraulic force A·(ps − p0) = {f_max:.4g} N"),
+        # extending, the valve opens at most u_max − cd; retracting, u_max + ce (ce ≤ 0)
+        v_limit = np.where(v >= 0.0, cylinder.max_speed_m_per_s(valve.u_max_V - valve.cd_V),
+                           cylinder.max_speed_m_per_s(valve.u_max_V + valve.ce_V))
+        force = cylinder.mass_kg * np.abs(a)
+        for ratio, message in (
+            (np.abs(v) / v_limit,
+             lambda k: f"too fast for the rig: |dyd/dt| = {abs(v[k]):.4g} m/s exceeds the "
+                       f"no-load speed at full valve opening {v_limit[k]:.4g} m/s"),
+            (force / f_max,
+             lambda k: f"too fast for the rig: M·|d²yd/dt²| = {force[k]:.4g} N exceeds the "
+                       f"largest hydraulic force A·(ps − p0) = {f_max:.4g} N"),
         ):
-            bad = np.flatnonzero(values >= limit)
+            bad = np.flatnonzero(ratio >= 1.0)
             if bad.size:
-                k = bad[np.argmin(row[bad])]
-                fail(int(row[k]), message(float(values[k])))
+                k = int(bad[np.argmin(row[bad])])
+                fail(int(row[k]), message(k))
 
 
 def reference_trajectory(t_s: Any, yd_m: Any, *, name: str = "reference",

@@ -187,6 +187,8 @@ def test_reference_too_fast_or_beyond_the_stroke_exits_2(tmp_path, capsys):
     status, _, err = _run(["simulate", "--out", tmp_path / "a.csv", "--no-plot",
                            "--trajectory", path], capsys)
     assert status == 2 and "too fast for the rig" in err and str(path) in err and "row " in err
+    # extending first: Ks·(u_max − cd)·√ps/A = 6.55e-8·9.1·√1e7/7.6576e-4 = 2.461 m/s
+    assert "full valve opening 2.461 m/s" in err
     # 0.6 m plateau: beyond the usable stroke 0.9·v/(2A) = 0.5617 m
     far = paper_trajectory(0.6).sample(t * 4)[0]
     path = tmp_path / "far.csv"
