@@ -110,8 +110,16 @@ def _line_of(path, needle):
     ("mass_kg = 20.66", "mass_kg = 20.66\nmass_lb = 45.5", "mass_lb", "cylinder.mass_lb",
      "unknown key"),
     ("mass_kg = 20.66", 'mass_kg = "heavy"', "mass_kg", "cylinder.mass_kg", "must be a number"),
-    ("mass_kg = 20.66", "mass_kg = -20.66", "mass_kg", "cylinder.mass_kg", "must be > 0"),
+    ("mass_kg = 20.66", "mass_kg = -20.66", "mass_kg", "cylinder.mass_kg",
+     "not plausible (expected (0, 1e+07] kg"),
+    ("volume_m3 = 0.00095583", "volume_m3 = -1.0", "volume_m3", "cylinder.volume_m3",
+     "must be > 0"),
     ("ce_V = -0.5", "ce_V = 0.5", "ce_V", "valve.ce_V", "must be ≤ 0"),
+    # plausibility bounds of frictionnet.bounds (a unit mistake: tonnes, bar written as kPa·1e6)
+    ("mass_kg = 20.66", "mass_kg = 2.066e7", "mass_kg", "cylinder.mass_kg", "not plausible"),
+    ("supply_pressure_Pa = 10000000.0", "supply_pressure_Pa = 1e13", "supply_pressure_Pa",
+     "cylinder.supply_pressure_Pa", "not plausible (expected [-1e+09, 1e+09] Pa"),
+    ("ts_s = 0.001", "ts_s = 1e-12", "ts_s", "controller.ts_s", "not plausible"),
     ("static_N = 350.0", "static_N = 100.0", "static_N", "friction.static_N", "coulomb_N"),
     ("spool_order = 0", "spool_order = 1", "spool_order", "valve.spool_bandwidth_rad_per_s",
      "required"),
@@ -170,8 +178,8 @@ def test_unknown_table_and_bad_provenance(paper_file):
     bad.write_text(text + '\n[identification]\nidentified = ["cylinder.mass"]\n')
     with pytest.raises(InputError, match=r"identification.identified: 'cylinder.mass' is not"):
         load_rig(bad)
-    bad.write_text(text + '\n[controller.cylinder]\nmass_kg = 0.0\n')
-    with pytest.raises(InputError, match=r"controller.cylinder.mass_kg: must be > 0"):
+    bad.write_text(text + '\n[controller.cylinder]\nvalve_gain = 0.0\n')
+    with pytest.raises(InputError, match=r"controller.cylinder.valve_gain: must be > 0"):
         load_rig(bad)
 
 
