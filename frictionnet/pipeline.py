@@ -55,6 +55,8 @@ def run_demo(
     overwrite: bool = False,
     progress: bool | None = None,
     echo: Callable[[str], None] | None = None,
+    rig: Any = None,
+    rig_source: str | None = None,
 ) -> DemoResult:
     """Run simulate → prepare → train → export → evaluate into a fresh folder.
 
@@ -90,20 +92,32 @@ def run_demo(
     echo : callable, optional
         Receives one line per stage (default: logged at INFO level on the ``frictionnet``
         logger, which prints nothing unless logging is configured, as the CLI does).
+    rig : RigConfig, optional
+        The simulated rig, its sensors and its controller (gains, beliefs, delay) for both
+        the training log and the evaluation (default: `frictionnet.rig.paper_rig`, which
+        gives exactly the numbers without it).
+    rig_source : str, optional
+        The rig file's name, for the report.
 
     Returns
     -------
     DemoResult
     """
     from ._io import staged_folder
+    from .errors import ParameterError
+    from .rig import RigConfig, paper_rig
 
+    rig = paper_rig() if rig is None else rig
+    if not isinstance(rig, RigConfig):
+        raise ParameterError("rig", f"expected RigConfig, got {type(rig).__name__}")
     if progress is None:
         progress = sys.stderr.isatty()
     with staged_folder(out_dir, overwrite=overwrite) as staged:
         res = _run_stages(staged.stage, training_duration_s=training_duration_s, seed=seed,
                           decimate=decimate, max_iterations=max_iterations,
                           target_error=target_error, restarts=restarts, sweep=sweep,
-                          progress=progress, say=echo or _log.info, shown=staged.shown)
+                          progress=progress, say=echo or _log.info, shown=staged.shown,
+                          rig=rig, rig_source=rig_source)
     return DemoResult(out_dir=staged.final, report_path=staged.shown(res.report_path),
                       metrics_path=staged.shown(res.metrics_path),
                       weights_path=staged.shown(res.weights_path), summary=res.summary)
@@ -114,14 +128,18 @@ _log = logging.getLogger(__name__)
 
 def _run_stages(out: Path, *, training_duration_s: float, seed: int, decimate: int,
                 max_iterations: int, target_error: float, restarts: int, sweep: bool,
-                progress: bool, say: Callable[[str], None], shown: Callable[[Path], Path | None]
-                ) -> DemoResult:
-    """The five stages of `run_demo` inside its (fresh) output folder."""
+                progress: bool, say: Callable[[str], None], shown: Callable[[Path], Path | None],
+                rig: Any, rig_source: str | None) -> DemoResult:
+    """The five stages of `run_demo` inside its (stage) output folder.
+
+    Data flows in memory from stage to stage (log → patterns → estimator); each stage's
+    files are outputs for the user, never read back.
+    """
     from . import data
-    from .control import CascadeController, stability_report
+    from .control import stability_report
     from .estimators import StribeckBaseline, export_weights
     from .evaluation import ExperimentSettings, evaluate
-    from .network import FrictionDataModule, train_network
+    from .network import FrictionDataModule, TrainConfig, train_network
     from .rig import simulate
     from .trajectory import excitation_trajectory
 
@@ -132,20 +150,27 @@ def _run_stages(out: Path, *, training_duration_s: float, seed: int, decimate: i
         return time.perf_counter()
 
     t0 = stage(1, f"simulate a {training_duration_s:g} s training log (excitation, CC)")
-    traj = excitation_trajectory(training_duration_s, seed=seed)
-    log = simulate(CascadeController(traj), traj, seed=seed)
+    # the paper's excitation, kept inside a smaller rig's stroke
+    reach = min(0.32, 0.6 * rig.cylinder.singular_position_m)
+    traj = excitation_trajectory(training_duration_s, seed=seed, max_position_m=reach)
+    log = simulate(rig.controller(traj), traj, seed=seed, **rig.simulate_kwargs())
+    log.metadata["rig_config"] = rig.to_dict()
     log_path = log.write(out / "training_log.csv")
     times["simulate_s"] = time.perf_counter() - t0
 
     t0 = stage(2, "prepare training patterns (Eq. 13)")
-    patterns = data.prepare(log_path, out / "patterns.csv", plot_path=out / "patterns.png",
+    patterns = data.prepare(log, out / "patterns.csv", plot_path=out / "patterns.png",
                             decimate=decimate)
     times["prepare_s"] = time.perf_counter() - t0
 
     t0 = stage(3, "train the 2-4-1 network (Lightning, paper stopping rule)")
-    result = train_network(out / "patterns.csv", out_dir=out / "run", seed=seed,
-                           max_iterations=max_iterations, target_error=target_error,
-                           restarts=restarts, progress_bar=progress)
+    # restarts are chosen by the held-out error, as since the first demo (the figures below
+    # are that run's); `frictionnet compare` uses an inner block so its held-out score is
+    # unbiased
+    config = TrainConfig(seed=seed, max_iterations=max_iterations, target_error=target_error,
+                         restarts=restarts, selection="holdout", progress_bar=progress)
+    result = train_network(patterns.frame, config, out_dir=out / "run",
+                           patterns_metadata=patterns.metadata)
     times["train_s"] = time.perf_counter() - t0
     estimator = result.estimator
 
@@ -167,8 +192,8 @@ def _run_stages(out: Path, *, training_duration_s: float, seed: int, decimate: i
 
     t0 = stage(5, "evaluate CC vs CCNN vs oracle on the paper trajectory"
                   + (" + robustness sweep" if sweep else ""))
-    settings = ExperimentSettings(seed=seed)
-    stab = stability_report(settings.gains, friction_error_bound_N=1000.0).to_dict()
+    settings = ExperimentSettings.from_rig(rig, seed=seed, rig_source=rig_source)
+    stab = stability_report(settings.gains, rig.cylinder, friction_error_bound_N=1000.0).to_dict()
     notes = (
         f"Training log: `{log_path.name}` ({training_duration_s:g} s excitation, CC, seed {seed}); "
         f"{len(patterns)} patterns.",

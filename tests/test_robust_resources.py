@@ -105,7 +105,7 @@ def test_restarts_show_progress_with_an_estimate(d: Path, capsys: pytest.Capture
     status, out, err = run_main(["train", str(d / "P.csv"), "--out", str(d / "RUN"),
                                  "--max-iterations", "3", "--restarts", "4"], capsys)
     assert status == 0, err
-    lines = err.strip().splitlines()
+    lines = [ln for ln in err.strip().splitlines() if not ln.startswith("warning: ")]
     assert lines[0] == "restart 1/4 (seed 0)"
     # after k restarts of 10 s each, (4 - k) × 10 s are left
     assert lines[1:] == [f"restart {k + 1}/4 (seed {k}), about {(4 - k) * 10} s left"

@@ -39,6 +39,7 @@ _COMMANDS = {
     "stability": "_stability",
     "demo": "_demo",
     "bench": "_bench",
+    "rig": "_rig",
     "datasets": "_datasets",
 }
 

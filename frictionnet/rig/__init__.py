@@ -16,6 +16,9 @@ LuGreFriction, StribeckFriction, FrictionModel
     see `frictionnet.rig._friction` for a worked example).
 SensorParams
     Sensor noise, quantisation and filters.
+RigConfig, Provenance, load_rig, save_rig, paper_rig, rig_from_dict
+    The rig file (TOML): one actuator, its sensors, its controller and where the values
+    come from (`frictionnet.rig._rigfile` documents the layout).
 LOG_COLUMNS
     Log column names and their SI units.
 
@@ -32,6 +35,15 @@ from __future__ import annotations
 
 from ._friction import FrictionModel, LuGreFriction, StribeckFriction
 from ._log import LOG_COLUMNS, SimulationLog, read_log_file
+from ._rigfile import (
+    FRICTION_MODELS,
+    Provenance,
+    RigConfig,
+    load_rig,
+    paper_rig,
+    rig_from_dict,
+    save_rig,
+)
 from ._runner import simulate
 from ._sensors import SensorParams
 
@@ -44,4 +56,11 @@ __all__ = [
     "FrictionModel",
     "SensorParams",
     "LOG_COLUMNS",
+    "RigConfig",
+    "Provenance",
+    "load_rig",
+    "save_rig",
+    "paper_rig",
+    "rig_from_dict",
+    "FRICTION_MODELS",
 ]
