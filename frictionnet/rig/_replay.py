@@ -1,0 +1,93 @@
+"""Open-loop replay of a logged valve opening on the rig's plant, over short windows.
+
+Used to validate an identified twin: each window starts from a logged state and the
+command is applied with a zero-order hold, integrated by the rig's own RK4 plant
+(`frictionnet.rig._plant`, ⌈ts/0.1 ms⌉ sub-steps per sample, two-chamber model).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numba
+import numpy as np
+
+from ..errors import ParameterError
+from ..params import CylinderParams
+from ._plant import _advance, plant_params
+
+__all__ = ["replay_open_loop"]
+
+#: RK4 sub-step bound [s], as in the closed-loop runner.
+_MAX_SUBSTEP_S = 1e-4
+
+
+@numba.njit
+def _replay(x0, starts, ue, n_steps, dt, n_sub, pp, fric, fp, out):
+    x = np.empty(5)
+    for w in range(starts.size):
+        for i in range(5):
+            x[i] = x0[w, i]
+        s = starts[w]
+        for k in range(n_steps):
+            for i in range(4):
+                out[w, k, i] = x[i]
+            if k + 1 < n_steps:
+                _advance(x, ue[s + k], dt, n_sub, pp, fric, fp)
+                ok = True
+                for i in range(5):
+                    if not math.isfinite(x[i]):
+                        ok = False
+                if not ok:
+                    for j in range(k + 1, n_steps):
+                        for i in range(4):
+                            out[w, j, i] = np.nan
+                    break
+
+
+def replay_open_loop(*, cylinder: CylinderParams, friction: Any, x0: np.ndarray,
+                     starts: np.ndarray, ue_V: np.ndarray, n_steps: int, ts_s: float,
+                     substeps: int | None = None) -> np.ndarray:
+    """Replay the valve opening ue on the plant over windows, each from its own state.
+
+    Parameters
+    ----------
+    cylinder : CylinderParams
+        Plant parameters (two-chamber hydraulics).
+    friction : FrictionModel
+        Friction model (``rhs``, ``params_array()``).
+    x0 : ndarray, shape (n_windows, 5)
+        Start state of each window: y [m], ẏ [m/s], pa [Pa], pb [Pa], friction state z.
+    starts : ndarray of int, shape (n_windows,)
+        Sample index at which each window starts.
+    ue_V : ndarray
+        Effective valve opening per sample [V] (after saturation and dead zone), held over
+        [t_k, t_k+1].
+    n_steps : int
+        Samples per window.
+    ts_s : float
+        Sample period [s].
+    substeps : int, optional
+        RK4 steps per sample; default ⌈ts/0.1 ms⌉.
+
+    Returns
+    -------
+    ndarray, shape (n_windows, n_steps, 4)
+        y, ẏ, pa, pb at each sample of each window (NaN after a divergence).
+    """
+    starts = np.ascontiguousarray(starts, dtype=np.int64)
+    x0 = np.ascontiguousarray(x0, dtype=np.float64)
+    ue = np.ascontiguousarray(ue_V, dtype=np.float64)
+    if x0.shape != (starts.size, 5):
+        raise ParameterError("x0", f"expected shape ({starts.size}, 5), got {x0.shape}")
+    if n_steps < 1 or (starts.size and (starts.min() < 0 or starts.max() + n_steps > ue.size)):
+        raise ParameterError("starts", "windows must lie inside the command array")
+    if not (math.isfinite(ts_s) and ts_s > 0):
+        raise ParameterError("ts_s", f"must be > 0, got {ts_s}")
+    n_sub = substeps or max(1, math.ceil(ts_s / _MAX_SUBSTEP_S - 1e-9))
+    pp = plant_params(cylinder, "two-chamber")
+    fp = np.ascontiguousarray(friction.params_array(), dtype=np.float64)
+    out = np.full((starts.size, int(n_steps), 4), np.nan)
+    _replay(x0, starts, ue, int(n_steps), ts_s / n_sub, n_sub, pp, friction.rhs, fp, out)
+    return out
