@@ -14,6 +14,11 @@ SensorParams
     Sensor noise, quantisation and filters.
 LOG_COLUMNS
     Log column names and their SI units.
+identify, IdentificationResult
+    Estimate a rig's parameters (a digital twin) from one logged run, with standard
+    deviations and an open- and closed-loop validation.
+replay_open_loop
+    Replay a logged valve opening on the plant over short windows (twin validation).
 
 Examples
 --------
@@ -27,7 +32,9 @@ Examples
 from __future__ import annotations
 
 from ._friction import FrictionModel, LuGreFriction, StribeckFriction
+from ._identify import IdentificationResult, identify
 from ._log import LOG_COLUMNS, SimulationLog, read_log_file
+from ._replay import replay_open_loop
 from ._runner import simulate
 from ._sensors import SensorParams
 
@@ -40,4 +47,7 @@ __all__ = [
     "FrictionModel",
     "SensorParams",
     "LOG_COLUMNS",
+    "identify",
+    "IdentificationResult",
+    "replay_open_loop",
 ]

@@ -369,12 +369,12 @@ def _fit_lugre(sig: _Signals, keep: np.ndarray, cylinder: CylinderParams,
     force = diff.smooth(cylinder.area_m2 * (sig.pa - sig.pb), sig.ts)
     # the bristle state needs the fast velocity (stick-slip, reversals): integrate it along
     # a wide-band velocity, then low-pass its force like every other column
-    hi = get_differentiator("butter-central", cutoff_hz=min(state_cutoff_hz, 0.4 / sig.ts),
+    hi = get_differentiator("butter-central", cutoff_hz=min(state_cutoff_hz, 0.45 / sig.ts),
                             order=4, edge=edge)
     v_state = hi.differentiate(sig.y, sig.ts)[1]
     ok = keep.copy()
     ok[:edge] = ok[-edge:] = False
-    rows = np.flatnonzero(ok)
+    rows = np.flatnonzero(ok)[:: max(1, int(0.1 / (cutoff_hz * sig.ts)))]
     s0, s1 = friction.sigma0_N_per_m, friction.sigma1_N_s_per_m
     lin_names = (["mass_kg"] if free_mass else []) + (
         ["sigma2_N_s_per_m", "load_force_N"] if free_friction else [])
@@ -401,10 +401,18 @@ def _fit_lugre(sig: _Signals, keep: np.ndarray, cylinder: CylinderParams,
 
     p0 = np.array([friction.coulomb_N, friction.static_N, friction.stribeck_velocity_m_per_s])
     if free_friction:
-        sol = least_squares(lambda p: lin(p)[1], p0, bounds=([1.0, 1.0, 1e-4],
-                                                             [np.inf, np.inf, 1.0]),
-                            x_scale=np.abs(p0), method="trf", diff_step=1e-4)
-        p = sol.x
+        # multi-start over the Stribeck velocity and the breakaway ratio (local minima)
+        best = None
+        for vs0 in (0.3, 1.0, 3.0):
+            for ratio in (1.1, 1.6):
+                x0 = np.array([p0[0], ratio * p0[0], vs0 * p0[2]])
+                sol = least_squares(lambda p: lin(p)[1], x0, bounds=([1.0, 1.0, 1e-4],
+                                                                     [np.inf, np.inf, 1.0]),
+                                    x_scale=np.abs(x0), method="trf", diff_step=1e-4,
+                                    max_nfev=60)
+                if best is None or sol.cost < best.cost:
+                    best = sol
+        p = best.x
     else:
         p = p0
     beta, r, X = lin(p)
@@ -485,8 +493,11 @@ class _Chambers:
         good &= ~_dilate(~good, int(round(1.5 / (cutoff_hz * ts))))
         n_edge = int(round(3.0 / (cutoff_hz * ts)))
         good[:n_edge] = good[-n_edge:] = False
-        self.rows = np.flatnonzero(good)
-        if self.rows.size < 1000:
+        # the filtered columns are band-limited: ~12 samples per period of the cut-off
+        # carry all their information
+        step = max(1, int(0.1 / (cutoff_hz * ts)))
+        self.rows = np.flatnonzero(good)[::step]
+        if self.rows.size < 100:
             raise InputError(f"log: only {self.rows.size} usable samples for the chamber "
                              "equations (stroke ends, saturation, faults left out)")
         self.names = [n for n in ("inv_beta", "ks", "cl") if free[n]]
@@ -568,20 +579,23 @@ def _search_edges(ch: _Chambers, valve: ValveParams, *, free: bool, span_V: floa
     bounds = {"ce": (lo_ce, 0.0), "cd": (0.0, hi_cd)}
     n_eval = 0
 
+    s_ref = [1.0]
+
     def f(x: np.ndarray) -> float:
         nonlocal n_eval
         n_eval += 1
-        return ch.cost(min(max(x[0], lo_ce), 0.0), min(max(x[1], 0.0), hi_cd))
+        return ch.cost(min(max(x[0], lo_ce), 0.0), min(max(x[1], 0.0), hi_cd)) / s_ref[0]
 
     g_ce = np.linspace(lo_ce, 0.0, 9)
     g_cd = np.linspace(0.0, hi_cd, 9)
     costs = np.array([[f(np.array([a, b])) for b in g_cd] for a in g_ce])
     i, j = np.unravel_index(int(np.argmin(costs)), costs.shape)
+    s_ref[0] = max(float(costs[i, j]), 1e-300)
     step = max(g_ce[1] - g_ce[0], g_cd[1] - g_cd[0])
     x0 = np.array([g_ce[i], g_cd[j]])
     simplex = np.array([x0, x0 + [0.5 * step, 0.0], x0 + [0.0, 0.5 * step]])
     res = minimize(f, x0, method="Nelder-Mead", bounds=[bounds["ce"], bounds["cd"]],
-                   options={"initial_simplex": simplex, "xatol": 5e-4, "fatol": 0.0,
+                   options={"initial_simplex": simplex, "xatol": 5e-4, "fatol": 1e-7,
                             "maxfev": 200})
     ce, cd = float(res.x[0]), float(res.x[1])
     return ce, cd, {"evaluations": n_eval, "bounds_V": bounds}
@@ -765,6 +779,16 @@ def identify(
     if lugre:
         mech = _fit_lugre(sig, keep, cylinder, friction, cutoff_hz=lugre_cutoff_hz,
                           state_cutoff_hz=state_cutoff_hz, **fit_kw)
+        if mech["values"] and "friction" in groups:
+            # model error: the bristle state follows a band-limited velocity; the change of
+            # the estimates with that bandwidth (×1.75) enters each standard deviation
+            alt = _fit_lugre(sig, keep, cylinder, friction, cutoff_hz=lugre_cutoff_hz,
+                             state_cutoff_hz=1.75 * state_cutoff_hz, **fit_kw)
+            for k, v in mech["values"].items():
+                d = abs(alt["values"][k] - v)
+                mech["std"][k] = math.hypot(mech["std"][k], d)
+            mech["model"] += ("; std includes the change with the state-velocity bandwidth "
+                              f"{state_cutoff_hz:g} → {1.75 * state_cutoff_hz:g} Hz")
     else:
         mech = _fit_mechanics(sig, keep, cylinder, cutoff_hz=mech_cutoff_hz,
                               min_speed=min_speed_m_per_s, **fit_kw)

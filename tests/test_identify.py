@@ -1,0 +1,195 @@
+"""Identification of a digital twin from one simulated log (frictionnet.rig.identify)."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+
+from frictionnet.control import CascadeController
+from frictionnet.errors import InputError, ParameterError
+from frictionnet.params import CylinderParams, ValveParams
+from frictionnet.rig import (
+    IdentificationResult,
+    LuGreFriction,
+    SensorParams,
+    StribeckFriction,
+    identify,
+    replay_open_loop,
+    simulate,
+)
+from frictionnet.rig._identify import fit_percent
+from frictionnet.trajectory import excitation_trajectory, paper_trajectory
+
+P = CylinderParams()
+# three rigs that differ from the paper's: mass ±30 %, β ±30 %, Ks ±20 %, edges ±50 %,
+# friction levels ±30 %
+RIGS = {
+    "A": (CylinderParams(mass_kg=P.mass_kg * 1.3, bulk_modulus_Pa=9e8 * 0.7,
+                         valve_gain=6.55e-8 * 1.2),
+          ValveParams(ce_V=-0.75, cd_V=0.45),
+          LuGreFriction(coulomb_N=325.0, static_N=455.0, sigma2_N_s_per_m=700.0)),
+    "B": (CylinderParams(mass_kg=P.mass_kg * 0.75, bulk_modulus_Pa=9e8 * 0.75,
+                         valve_gain=6.55e-8 * 0.85),
+          ValveParams(ce_V=-0.3, cd_V=1.3),
+          LuGreFriction(coulomb_N=187.5, static_N=262.5, sigma2_N_s_per_m=750.0)),
+    "C": (CylinderParams(mass_kg=P.mass_kg * 1.2, bulk_modulus_Pa=9e8 * 1.25,
+                         valve_gain=6.55e-8 * 0.85),
+          ValveParams(ce_V=-0.7, cd_V=0.5),
+          StribeckFriction(coulomb_N=312.5, static_N=440.0, viscous_N_s_per_m=1250.0)),
+}
+
+
+def _log(rig: str, duration_s: float, seed: int = 1):
+    cyl, valve, fric = RIGS[rig]
+    traj = excitation_trajectory(duration_s, seed=seed)
+    # the logged run: the controller believes the paper's rig (the user's starting file)
+    return simulate(CascadeController(traj), traj, cylinder=cyl, valve=valve, friction=fric,
+                    sensors=SensorParams(), seed=seed)
+
+
+def _start(rig: str):
+    return LuGreFriction() if isinstance(RIGS[rig][2], LuGreFriction) else StribeckFriction()
+
+
+def test_fit_percent_analytic():
+    x = np.sin(np.linspace(0, 10, 1001))
+    assert fit_percent(x, x) == pytest.approx(100.0)
+    assert fit_percent(x, np.full_like(x, x.mean())) == pytest.approx(0.0)
+    assert fit_percent(x, x + 0.1 * (x - x.mean())) == pytest.approx(90.0)
+
+
+def test_open_loop_replay_reproduces_the_true_rig():
+    cyl, valve, fric = RIGS["A"]
+    log = _log("A", 6.0)
+    f = log.frame
+    from frictionnet.control import apply_valve_deadzone
+
+    ue = apply_valve_deadzone(np.clip(f["uc"].to_numpy(), -10, 10), valve=valve)
+    starts = np.array([1000, 3000], dtype=np.int64)
+    x0 = np.column_stack([f["true_y"].to_numpy()[starts], f["true_v"].to_numpy()[starts],
+                          f["true_pa"].to_numpy()[starts], f["true_pb"].to_numpy()[starts],
+                          np.zeros(2)])
+    # the bristle state is not logged: start where friction equals the logged true friction
+    x0[:, 4] = (f["true_friction"].to_numpy()[starts] - fric.sigma2_N_s_per_m * x0[:, 1]) \
+        / fric.sigma0_N_per_m
+    out = replay_open_loop(cylinder=cyl, friction=fric, x0=x0, starts=starts, ue_V=ue,
+                           n_steps=200, ts_s=1e-3)
+    idx = (starts[:, None] + np.arange(200)).ravel()
+    assert fit_percent(f["true_v"].to_numpy()[idx], out[:, :, 1].ravel()) > 95.0
+    assert fit_percent(f["true_pa"].to_numpy()[idx], out[:, :, 2].ravel()) > 95.0
+
+
+def test_identify_short_log_fast():
+    """A 15 s log of rig A: the chamber parameters and the sliding friction come out."""
+    cyl, valve, fric = RIGS["A"]
+    res = identify(_log("A", 15.0), friction=_start("A"))
+    assert isinstance(res, IdentificationResult)
+    assert res.value("bulk_modulus_Pa") == pytest.approx(cyl.bulk_modulus_Pa, rel=0.05)
+    assert res.value("valve_gain") == pytest.approx(cyl.valve_gain, rel=0.05)
+    assert abs(res.value("ce_V") - valve.ce_V) < 0.1
+    assert abs(res.value("cd_V") - valve.cd_V) < 0.1
+    assert res.value("coulomb_N") == pytest.approx(fric.coulomb_N, rel=0.1)
+    assert res.value("sigma2_N_s_per_m") == pytest.approx(fric.sigma2_N_s_per_m, rel=0.1)
+    assert res.cylinder.bulk_modulus_Pa == res.value("bulk_modulus_Pa")
+    assert res.valve.cd_V == res.value("cd_V")
+    assert "volume_m3" in res.assumed and "sigma0_N_per_m" in res.assumed
+    assert "FL + friction offset" in res.estimates["load_force_N"]["note"]
+    ol, cl = res.validation["open_loop"], res.validation["closed_loop"]
+    assert ol["velocity_fit_percent"] > 80.0
+    assert cl["tracking_error_fit_percent"] > 70.0
+    assert cl["tracking_error_rms_ratio"] == pytest.approx(1.0, abs=0.15)
+    d = res.to_dict()
+    assert set(d) >= {"twin", "estimates", "assumed", "validation"}
+
+
+def test_identify_fixed_groups_stay_as_given():
+    cyl, valve, fric = RIGS["A"]
+    start = CylinderParams(bulk_modulus_Pa=cyl.bulk_modulus_Pa)
+    res = identify(_log("A", 12.0), cylinder=start, free="valve_gain,deadzone",
+                   validate=False)
+    assert set(res.estimates) == {"valve_gain", "ce_V", "cd_V"}
+    assert res.cylinder.mass_kg == start.mass_kg
+    assert res.cylinder.bulk_modulus_Pa == cyl.bulk_modulus_Pa
+    assert res.value("valve_gain") == pytest.approx(cyl.valve_gain, rel=0.05)
+    assert res.assumed["bulk_modulus_Pa"] == "given (not free)"
+
+
+def test_identify_bad_input():
+    log = _log("A", 3.0)
+    with pytest.raises(ParameterError, match="free"):
+        identify(log, free="mass,color")
+    with pytest.raises(InputError, match="'uc'"):
+        identify(log.frame.drop(columns=["uc", "u"]))
+    with pytest.raises(InputError, match="'pa'"):
+        identify(log.frame.drop(columns=["pa"]))
+    bad = log.frame.copy()
+    bad.loc[10, "y"] = np.nan
+    with pytest.raises(InputError, match="row 11, column 'y'"):
+        identify(bad)
+
+
+def _check(res, rig):
+    cyl, valve, fric = RIGS[rig]
+    visc = "sigma2_N_s_per_m" if isinstance(fric, LuGreFriction) else "viscous_N_s_per_m"
+    truth = {"bulk_modulus_Pa": (cyl.bulk_modulus_Pa, 0.05), "valve_gain": (cyl.valve_gain, 0.05),
+             "mass_kg": (cyl.mass_kg, 0.10), "coulomb_N": (fric.coulomb_N, 0.10),
+             visc: (getattr(fric, visc), 0.10), "static_N": (fric.static_N, 0.20)}
+    for name, (value, rel) in truth.items():
+        est, std = res.value(name), res.std(name)
+        assert est == pytest.approx(value, rel=rel), (rig, name)
+        assert abs(est - value) <= 2.0 * std, (rig, name, est, std)
+    for name in ("ce_V", "cd_V"):
+        value = getattr(valve, name)
+        assert abs(res.value(name) - value) < 0.1, (rig, name)
+        lo, hi = res.estimates[name]["interval_2sigma"]
+        assert lo <= value <= hi, (rig, name)
+    assert abs(res.value("leakage_m3_per_s_Pa")) <= 2.0 * res.std("leakage_m3_per_s_Pa")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("rig", sorted(RIGS))
+def test_identify_40s_logs_of_three_rigs(rig):
+    log = _log(rig, 40.0)
+    t0 = time.process_time()
+    res = identify(log, friction=_start(rig), validate=False)
+    assert time.process_time() - t0 < 60.0
+    _check(res, rig)
+
+
+def _tracking_rms(plant, believed, estimator=None) -> float:
+    cyl, valve, fric = plant
+    traj = paper_trajectory()
+    ctrl = CascadeController(traj, cylinder=believed[0], valve=believed[1], estimator=estimator)
+    log = simulate(ctrl, traj, cylinder=cyl, valve=valve, friction=fric, seed=3)
+    return log.tracking_error_rms_m()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("rig", sorted(RIGS))
+def test_twin_predicts_cc_and_compensated_tracking(rig):
+    """CC and friction-compensated tracking on the twin vs the true rig (paper trajectory).
+
+    The controller is designed on the twin (believes its parameters) and runs on both. The
+    compensated run uses a Stribeck baseline fitted on the log's own patterns (the stand-in
+    for a trained network; same estimator on both plants, same noise seed).
+    """
+    from frictionnet.baselines import StribeckBaseline
+    from frictionnet.data import LogData, make_patterns
+
+    log = _log(rig, 40.0)
+    res = identify(log, friction=_start(rig), validate=False)
+    twin = (res.cylinder, res.valve, res.friction)
+    believed = (res.cylinder, res.valve)
+    truth = RIGS[rig]
+    cc_true, cc_twin = _tracking_rms(truth, believed), _tracking_rms(twin, believed)
+    assert cc_twin == pytest.approx(cc_true, rel=0.10)
+    frame = log.frame[["t", "y", "pa", "pb"]]
+    pats = make_patterns(LogData(path=__import__("pathlib").Path("log.csv"), frame=frame,
+                                 sample_period_s=1e-3), mass_kg=res.cylinder.mass_kg,
+                         area_m2=res.cylinder.area_m2)
+    est = StribeckBaseline(min_speed_m_per_s=0.003).fit(pats)
+    ccnn_true = _tracking_rms(truth, believed, est)
+    ccnn_twin = _tracking_rms(twin, believed, est)
+    assert ccnn_twin == pytest.approx(ccnn_true, rel=0.20)
