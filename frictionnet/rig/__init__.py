@@ -12,6 +12,9 @@ LuGreFriction, StribeckFriction, FrictionModel
     see `frictionnet.rig._friction` for a worked example).
 SensorParams
     Sensor noise, quantisation and filters.
+RigConfig, Provenance, load_rig, save_rig, paper_rig, rig_from_dict
+    The rig file (TOML): one actuator, its sensors, its controller and where the values
+    come from (`frictionnet.rig._rigfile` documents the layout).
 LOG_COLUMNS
     Log column names and their SI units.
 identify, IdentificationResult
@@ -35,6 +38,15 @@ from ._friction import FrictionModel, LuGreFriction, StribeckFriction
 from ._identify import IdentificationResult, identify
 from ._log import LOG_COLUMNS, SimulationLog, read_log_file
 from ._replay import replay_open_loop
+from ._rigfile import (
+    FRICTION_MODELS,
+    Provenance,
+    RigConfig,
+    load_rig,
+    paper_rig,
+    rig_from_dict,
+    save_rig,
+)
 from ._runner import simulate
 from ._sensors import SensorParams
 
@@ -50,4 +62,11 @@ __all__ = [
     "identify",
     "IdentificationResult",
     "replay_open_loop",
+    "RigConfig",
+    "Provenance",
+    "load_rig",
+    "save_rig",
+    "paper_rig",
+    "rig_from_dict",
+    "FRICTION_MODELS",
 ]
