@@ -29,6 +29,7 @@ _COMMANDS = {
     "demo": "_demo",
     "bench": "_bench",
     "rig": "_rig",
+    "identify": "_identify",
 }
 
 

@@ -77,7 +77,7 @@ import pandas as pd
 from ..control import CascadeController, CascadeGains, apply_valve_deadzone
 from ..errors import InputError, ParameterError
 from ..params import CylinderParams, ValveParams
-from ..trajectory import Trajectory
+from ..trajectory import Trajectory, reference_trajectory
 from ._friction import LuGreFriction, StribeckFriction
 from ._log import SimulationLog
 from ._replay import replay_open_loop
@@ -92,6 +92,17 @@ _log = logging.getLogger(__name__)
 FREE_GROUPS = ("mass", "friction", "bulk_modulus", "valve_gain", "leakage", "deadzone")
 
 _SQRT2 = math.sqrt(2.0)
+
+_VALVE_FIELDS = ("ce_V", "cd_V", "u_max_V")
+
+
+def _table_key(name: str) -> str:
+    """Rig-file ``table.key`` of a parameter name (``"cylinder.mass_kg"``)."""
+    if name in {f.name for f in dataclasses.fields(CylinderParams)}:
+        return f"cylinder.{name}"
+    if name in _VALVE_FIELDS:
+        return f"valve.{name}"
+    return f"friction.{name}"
 
 
 def fit_percent(x: np.ndarray, x_hat: np.ndarray) -> float:
@@ -141,6 +152,22 @@ class IdentificationResult:
     def std(self, name: str) -> float:
         """Standard deviation of ``name``."""
         return float(self.estimates[name]["std"])
+
+    def to_rig(self, start: Any = None, *, source: str = "") -> Any:
+        """The twin as a `RigConfig`: ``start``'s sensors, controller and delay, the
+        identified parameters, and a `Provenance` listing identified and assumed ones.
+        """
+        from ._rigfile import Provenance, RigConfig
+
+        base = start if start is not None else RigConfig()
+        prov = Provenance(identified=tuple(_table_key(k) for k in self.estimates),
+                          assumed=tuple(_table_key(k) for k in self.assumed
+                                        if k not in self.estimates),
+                          source=source,
+                          std={_table_key(k): abs(e["std"]) for k, e in self.estimates.items()
+                               if math.isfinite(e["std"])})
+        return base.replace(cylinder=self.cylinder, valve=self.valve, friction=self.friction,
+                            provenance=prov)
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready report: twin parameters, estimates, assumed parameters, validation."""
@@ -349,15 +376,20 @@ def _jackknife_std(J: np.ndarray, r: np.ndarray, block: np.ndarray, n_blocks: in
     return np.sqrt((k - 1) / k * np.sum((reps - reps.mean(axis=0)) ** 2, axis=0))
 
 
-def _fit_lugre(sig: _Signals, keep: np.ndarray, cylinder: CylinderParams,
-               friction: LuGreFriction, *, free_mass: bool, free_friction: bool,
-               cutoff_hz: float, state_cutoff_hz: float, n_blocks: int) -> dict[str, Any]:
-    """Mass, Stribeck levels, viscous coefficient and offset of a LuGre rig.
+def _fit_dynamic(sig: _Signals, keep: np.ndarray, cylinder: CylinderParams,
+                 friction: LuGreFriction | StribeckFriction, *, free_mass: bool,
+                 free_friction: bool, cutoff_hz: float, state_cutoff_hz: float,
+                 n_blocks: int, coulomb_start_N: float | None = None) -> dict[str, Any]:
+    """Mass, Stribeck levels, viscous coefficient and offset, the friction model run along
+    the measured (wide-band) velocity.
 
-    The bristle state is integrated along the measured velocity (σ0, σ1 assumed), so the
+    LuGre: the bristle state is integrated along the velocity (σ0, σ1 assumed), so the
     breakaway and the reversals — where friction is not a function of velocity — are part
-    of the fit: ``A·pΔ = M·ÿ + σ0·z + σ1·ż + σ2·ẏ + FL``, linear in (M, σ2, FL) for given
-    (Fc, Fs, vs) (variable projection, scipy.optimize.least_squares on the three).
+    of the fit: ``A·pΔ = M·ÿ + σ0·z + σ1·ż + σ2·ẏ + FL``. Static model:
+    ``gs(ẏ)·tanh(ẏ/ε)`` sample by sample, the measured force inside the stick band. Both
+    are linear in (M, σ2, FL) for given (Fc, Fs, vs) (variable projection,
+    scipy.optimize.least_squares on the three), and every column is low-passed with the
+    same zero-phase filter (parallel filtering).
     """
     from scipy.optimize import least_squares
 
@@ -375,18 +407,35 @@ def _fit_lugre(sig: _Signals, keep: np.ndarray, cylinder: CylinderParams,
     ok = keep.copy()
     ok[:edge] = ok[-edge:] = False
     rows = np.flatnonzero(ok)[:: max(1, int(0.1 / (cutoff_hz * sig.ts)))]
-    s0, s1 = friction.sigma0_N_per_m, friction.sigma1_N_s_per_m
+    s0 = getattr(friction, "sigma0_N_per_m", 0.0)
+    s1 = getattr(friction, "sigma1_N_s_per_m", 0.0)
     lin_names = (["mass_kg"] if free_mass else []) + (
-        ["sigma2_N_s_per_m", "load_force_N"] if free_friction else [])
+        ["sigma2_N_s_per_m" if isinstance(friction, LuGreFriction) else "viscous_N_s_per_m",
+         "load_force_N"] if free_friction else [])
+
+    lugre = isinstance(friction, LuGreFriction)
+    visc_name = "sigma2_N_s_per_m" if lugre else "viscous_N_s_per_m"
+    visc0 = getattr(friction, visc_name)
+    if not lugre:
+        force_hi = hi.smooth(cylinder.area_m2 * (sig.pa - sig.pb), sig.ts)
+        stick = np.abs(v_state) < friction.stick_velocity_m_per_s
+        f_stick = force_hi - visc0 * v_state - cylinder.load_force_N
 
     def parts(p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         fc, fs, vs = p
-        z, dz = _lugre_states(v_state, sig.ts, fc, fs, vs, s0)
-        target = force - diff.smooth(s0 * z + s1 * dz, sig.ts)
+        if lugre:
+            z, dz = _lugre_states(v_state, sig.ts, fc, fs, vs, s0)
+            f_nl = s0 * z + s1 * dz
+        else:
+            r = v_state / vs
+            f_nl = (fc + (fs - fc) * np.exp(-r * r)) * np.tanh(
+                v_state / friction.smooth_sign_m_per_s)
+            f_nl = np.where(stick, f_stick, f_nl)
+        target = force - diff.smooth(f_nl, sig.ts)
         if not free_mass:
             target = target - cylinder.mass_kg * acc
         if not free_friction:
-            target = target - friction.sigma2_N_s_per_m * vel - cylinder.load_force_N
+            target = target - visc0 * vel - cylinder.load_force_N
         cols = ([acc] if free_mass else []) + ([vel, np.ones_like(vel)] if free_friction
                                                else [])
         X = np.column_stack(cols)[rows] if cols else np.zeros((rows.size, 0))
@@ -399,7 +448,8 @@ def _fit_lugre(sig: _Signals, keep: np.ndarray, cylinder: CylinderParams,
         beta = np.linalg.lstsq(X, y, rcond=None)[0]
         return beta, y - X @ beta, X
 
-    p0 = np.array([friction.coulomb_N, friction.static_N, friction.stribeck_velocity_m_per_s])
+    fc0 = coulomb_start_N if coulomb_start_N and coulomb_start_N > 1.0 else friction.coulomb_N
+    p0 = np.array([fc0, friction.static_N, friction.stribeck_velocity_m_per_s])
     if free_friction:
         # multi-start over the Stribeck velocity and the breakaway ratio (local minima)
         best = None
@@ -444,7 +494,8 @@ def _fit_lugre(sig: _Signals, keep: np.ndarray, cylinder: CylinderParams,
             "std": std, "tau": tau, "n": int(rows.size),
             "relative_error": float(np.linalg.norm(r) / max(np.linalg.norm(force[rows]),
                                                             1e-300)),
-            "model": "LuGre state along the measured velocity (σ0, σ1 assumed)"}
+            "model": ("LuGre state along the measured velocity (σ0, σ1 assumed)" if lugre
+                      else "static Stribeck curve along the measured velocity")}
 
 
 # -- chambers -----------------------------------------------------------------------------
@@ -648,7 +699,8 @@ def _check_free(free: Iterable[str] | None) -> set[str]:
 def _entry(value: float, std: float, start: float, unit: str, source: str,
            **extra: Any) -> dict[str, Any]:
     return {"value": float(value), "std": float(std), "start": float(start), "unit": unit,
-            "source": source, **extra}
+            "source": source, **{k: (list(map(float, v)) if isinstance(v, tuple | list)
+                                     else v) for k, v in extra.items()}}
 
 
 def identify(
@@ -665,7 +717,7 @@ def identify(
     controller_valve: ValveParams | None = None,
     trajectory: Any = None,
     mech_cutoff_hz: float = 15.0,
-    lugre_cutoff_hz: float = 20.0,
+    friction_cutoff_hz: float = 20.0,
     state_cutoff_hz: float = 200.0,
     min_speed_m_per_s: float = 3e-3,
     pre_cutoff_hz: float = 300.0,
@@ -702,9 +754,15 @@ def identify(
         The logged run's reference; default: the log metadata's knots, else the ``yd``
         column.
     mech_cutoff_hz : float
-        Zero-phase low-pass of the mechanical fit [Hz].
+        Zero-phase low-pass of the sliding-samples static fit that starts the friction
+        fit [Hz].
+    friction_cutoff_hz : float
+        Zero-phase low-pass (parallel filter) of the mechanical fit [Hz].
+    state_cutoff_hz : float
+        Bandwidth of the velocity the friction model is run along [Hz] (the fit is repeated
+        at 1.75× this bandwidth and the change enters the standard deviations).
     min_speed_m_per_s : float
-        Samples slower than this are left out of the friction fit [m/s].
+        Samples slower than this are left out of the static start fit [m/s].
     pre_cutoff_hz, chamber_cutoff_hz : float
         Pressure pre-filter and parallel filter of the chamber fit [Hz].
     stroke_margin : float
@@ -776,22 +834,22 @@ def identify(
     viscous_field = "sigma2_N_s_per_m" if lugre else "viscous_N_s_per_m"
     fit_kw = {"free_mass": "mass" in groups, "free_friction": "friction" in groups,
               "n_blocks": n_blocks}
-    if lugre:
-        mech = _fit_lugre(sig, keep, cylinder, friction, cutoff_hz=lugre_cutoff_hz,
-                          state_cutoff_hz=state_cutoff_hz, **fit_kw)
-        if mech["values"] and "friction" in groups:
-            # model error: the bristle state follows a band-limited velocity; the change of
-            # the estimates with that bandwidth (×1.75) enters each standard deviation
-            alt = _fit_lugre(sig, keep, cylinder, friction, cutoff_hz=lugre_cutoff_hz,
-                             state_cutoff_hz=1.75 * state_cutoff_hz, **fit_kw)
-            for k, v in mech["values"].items():
-                d = abs(alt["values"][k] - v)
-                mech["std"][k] = math.hypot(mech["std"][k], d)
-            mech["model"] += ("; std includes the change with the state-velocity bandwidth "
-                              f"{state_cutoff_hz:g} → {1.75 * state_cutoff_hz:g} Hz")
-    else:
-        mech = _fit_mechanics(sig, keep, cylinder, cutoff_hz=mech_cutoff_hz,
-                              min_speed=min_speed_m_per_s, **fit_kw)
+    # the sliding samples' static fit (StribeckBaseline) starts the dynamic fit
+    static = _fit_mechanics(sig, keep, cylinder, cutoff_hz=mech_cutoff_hz,
+                            min_speed=max(min_speed_m_per_s, 0.03), **fit_kw)
+    fc_start = static["values"].get("coulomb_N")
+    mech = _fit_dynamic(sig, keep, cylinder, friction, cutoff_hz=friction_cutoff_hz,
+                        state_cutoff_hz=state_cutoff_hz, coulomb_start_N=fc_start, **fit_kw)
+    if mech["values"] and "friction" in groups:
+        # model error: the friction model follows a band-limited velocity; the change of
+        # the estimates with that bandwidth (×1.75) enters each standard deviation
+        alt = _fit_dynamic(sig, keep, cylinder, friction, cutoff_hz=friction_cutoff_hz,
+                           state_cutoff_hz=1.75 * state_cutoff_hz, coulomb_start_N=fc_start,
+                           **fit_kw)
+        for k, v in mech["values"].items():
+            mech["std"][k] = math.hypot(mech["std"][k], abs(alt["values"][k] - v))
+        mech["model"] += ("; std includes the change with the state-velocity bandwidth "
+                          f"{state_cutoff_hz:g} → {1.75 * state_cutoff_hz:g} Hz")
     new_cyl: dict[str, float] = {}
     new_fric: dict[str, float] = {}
     mv, ms = mech["values"], mech["std"]
@@ -981,30 +1039,6 @@ def _bristle_state(friction: Any, v: np.ndarray, fa: np.ndarray) -> np.ndarray:
     return np.clip(f_bristle, -gs, gs) / friction.sigma0_N_per_m
 
 
-class _SampledTrajectory(Trajectory):
-    """A reference given by samples (a log's yd column), smoothed and interpolated."""
-
-    def __init__(self, t: np.ndarray, yd: np.ndarray, ts: float) -> None:
-        from scipy.interpolate import make_interp_spline
-
-        super().__init__((float(t[0]), float(t[-1])), (float(yd[0]), float(yd[-1])),
-                         name="logged yd")
-        yf = _lowpass(yd, min(50.0, 0.2 / ts), ts)
-        object.__setattr__(self, "_spline", make_interp_spline(t, yf, k=5))
-
-    def __call__(self, t_s: float) -> tuple[float, float, float]:
-        if not math.isfinite(t_s):
-            return math.nan, math.nan, math.nan
-        t = min(max(t_s, self.t_knots_s[0]), self.t_knots_s[-1])
-        sp = self._spline
-        return float(sp(t)), float(sp(t, 1)), float(sp(t, 2))
-
-    def sample(self, t_s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        t = np.clip(np.asarray(t_s, dtype=float), self.t_knots_s[0], self.t_knots_s[-1])
-        sp = self._spline
-        return sp(t), sp(t, 1), sp(t, 2)
-
-
 def _log_params(meta: Mapping[str, Any], cylinder: CylinderParams, valve: ValveParams
                 ) -> tuple[CylinderParams, ValveParams]:
     """What the logged run's controller believed, from its metadata (else the given ones)."""
@@ -1035,7 +1069,7 @@ def _validate_closed_loop(sig: _Signals, cylinder: CylinderParams, valve: ValveP
             traj = Trajectory(tuple(tmeta["t_knots_s"]), tuple(tmeta["y_knots_m"]),
                               name=str(tmeta.get("name", "logged")))
         elif sig.yd is not None:
-            traj = _SampledTrajectory(sig.t - sig.t[0], sig.yd, sig.ts)
+            traj = reference_trajectory(sig.t, sig.yd, name="logged yd", source="log")
         else:
             return {"skipped": "no reference: the log has no 'yd' column"}
     ctrl_cyl, ctrl_valve = _log_params(meta, start_cylinder, start_valve)

@@ -1,0 +1,171 @@
+"""``frictionnet identify``: one logged run → the actuator's parameters (a twin rig file)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import InputError, ParameterError
+
+__all__ = ["add_parser", "run"]
+
+#: columns read besides prepare's (t, y, pa, pb): the command and the reference
+_EXTRA = ("uc", "u", "yd", "fault")
+_VOLT = {"V": 1.0, "mV": 1e-3}
+_OPTION_OF = {"free": "--free", "window_s": "--window", "seed": "--seed"}
+
+
+def _pairs(values: list[str] | None, option: str) -> dict[str, str]:
+    out: dict[str, str] = {}
+    for item in values or []:
+        name, sep, value = item.partition("=")
+        if not sep or not name.strip() or not value.strip():
+            raise InputError(f"{option} {item!r}: expected NAME=VALUE")
+        out[name.strip()] = value.strip()
+    return out
+
+
+def add_parser(subparsers: Any) -> argparse.ArgumentParser:
+    """Register the ``identify`` sub-command."""
+    from ..rig._identify import FREE_GROUPS
+    from ._rig import add_rig_option
+
+    p = subparsers.add_parser(
+        "identify", help="log → the actuator's parameters (a twin rig file) with a validation",
+        description="Estimate mass and friction (mechanical equation), bulk modulus, valve "
+                    "gain, leakage and dead-zone edges (chamber pressure equations) from one "
+                    "logged run with columns t, y, pa, pb and the valve command uc (or u); "
+                    "validate the twin by open-loop replay of the command and closed-loop "
+                    "replay of the reference yd. Parameters one log cannot separate (volume, "
+                    "LuGre σ0/σ1, FL vs friction offset) are kept from the starting rig and "
+                    "reported as assumed.")
+    p.add_argument("log", metavar="LOG.csv", help="the log (a LOG.json beside it is read)")
+    add_rig_option(p, "the starting parameters (fixed ones are kept)")
+    p.add_argument("--out", required=True, metavar="TWIN.toml", help="the twin's rig file")
+    p.add_argument("--json", metavar="REPORT.json",
+                   help="identification report: estimates ± σ, assumed, validation")
+    p.add_argument("--free", default=",".join(FREE_GROUPS), metavar="LIST",
+                   help=f"parameter groups to estimate, comma-separated (default: all: "
+                        f"{','.join(FREE_GROUPS)})")
+    p.add_argument("--column", action="append", metavar="NAME=SOURCE",
+                   help="map canonical column NAME (t, y, pa, pb, uc, u, yd, fault) to the "
+                        "log's SOURCE column; repeatable")
+    p.add_argument("--unit", action="append", metavar="NAME=UNIT",
+                   help="unit of canonical column NAME in the log (as prepare: m, mm, um; "
+                        "Pa, kPa, bar, MPa, psi; s, ms; uc/u: V, mV; yd is read in y's "
+                        "unit); repeatable")
+    p.add_argument("--no-validate", action="store_true",
+                   help="skip the open- and closed-loop replays")
+    p.add_argument("--window", type=float, default=1.0, metavar="S",
+                   help="open-loop replay window [s] (default 1)")
+    p.add_argument("--seed", type=int, default=0, help="noise seed of the closed-loop replay")
+    return p
+
+
+def _read(log: Path, columns: dict[str, str], units: dict[str, str]) -> Any:
+    """The log as `LogData` with t, y, pa, pb (read_log: mapping, units) + uc/u/yd/fault."""
+    import pandas as pd
+
+    from ..data import LogData, read_log
+
+    base_cols = {k: v for k, v in columns.items() if k not in _EXTRA}
+    base_units = {k: v for k, v in units.items() if k not in _EXTRA}
+    data = read_log(log, columns=base_cols, units=base_units)
+    if data.input_kind != "pressures":
+        raise InputError(f"{log}: identification needs the chamber pressures pa and pb, not a "
+                         "force column")
+    frame = data.frame[["t", "y", "pa", "pb"]].copy()
+    header = pd.read_csv(log, nrows=0, encoding="utf-8-sig").columns.str.strip().tolist()
+    for name in _EXTRA:
+        src = columns.get(name, name)
+        if src not in header:
+            if name in columns:
+                raise InputError(f"{log}: missing column {src!r} (mapped from {name!r})")
+            continue
+        raw = pd.read_csv(log, usecols=[src], encoding="utf-8-sig")[src]
+        values = pd.to_numeric(raw, errors="coerce").to_numpy(dtype=float)
+        if values.size != len(frame):
+            raise InputError(f"{log}: column {src!r}: {values.size} rows, the log has "
+                             f"{len(frame)}")
+        bad = ~np.isfinite(values)
+        if bad.any():
+            i = int(np.argmax(bad))
+            raise InputError(f"{log}: line {i + 2}: column {src!r} ({name}): "
+                             f"{raw.iloc[i]!r} is not a finite number")
+        if name in units:
+            unit = units[name]
+            if name in ("uc", "u"):
+                if unit not in _VOLT:
+                    raise InputError(f"{log}: --unit {name}={unit}: unknown unit (V, mV)")
+                values = values * _VOLT[unit]
+            else:
+                raise InputError(f"{log}: --unit {name}: give the unit of yd as that of y "
+                                 "(yd is read in y's unit)" if name == "yd"
+                                 else f"{log}: --unit {name}: this column has no unit")
+        if name == "yd":  # in y's unit: read through read_log's unit handling
+            values = read_log(log, columns={**base_cols, "y": src},
+                              units=base_units).frame["y"].to_numpy()
+        frame[name] = values
+    if "uc" not in frame.columns and "u" not in frame.columns:
+        raise InputError(f"{log}: missing column 'uc' (or 'u'), the valve command; map it with "
+                         "--column uc=SOURCE")
+    return LogData(path=log, frame=frame, sample_period_s=data.sample_period_s,
+                   metadata=data.metadata, info=data.info)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Execute ``identify``."""
+    from .._io import atomic_path, check_output_file
+    from ..rig import identify, save_rig
+    from ._rig import rig_from_args
+
+    log = Path(args.log)
+    out = check_output_file(args.out, option="--out", inputs=(log, args.rig))
+    js = check_output_file(args.json, option="--json", inputs=(log, args.rig, out)) \
+        if args.json else None
+    start = rig_from_args(args)
+    data = _read(log, _pairs(args.column, "--column"), _pairs(args.unit, "--unit"))
+    try:
+        res = identify(data, cylinder=start.cylinder, valve=start.valve,
+                       friction=start.friction, sensors=start.sensors, gains=start.gains,
+                       free=args.free, validate=not args.no_validate,
+                       controller_cylinder=start.controller_cylinder,
+                       controller_valve=start.controller_valve, window_s=args.window,
+                       seed=args.seed)
+    except ParameterError as exc:
+        option = _OPTION_OF.get(exc.name)
+        if option is None:
+            raise
+        raise InputError(f"{option} ({exc})") from None
+    twin = res.to_rig(start, source=str(log))
+    report = {"log": str(log), "start_rig": args.rig or "paper preset", "twin_rig": str(out),
+              **res.to_dict()}
+    if js is not None:
+        with atomic_path(out) as tmp_rig, atomic_path(js) as tmp_js:
+            tmp_rig.write_text(twin.to_toml(), encoding="utf-8")
+            tmp_js.write_text(json.dumps(report, indent=2, default=float) + "\n")
+    else:
+        save_rig(twin, out)
+    for name, e in res.estimates.items():
+        print(f"{name:28s} {e['value']:12.6g} ± {e['std']:.3g} {e['unit']}  "
+              f"(start {e['start']:.6g})")
+    print(f"assumed: {', '.join(sorted(res.assumed))}")
+    ol = res.validation.get("open_loop", {})
+    cl = res.validation.get("closed_loop", {})
+    if "velocity_fit_percent" in ol:
+        print(f"open loop ({ol['windows']} windows of {ol['window_s']:.3g} s): fit velocity "
+              f"{ol['velocity_fit_percent']:.1f} %, load pressure "
+              f"{ol['load_pressure_fit_percent']:.1f} %")
+    if "tracking_error_fit_percent" in cl:
+        print(f"closed loop: fit tracking error {cl['tracking_error_fit_percent']:.1f} %, pΔ "
+              f"{cl['load_pressure_fit_percent']:.1f} %, uc {cl['command_fit_percent']:.1f} %; "
+              f"tracking-error RMS log {1e3 * cl['tracking_error_rms_log_m']:.3f} mm, twin "
+              f"{1e3 * cl['tracking_error_rms_twin_m']:.3f} mm")
+    elif cl:
+        print(f"closed loop: {cl.get('skipped') or cl.get('failed')}")
+    print(f"{out}: twin rig file" + (f"; {js}: report" if js else ""))
+    return 0
