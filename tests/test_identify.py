@@ -193,3 +193,55 @@ def test_twin_predicts_cc_and_compensated_tracking(rig):
     ccnn_true = _tracking_rms(truth, believed, est)
     ccnn_twin = _tracking_rms(twin, believed, est)
     assert ccnn_twin == pytest.approx(ccnn_true, rel=0.20)
+
+
+@pytest.mark.slow
+def test_bench_identify_file_runs_on_a_short_log():
+    """frictionnet/bench/_identify.py (the bench package is assembled on another branch)."""
+    import importlib.util
+    from pathlib import Path
+
+    import frictionnet
+
+    path = Path(frictionnet.__file__).parent / "bench" / "_identify.py"
+    spec = importlib.util.spec_from_file_location("_bench_identify", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    out = mod.bench_identify(duration_s=10.0)
+    assert out["identify_samples"] == 10001
+    assert 0 < out["identify_s"] < 60.0
+
+
+def test_cli_identify_writes_a_twin_rig_file(tmp_path):
+    from frictionnet.cli import main
+    from frictionnet.rig import load_rig
+
+    cyl, valve, fric = RIGS["A"]
+    log = _log("A", 12.0)
+    frame = log.frame[["t", "y", "pa", "pb", "uc", "yd"]].copy()
+    frame["pa"] /= 1e5  # in bar, and the command under another name
+    frame["pb"] /= 1e5
+    frame = frame.rename(columns={"uc": "valve_V", "pa": "pA_bar"})
+    csv = tmp_path / "mine.csv"
+    frame.to_csv(csv, index=False)
+    out, js = tmp_path / "twin.toml", tmp_path / "report.json"
+    code = main(["identify", str(csv), "--out", str(out), "--json", str(js),
+                 "--column", "uc=valve_V", "--column", "pa=pA_bar", "--unit", "pa=bar",
+                 "--unit", "pb=bar"])
+    assert code == 0
+    twin = load_rig(out)
+    assert twin.cylinder.valve_gain == pytest.approx(cyl.valve_gain, rel=0.05)
+    assert abs(twin.valve.cd_V - valve.cd_V) < 0.1
+    assert "cylinder.valve_gain" in twin.provenance.identified
+    assert "cylinder.volume_m3" in twin.provenance.assumed
+    import json
+
+    report = json.loads(js.read_text())
+    assert report["validation"]["closed_loop"]["tracking_error_fit_percent"] > 50.0
+    # bad input: exit 2, no output
+    out2 = tmp_path / "twin2.toml"
+    assert main(["identify", str(csv), "--out", str(out2), "--free", "mass,colour"]) == 2
+    assert main(["identify", str(csv), "--out", str(out2), "--column", "uc=nope"]) == 2
+    assert main(["identify", str(csv), "--out", str(out2), "--unit", "uc=kV",
+                 "--column", "uc=valve_V", "--column", "pa=pA_bar"]) == 2
+    assert not out2.exists()

@@ -835,9 +835,12 @@ def identify(
     fit_kw = {"free_mass": "mass" in groups, "free_friction": "friction" in groups,
               "n_blocks": n_blocks}
     # the sliding samples' static fit (StribeckBaseline) starts the dynamic fit
-    static = _fit_mechanics(sig, keep, cylinder, cutoff_hz=mech_cutoff_hz,
-                            min_speed=max(min_speed_m_per_s, 0.03), **fit_kw)
-    fc_start = static["values"].get("coulomb_N")
+    try:
+        static = _fit_mechanics(sig, keep, cylinder, cutoff_hz=mech_cutoff_hz,
+                                min_speed=max(min_speed_m_per_s, 0.03), **fit_kw)
+        fc_start = static["values"].get("coulomb_N")
+    except InputError:  # little fast sliding: start from the given friction instead
+        fc_start = None
     mech = _fit_dynamic(sig, keep, cylinder, friction, cutoff_hz=friction_cutoff_hz,
                         state_cutoff_hz=state_cutoff_hz, coulomb_start_N=fc_start, **fit_kw)
     if mech["values"] and "friction" in groups:
