@@ -1003,11 +1003,12 @@ def identify(
 
 def _validate_open_loop(sig: _Signals, keep: np.ndarray, mech: dict[str, Any],
                         cylinder: CylinderParams, valve: ValveParams, friction: Any, *,
-                        window_s: float) -> dict[str, Any]:
+                        window_s: float, compare_hz: float = 15.0) -> dict[str, Any]:
     ts = sig.ts
     n_win = max(2, int(round(window_s / ts)))
-    vel = mech["velocity"]
-    pa = _lowpass(sig.pa, 50.0, ts)
+    vel = np.gradient(_lowpass(sig.y, 50.0, ts), ts)  # start states
+    v_ref = np.gradient(_lowpass(sig.y, compare_hz, ts, order=2), ts)
+    pa = _lowpass(sig.pa, 50.0, ts)  # start states
     pb = _lowpass(sig.pb, 50.0, ts)
     y = _lowpass(sig.y, 50.0, ts)
     margin = int(round(0.2 / ts))
@@ -1022,14 +1023,28 @@ def _validate_open_loop(sig: _Signals, keep: np.ndarray, mech: dict[str, Any],
     sim = replay_open_loop(cylinder=cylinder, friction=friction, x0=x0, starts=starts,
                            ue_V=ue, n_steps=n_win, ts_s=ts)
     idx = (starts[:, None] + np.arange(n_win)[None, :]).ravel()
-    v_hat = sim[:, :, 1].ravel()
-    p_hat = (sim[:, :, 2] - sim[:, :, 3]).ravel()
-    pd_log = pa[idx] - pb[idx]
+    # both sides through the same zero-phase low-pass (the log's noise and the replay's
+    # stick-slip ripple above it are not the twin's business), window by window
+    ok = np.all(np.isfinite(sim), axis=(1, 2))
+    sim = np.nan_to_num(sim)
+    def lp(x: np.ndarray) -> np.ndarray:  # along each window (axis 1)
+        return _lowpass(x.T, compare_hz, ts, order=2).T if n_win > 30 else x
+
+    v_hat = lp(sim[:, :, 1])
+    p_hat = lp(sim[:, :, 2] - sim[:, :, 3])
+    v_hat[~ok] = np.nan
+    v_hat, p_hat = v_hat.ravel(), p_hat.ravel()
+    pd_raw = (sig.pa - sig.pb)[idx].reshape(starts.size, n_win)
+    pd_log = lp(pd_raw).ravel()
+    good = np.isfinite(v_hat)
+    idx, v_hat, p_hat, pd_log = idx[good], v_hat[good], p_hat[good], pd_log[good]
     return {"windows": int(starts.size), "window_s": n_win * ts,
-            "velocity_fit_percent": fit_percent(vel[idx], v_hat),
+            "velocity_fit_percent": fit_percent(v_ref[idx], v_hat),
             "load_pressure_fit_percent": fit_percent(pd_log, p_hat),
-            "reference": "log velocity: 15 Hz zero-phase + central differences; pa, pb: 50 Hz "
-                         "zero-phase"}
+            "windows_diverged": int(np.count_nonzero(~ok)),
+            "compared_below_hz": compare_hz,
+            "reference": "log velocity: zero-phase low-pass + central differences; both sides "
+                         f"low-passed at {compare_hz:g} Hz (zero-phase), window by window"}
 
 
 def _bristle_state(friction: Any, v: np.ndarray, fa: np.ndarray) -> np.ndarray:
