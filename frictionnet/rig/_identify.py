@@ -4,15 +4,23 @@ The rig model (two chambers, a valve with a dead zone, friction) is linear in mo
 unknowns once the measured signals are filtered and differentiated without phase lag, so one
 logged run (t, y, pa, pb and the valve command uc) gives a twin by least squares:
 
-Mechanics (inverse-dynamics least squares, the friction baselines)
-    ``A·pΔ = M·ÿ + FA(ẏ) + FL`` with ``FA`` the static Stribeck curve
-    ``(Fc + (Fs − Fc)·exp(−(ẏ/vs)²))·sign(ẏ) + σ2·ẏ``. Position is low-passed with a
-    zero-phase Butterworth (``mech_cutoff_hz``, 15 Hz) and differentiated by central
-    differences; the force A·pΔ goes through the *same* filter (parallel filtering).
-    Samples slower than ``min_speed_m_per_s`` (sticking, presliding: friction is not a
-    function of velocity there) are left out. The fit is
-    `frictionnet.baselines.StribeckBaseline` with the mass estimated; its offset is the sum
-    FL + friction asymmetry (one log cannot split them) and goes to the twin's load force.
+Mechanics (inverse-dynamics least squares)
+    ``A·pΔ = M·ÿ + FA + FL``. A first fit on the fast sliding samples (|ẏ| ≥ 0.03 m/s,
+    position and force through the same 15 Hz zero-phase Butterworth, central differences;
+    `frictionnet.baselines.StribeckBaseline` with the mass estimated) gives the Coulomb
+    level that starts the full fit. The full fit runs the rig's friction model along the
+    measured velocity — a wide-band (200 Hz) zero-phase derivative of position, because
+    breakaway, stick-slip and reversals are fast — the LuGre bristle state
+    ``ż = ẏ − σ0·|ẏ|·z/gs(ẏ)`` (exact update per sample; σ0, σ1 as given) or the static
+    curve ``gs(ẏ)·tanh(ẏ/ε)`` (the measured force inside the stick band), with
+    ``gs = Fc + (Fs − Fc)·exp(−(ẏ/vs)²)``. Every column — A·pΔ, ÿ, ẏ, the model's friction
+    — goes through the same 20 Hz zero-phase low-pass (parallel filtering). The equation is
+    linear in (M, σ2, FL) for given (Fc, Fs, vs): variable projection with
+    `scipy.optimize.least_squares` on the three (multi-start over vs and Fs/Fc). The fit is
+    repeated with the velocity bandwidth ×1.75; the change of each estimate enters its
+    standard deviation (the model error of a band-limited velocity — it dominates for the
+    breakaway level and the Stribeck velocity). The offset is the sum FL + friction
+    asymmetry (one log cannot split them) and goes to the twin's load force.
 
 Chambers (equation error on the pressure derivatives)
     ``(va/β)·ṗa = Qa − A·ẏ − Cl·(pa − pb)`` and ``(vb/β)·ṗb = −Qb + A·ẏ + Cl·(pa − pb)``,
@@ -38,9 +46,10 @@ Left out of both fits: samples within ``stroke_margin`` of the stroke ends (the 
 of the controller's guard, 0.9·v/(2A)), at saturation (|uc| ≥ u_max), during controller
 faults (a ``fault`` column), each widened by the filters' settling time.
 
-Standard deviations are σ²·(JᵀJ)⁻¹ with J the regressors (the Jacobian for the nonlinear
-parameters), inflated by the residual's integrated autocorrelation time (the filtered
-residual is far from white: ~1/(2·f_c·ts) samples are one independent one).
+Standard deviations are the larger of σ²·(JᵀJ)⁻¹ (J the regressors, or the Jacobian for
+the nonlinear parameters), inflated by the residual's integrated autocorrelation time (the
+filtered residual is far from white), and a delete-one-block jackknife over ten time blocks
+of the log (which also sees the noise in the regressors that the formula misses).
 
 What one log cannot separate is reported as *assumed* (kept from the starting parameters),
 not guessed: the volume v (only β/v is identifiable, so v is taken as given and β
@@ -51,8 +60,9 @@ stick settings of the static model.
 
 Validation of the twin
     (a) *open loop*: the logged command is replayed on the twin over short windows, each
-    re-started from the logged state (filtered y, ẏ, pa, pb); fit % =
-    ``100·(1 − ‖x − x̂‖/‖x − mean x‖)`` of velocity and load pressure;
+    re-started from the logged state (filtered y, ẏ, pa, pb; the LuGre state from the
+    friction force), `replay_open_loop`; fit % = ``100·(1 − ‖x − x̂‖/‖x − mean x‖)`` of
+    velocity and load pressure, both sides low-passed alike at 15 Hz;
     (b) *closed loop*: the logged reference is tracked on the twin by this project's
     cascade controller (`CascadeController`, the gains and believed parameters of the run
     when the log says them); fit % of the tracking error y − yd, of pΔ and of uc, and the
