@@ -30,6 +30,7 @@ _COMMANDS = {
     "bench": "_bench",
     "rig": "_rig",
     "identify": "_identify",
+    "datasets": "_datasets",
 }
 
 

@@ -33,6 +33,9 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
+from ..bounds import bound_of
 from ..control import CascadeController, CascadeGains
 from ..errors import InputError, ParameterError
 from ..params import CylinderParams, ValveParams
@@ -53,6 +56,22 @@ RIG_FORMAT_VERSION = 1
 FRICTION_MODELS: dict[str, type] = {"lugre": LuGreFriction, "stribeck": StribeckFriction}
 #: Largest accepted computation delay [control periods].
 _MAX_DELAY_SAMPLES = 1000
+#: table -> key -> quantity of `frictionnet.bounds.BOUNDS` its value must lie in (beyond the
+#: dataclasses' own sign and ordering checks); a key not listed has no plausibility bound yet.
+_BOUNDED: dict[str, dict[str, str]] = {
+    "cylinder": {"mass_kg": "mass_kg", "area_m2": "area_m2",
+                 "supply_pressure_Pa": "pressure_Pa", "return_pressure_Pa": "pressure_Pa",
+                 "load_force_N": "force_N"},
+    "valve": {"ce_V": "voltage_V", "cd_V": "voltage_V", "u_max_V": "voltage_V"},
+    "friction": {"coulomb_N": "force_N", "static_N": "force_N",
+                 "stribeck_velocity_m_per_s": "velocity_m_per_s",
+                 "smooth_sign_m_per_s": "velocity_m_per_s",
+                 "stick_velocity_m_per_s": "velocity_m_per_s"},
+    "sensors": {"position_noise_m": "position_m", "position_quantum_m": "position_m",
+                "pressure_noise_Pa": "pressure_Pa", "pressure_quantum_Pa": "pressure_Pa"},
+    "controller": {"ts_s": "time_step_s", "eps_p_Pa": "pressure_Pa",
+                   "v_fault_m_per_s": "velocity_m_per_s"},
+}
 
 
 @dataclass(frozen=True)
@@ -373,9 +392,9 @@ class _Context:
 
     def fail(self, table: str | None, key: str | None, message: str) -> None:
         name = ".".join(v for v in (table, key) if v)
-        line = self.lines.get((table or "", key or ""))
-        if line is None and table:
-            line = self.lines.get((table, ""))
+        # the key's line, else the line of a table of that name, else its table's header
+        line = (self.lines.get((table or "", key or "")) or self.lines.get((name, ""))
+                or (self.lines.get((table, "")) if table else None))
         where = f"line {line}: " if line else ""
         raise InputError(f"{self.source}: {where}{name}: {message}")
 
@@ -403,6 +422,12 @@ class _Context:
             out = float(value)
             if not math.isfinite(out):
                 self.fail(table, key, f"must be finite, got {value}")
+            quantity = _BOUNDED.get(table.removeprefix("controller."), {}).get(key)
+            if quantity is not None:
+                b = bound_of(quantity)
+                if not bool(b.contains(np.array([out]))[0]):
+                    self.fail(table, key, f"{out:g} {b.unit} is not plausible (expected "
+                                          f"{b.describe()}: {b.why})")
             return out
         return value  # pragma: no cover - every parameter field is int or float
 
