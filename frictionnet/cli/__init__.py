@@ -40,6 +40,7 @@ _COMMANDS = {
     "demo": "_demo",
     "bench": "_bench",
     "rig": "_rig",
+    "identify": "_identify",
     "datasets": "_datasets",
 }
 

@@ -21,6 +21,11 @@ RigConfig, Provenance, load_rig, save_rig, paper_rig, rig_from_dict
     come from (`frictionnet.rig._rigfile` documents the layout).
 LOG_COLUMNS
     Log column names and their SI units.
+identify, IdentificationResult
+    Estimate a rig's parameters (a digital twin) from one logged run, with standard
+    deviations and an open- and closed-loop validation.
+replay_open_loop
+    Replay a logged valve opening on the plant over short windows (twin validation).
 
 Examples
 --------
@@ -34,7 +39,9 @@ Examples
 from __future__ import annotations
 
 from ._friction import FrictionModel, LuGreFriction, StribeckFriction
+from ._identify import IdentificationResult, identify
 from ._log import LOG_COLUMNS, SimulationLog, read_log_file
+from ._replay import replay_open_loop
 from ._rigfile import (
     FRICTION_MODELS,
     Provenance,
@@ -56,6 +63,9 @@ __all__ = [
     "FrictionModel",
     "SensorParams",
     "LOG_COLUMNS",
+    "identify",
+    "IdentificationResult",
+    "replay_open_loop",
     "RigConfig",
     "Provenance",
     "load_rig",
