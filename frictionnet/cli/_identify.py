@@ -31,7 +31,7 @@ def _pairs(values: list[str] | None, option: str) -> dict[str, str]:
 
 def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     """Register the ``identify`` sub-command."""
-    from ..rig._identify import FREE_GROUPS
+    from ..rig import FREE_GROUPS
     from ._rig import add_rig_option
 
     p = subparsers.add_parser(

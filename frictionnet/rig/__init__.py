@@ -39,7 +39,7 @@ Examples
 from __future__ import annotations
 
 from ._friction import FrictionModel, LuGreFriction, StribeckFriction
-from ._identify import IdentificationResult, identify
+from ._identify import FREE_GROUPS, IdentificationResult, identify
 from ._log import LOG_COLUMNS, SimulationLog, read_log_file
 from ._replay import replay_open_loop
 from ._rigfile import (
@@ -64,6 +64,7 @@ __all__ = [
     "SensorParams",
     "LOG_COLUMNS",
     "identify",
+    "FREE_GROUPS",
     "IdentificationResult",
     "replay_open_loop",
     "RigConfig",
