@@ -20,6 +20,7 @@ _SIG = 10  # significant digits
 _MAX_FIELD = 26  # sign + 10 digits + point + up to 4 leading zeros + 'e-308' + separator, padded
 _POW10_INT = np.array([10**k for k in range(_SIG + 1)], dtype=np.int64)
 # 10**k for k = -349 … 349 (index k + 349), correctly rounded by Python's float parser
+_POW10_U64 = np.array([10**k for k in range(20)], dtype=np.uint64)
 _POW10_FLOAT = np.array([float(f"1e{k}") for k in range(-349, 350)], dtype=np.float64)
 
 
@@ -398,35 +399,218 @@ def _parse_block(buf: np.ndarray, start: int, end: int, n_fields: int, out_col: 
     return row, _OK, 0, 0, 0, 0
 
 
+# --- word-at-a-time helpers (SWAR: eight bytes per 64-bit operation) -------------------------
+_ONES = 0x0101010101010101
+_HIGH = 0x8080808080808080
+_LOW7 = 0x7F7F7F7F7F7F7F7F
+
+
+def _intrinsics():
+    """Unaligned little-endian 64-bit load/store on a uint8 array (numba intrinsics)."""
+    from llvmlite import ir
+    from numba import types
+    from numba.extending import intrinsic
+
+    @intrinsic
+    def load_u64(typingctx, arr, idx):  # pragma: no cover - compiled
+        def codegen(context, builder, signature, args):
+            a = context.make_array(signature.args[0])(context, builder, args[0])
+            ptr = builder.bitcast(builder.gep(a.data, [args[1]]), ir.IntType(64).as_pointer())
+            return builder.load(ptr, align=1)
+
+        return types.uint64(arr, idx), codegen
+
+    @intrinsic
+    def store_u64(typingctx, arr, idx, val):  # pragma: no cover - compiled
+        def codegen(context, builder, signature, args):
+            a = context.make_array(signature.args[0])(context, builder, args[0])
+            ptr = builder.bitcast(builder.gep(a.data, [args[1]]), ir.IntType(64).as_pointer())
+            builder.store(args[2], ptr, align=1)
+            return context.get_dummy_value()
+
+        return types.void(arr, idx, types.uint64), codegen
+
+    return load_u64, store_u64
+
+
+def _load_u64(buf, i):  # pragma: no cover - replaced by the intrinsic when compiled
+    return np.uint64(int.from_bytes(bytes(buf[i:i + 8]), "little"))
+
+
+def _store_u64(out, i, val):  # pragma: no cover - replaced by the intrinsic when compiled
+    out[i:i + 8] = np.frombuffer(int(val).to_bytes(8, "little"), dtype=np.uint8)
+
+
+def _trailing_zeros(x):  # pragma: no cover - replaced by numba's intrinsic when compiled
+    return (int(x) & -int(x)).bit_length() - 1
+
+
+def _zero_bytes(x):  # pragma: no cover - compiled
+    """High bit set in every zero byte of ``x`` (exact: no false positives)."""
+    low7 = np.uint64(_LOW7)
+    return ~(((x & low7) + low7) | x) & np.uint64(_HIGH)
+
+
+def _non_digits(w):  # pragma: no cover - compiled
+    """High bit set in every byte of ``w`` that is not an ASCII digit."""
+    x = w & np.uint64(_LOW7)
+    above = x + np.uint64(0x4646464646464646)  # ≥ 0x80 where x ≥ ':'
+    below = ~(x + np.uint64(0x5050505050505050))  # ≥ 0x80 where x < '0'
+    return (above | below | w) & np.uint64(_HIGH)
+
+
+def _digits_value(w, k):  # pragma: no cover - compiled
+    """The integer written by the first ``k`` (1…8) bytes of ``w``, all ASCII digits."""
+    v = (w - np.uint64(0x3030303030303030)) << np.uint64(8 * (8 - k))
+    v = v * np.uint64(10) + (v >> np.uint64(8))
+    mask = np.uint64(0x000000FF000000FF)
+    return ((v & mask) * np.uint64(0x000F424000000064)
+            + ((v >> np.uint64(16)) & mask) * np.uint64(0x0000271000000001)) >> np.uint64(32)
+
+
+def _scan_plain_number(buf, i, pow10f):  # pragma: no cover - compiled
+    """`_scan_number` for the common forms (``-12.5``, ``6.2e-07``: at most 19 digits, an
+    exponent of at most 3 digits), eight digits per step, at least 32 bytes before the end
+    of ``buf``; ``(value, stop)`` with ``stop == -1`` where the general scanner must decide
+    (no number, another form, or a value Clinger's exact fast path does not cover).
+    """
+    neg = buf[i] == 45
+    if neg:
+        i += 1
+    mant = np.uint64(0)
+    nd = 0
+    while True:  # integer digits
+        w = _load_u64(buf, i)
+        nond = _non_digits(w)
+        k = 8 if nond == 0 else np.int64(_trailing_zeros(nond)) >> 3
+        if k:
+            mant = mant * np.uint64(_POW10_U64[k]) + _digits_value(w, k)
+            nd += k
+            i += k
+        if k < 8 or nd > 19:
+            break
+    exp10 = 0
+    if buf[i] == 46:  # '.'
+        i += 1
+        while True:
+            w = _load_u64(buf, i)
+            nond = _non_digits(w)
+            k = 8 if nond == 0 else np.int64(_trailing_zeros(nond)) >> 3
+            if k:
+                mant = mant * np.uint64(_POW10_U64[k]) + _digits_value(w, k)
+                nd += k
+                exp10 -= k
+                i += k
+            if k < 8 or nd > 19:
+                break
+    if nd == 0 or nd > 19:
+        return 0.0, -1
+    c = buf[i]
+    if c == 101 or c == 69:  # 'e' 'E'
+        j = i + 1
+        eneg = buf[j] == 45
+        if eneg or buf[j] == 43:
+            j += 1
+        e = 0
+        m = 0
+        while m < 4 and 48 <= buf[j] <= 57:
+            e = e * 10 + (buf[j] - 48)
+            j += 1
+            m += 1
+        if m == 0 or m == 4:
+            return 0.0, -1
+        exp10 += -e if eneg else e
+        i = j
+    if mant > np.uint64(9007199254740992) or exp10 > 22 or exp10 < -22:
+        return 0.0, -1
+    x = float(mant)
+    if exp10 > 0:
+        x = x * pow10f[exp10 + 349]
+    elif exp10 < 0:
+        x = x / pow10f[-exp10 + 349]
+    return (-x if neg else x), i
+
+
+def _gather_high_bits(x):  # pragma: no cover - compiled
+    """The high bit of each byte of ``x`` as an 8-bit mask (bit k: byte k)."""
+    return (((x >> np.uint64(7)) & np.uint64(_ONES)) * np.uint64(0x0102040810204080)
+            ) >> np.uint64(56)
+
+
+def _skip_fields(buf, pos, m):  # pragma: no cover - compiled
+    """Index of the ``m``-th field delimiter (',' or LF) from ``pos``, 64 bytes a step, or
+    −1 when a LF comes before it (a short line) or the scan nears the end of ``buf``.
+    """
+    comma = np.uint64(0x2C2C2C2C2C2C2C2C)
+    lf = np.uint64(0x0A0A0A0A0A0A0A0A)
+    base = pos
+    while base + 64 <= buf.size:
+        dm = np.uint64(0)
+        lm = np.uint64(0)
+        for k in range(8):
+            x = _load_u64(buf, base + 8 * k)
+            lz = _zero_bytes(x ^ lf)
+            dm |= _gather_high_bits(lz | _zero_bytes(x ^ comma)) << np.uint64(8 * k)
+            lm |= _gather_high_bits(lz) << np.uint64(8 * k)
+        while m > 1 and dm != 0:
+            dm &= dm - np.uint64(1)
+            m -= 1
+        if dm != 0:
+            p = np.int64(_trailing_zeros(dm))
+            if lm & ((np.uint64(1) << np.uint64(p)) - np.uint64(1)):
+                return -1
+            return base + p
+        if lm:
+            return -1
+        base += 64
+    return -1
+
+
 def _parse_plain(buf: np.ndarray, start: int, end: int, n_fields: int, out_col: np.ndarray,
                  out: np.ndarray, row0: int, pow10f: np.ndarray
                  ) -> tuple[int, int]:  # pragma: no cover - compiled
     """Fast path for plain lines (``1.5,-2e3,...`` with LF or CR LF): parse lines from
     ``start`` until one is not plain; return ``(rows parsed, offset of that line)``.
 
-    ``buf[end - 1]`` must be a newline (the scans need no bounds check before it).
+    ``buf[end - 1]`` must be a newline (the scans need no bounds check before it). Lines
+    closer than 64 bytes to the end of ``buf`` are left to the general path (the scans read
+    eight bytes at a time).
     """
     pos = start
     row = 0
     last = n_fields - 1
+    safe = buf.size - 64
+    skip_run = np.zeros(n_fields, dtype=np.int64)  # fields not read from f on
+    for f in range(n_fields - 1, -1, -1):
+        if out_col[f] < 0:
+            skip_run[f] = 1 + (skip_run[f + 1] if f + 1 < n_fields else 0)
     while pos < end:
         line = pos
-        for f in range(n_fields):
+        f = 0
+        while f < n_fields:
+            if pos > safe:
+                return row, line
             c = out_col[f]
             if c >= 0:
-                x, stop = _scan_number(buf, pos, end, pow10f)
-                if stop == pos:
-                    return row, line
+                x, stop = _scan_plain_number(buf, pos, pow10f)
+                if stop < 0:
+                    x, stop = _scan_number(buf, pos, end, pow10f)
+                    if stop == pos:
+                        return row, line
                 pos = stop
                 out[row0 + row, c] = x
                 if buf[pos] == 13 and f == last:  # CR LF
                     pos += 1
             else:
-                while buf[pos] != 44 and buf[pos] != 10:
-                    pos += 1
+                r = skip_run[f]
+                pos = _skip_fields(buf, pos, r)
+                f += r - 1
+                if pos < 0:
+                    return row, line
             if buf[pos] != (44 if f < last else 10):
                 return row, line
             pos += 1
+            f += 1
         row += 1
     return row, pos
 
@@ -463,12 +647,21 @@ def _parse_fast(buf: np.ndarray, start: int, end: int, n_fields: int, out_col: n
 
 
 def _count_lines(buf: np.ndarray, start: int, end: int) -> int:  # pragma: no cover - compiled
-    n = 0
-    for i in range(start, end):
-        n += buf[i] == 10  # branch-free: vectorised by LLVM
+    """Lines in ``buf[start:end]`` (a last line without newline counts), eight bytes a step."""
+    n = np.uint64(0)
+    lf = np.uint64(0x0A0A0A0A0A0A0A0A)
+    ones = np.uint64(_ONES)
+    i = start
+    while i + 8 <= end:
+        hit = _zero_bytes(_load_u64(buf, i) ^ lf) >> np.uint64(7)  # one bit per LF byte
+        n += (hit * ones) >> np.uint64(56)  # their sum, in the top byte
+        i += 8
+    while i < end:
+        n += np.uint64(buf[i] == 10)
+        i += 1
     if end > start and buf[end - 1] != 10:
-        n += 1
-    return n
+        n += np.uint64(1)
+    return int(n)
 
 
 _readers = None
@@ -479,7 +672,14 @@ def _reader_kernels():
     if _readers is None:
         import numba
 
+        from numba.cpython.unsafe.numbers import trailing_zeros
+
         glob = _parse_block.__globals__
+        glob["_load_u64"], glob["_store_u64"] = _intrinsics()
+        glob["_trailing_zeros"] = trailing_zeros
+        for name in ("_zero_bytes", "_non_digits", "_digits_value", "_scan_plain_number",
+                     "_gather_high_bits", "_skip_fields"):
+            glob[name] = numba.njit(cache=True, nogil=True, inline="always")(glob[name])
         glob["_scan_number"] = numba.njit(cache=True, nogil=True)(_scan_number)
         glob["_parse_number"] = numba.njit(cache=True, nogil=True)(_parse_number)
         glob["_parse_block"] = numba.njit(cache=True, nogil=True)(_parse_block)
