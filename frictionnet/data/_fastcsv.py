@@ -29,7 +29,7 @@ def _format_rows(values: np.ndarray, out: np.ndarray, pow10: np.ndarray,
     """Format a 2-D float64 array into ``out`` (uint8), comma-separated rows; return the length."""
     n, k = values.shape
     pos = 0
-    digits = np.empty(_SIG, dtype=np.uint8)
+    sc = np.zeros(32, dtype=np.uint8)  # scratch: the digits of one number, as text
     for i in range(n):
         for j in range(k):
             x = values[i, j]
@@ -75,49 +75,41 @@ def _format_rows(values: np.ndarray, out: np.ndarray, pow10: np.ndarray,
                 mi = np.uint64(pow10[_SIG - 1])
                 e += 1
             e += shift
-            # digits, most significant first; count significant ones (strip trailing zeros)
-            nd = _SIG
-            # two halves of five digits in 32-bit arithmetic (cheaper than 64-bit division)
-            hi = np.uint32(mi // np.uint64(100000))
-            lo = np.uint32(mi - np.uint64(hi) * np.uint64(100000))
-            for d in range(4, -1, -1):
-                q = lo // np.uint32(10)
-                digits[d + 5] = np.uint8(lo - q * np.uint32(10))
-                lo = q
-                q = hi // np.uint32(10)
-                digits[d] = np.uint8(hi - q * np.uint32(10))
-                hi = q
-            while nd > 1 and digits[nd - 1] == 0:
-                nd -= 1
-            if -4 <= e < _SIG:
-                if e >= 0:
-                    for d in range(e + 1):
-                        out[pos] = 48 + (digits[d] if d < nd else 0)
-                        pos += 1
-                    if nd > e + 1:
-                        out[pos] = 46  # '.'
-                        pos += 1
-                        for d in range(e + 1, nd):
-                            out[pos] = 48 + digits[d]
-                            pos += 1
-                else:
-                    out[pos] = 48
-                    out[pos + 1] = 46
-                    pos += 2
-                    for _ in range(-e - 1):
-                        out[pos] = 48
-                        pos += 1
-                    for d in range(nd):
-                        out[pos] = 48 + digits[d]
-                        pos += 1
+            # the ten digits as text in `sc` (most significant first), eight at a time
+            hi = mi // np.uint64(100000000)
+            raw = _eight_digits(mi - hi * np.uint64(100000000))
+            sc[0] = np.uint8(48 + hi // np.uint64(10))
+            sc[1] = np.uint8(48 + hi % np.uint64(10))
+            _store_u64(sc, 2, raw + np.uint64(0x3030303030303030))
+            # significant digits: strip the trailing zeros (the zero bytes at raw's top)
+            if raw != 0:
+                nd = _SIG - (np.int64(_leading_zeros(raw)) >> 3)
             else:
-                out[pos] = 48 + digits[0]
+                nd = 2 if sc[1] != 48 else 1
+            if 0 <= e < _SIG:  # ddd.ddd: all ten digits, then the fraction one byte on
+                _store_u64(out, pos, _load_u64(sc, 0))
+                _store_u64(out, pos + 8, _load_u64(sc, 8))
+                if nd > e + 1:
+                    out[pos + e + 1] = 46  # '.'
+                    _store_u64(out, pos + e + 2, _load_u64(sc, e + 1))
+                    _store_u64(out, pos + e + 10, _load_u64(sc, e + 9))
+                    pos += nd + 1
+                else:
+                    pos += e + 1
+            elif -4 <= e < 0:  # 0.000ddd
+                _store_u64(out, pos, np.uint64(0x3030303030302E30))  # '0.000000'
+                z = pos + 1 - e
+                _store_u64(out, z, _load_u64(sc, 0))
+                _store_u64(out, z + 8, _load_u64(sc, 8))
+                pos = z + nd
+            else:
+                out[pos] = sc[0]
                 pos += 1
                 if nd > 1:
                     out[pos] = 46
                     pos += 1
                     for d in range(1, nd):
-                        out[pos] = 48 + digits[d]
+                        out[pos] = sc[d]
                         pos += 1
                 out[pos] = 101  # 'e'
                 pos += 1
@@ -146,12 +138,14 @@ def _kernel():
     if _compiled is None:
         import numba
 
+        _install_helpers()
         _compiled = numba.njit(cache=True, nogil=True)(_format_rows)
     return _compiled
 
 
 def _format_block(values: np.ndarray) -> memoryview:
-    out = np.empty(values.shape[0] * (values.shape[1] * _MAX_FIELD + 1), dtype=np.uint8)
+    # (+32: the formatter stores eight bytes at a time past a field's end)
+    out = np.empty(values.shape[0] * (values.shape[1] * _MAX_FIELD + 1) + 32, dtype=np.uint8)
     n = _kernel()(values, out, _POW10_INT, _POW10_FLOAT)
     return memoryview(out)[:n]
 
@@ -445,6 +439,20 @@ def _trailing_zeros(x):  # pragma: no cover - replaced by numba's intrinsic when
     return (int(x) & -int(x)).bit_length() - 1
 
 
+def _leading_zeros(x):  # pragma: no cover - replaced by numba's intrinsic when compiled
+    return 64 - int(x).bit_length()
+
+
+def _eight_digits(n):  # pragma: no cover - compiled
+    """The eight decimal digits of ``n`` < 10⁸ as bytes 0…9 of a word, most significant in
+    the lowest byte (so that a little-endian store writes them in reading order)."""
+    merged = (n // np.uint64(10000)) | ((n % np.uint64(10000)) << np.uint64(32))
+    div100 = ((merged * np.uint64(10486)) >> np.uint64(20)) & np.uint64(0x0000007F0000007F)
+    merged = div100 | ((merged - div100 * np.uint64(100)) << np.uint64(16))
+    div10 = ((merged * np.uint64(103)) >> np.uint64(10)) & np.uint64(0x000F000F000F000F)
+    return div10 | ((merged - div10 * np.uint64(10)) << np.uint64(8))
+
+
 def _zero_bytes(x):  # pragma: no cover - compiled
     """High bit set in every zero byte of ``x`` (exact: no false positives)."""
     low7 = np.uint64(_LOW7)
@@ -665,6 +673,25 @@ def _count_lines(buf: np.ndarray, start: int, end: int) -> int:  # pragma: no co
 
 
 _readers = None
+_helpers = False
+
+
+def _install_helpers() -> None:
+    """Compile the word-at-a-time helpers shared by the reader and the writer (once)."""
+    global _helpers
+    if _helpers:
+        return
+    import numba
+    from numba.cpython.unsafe.numbers import leading_zeros, trailing_zeros
+
+    glob = globals()
+    glob["_load_u64"], glob["_store_u64"] = _intrinsics()
+    glob["_trailing_zeros"] = trailing_zeros
+    glob["_leading_zeros"] = leading_zeros
+    for name in ("_zero_bytes", "_non_digits", "_digits_value", "_scan_plain_number",
+                 "_gather_high_bits", "_skip_fields", "_eight_digits"):
+        glob[name] = numba.njit(cache=True, nogil=True, inline="always")(glob[name])
+    _helpers = True
 
 
 def _reader_kernels():
@@ -672,14 +699,8 @@ def _reader_kernels():
     if _readers is None:
         import numba
 
-        from numba.cpython.unsafe.numbers import trailing_zeros
-
+        _install_helpers()
         glob = _parse_block.__globals__
-        glob["_load_u64"], glob["_store_u64"] = _intrinsics()
-        glob["_trailing_zeros"] = trailing_zeros
-        for name in ("_zero_bytes", "_non_digits", "_digits_value", "_scan_plain_number",
-                     "_gather_high_bits", "_skip_fields"):
-            glob[name] = numba.njit(cache=True, nogil=True, inline="always")(glob[name])
         glob["_scan_number"] = numba.njit(cache=True, nogil=True)(_scan_number)
         glob["_parse_number"] = numba.njit(cache=True, nogil=True)(_parse_number)
         glob["_parse_block"] = numba.njit(cache=True, nogil=True)(_parse_block)
