@@ -445,7 +445,8 @@ def _leading_zeros(x):  # pragma: no cover - replaced by numba's intrinsic when 
 
 def _eight_digits(n):  # pragma: no cover - compiled
     """The eight decimal digits of ``n`` < 10⁸ as bytes 0…9 of a word, most significant in
-    the lowest byte (so that a little-endian store writes them in reading order)."""
+    the lowest byte (so that a little-endian store writes them in reading order).
+    """
     merged = (n // np.uint64(10000)) | ((n % np.uint64(10000)) << np.uint64(32))
     div100 = ((merged * np.uint64(10486)) >> np.uint64(20)) & np.uint64(0x0000007F0000007F)
     merged = div100 | ((merged - div100 * np.uint64(100)) << np.uint64(16))
