@@ -210,6 +210,7 @@ def _scan_number(buf: np.ndarray, i: int, end: int, pow10f: np.ndarray
     nd = 0  # significant digits taken into mant
     exp10 = 0
     seen = False
+    truncated = False
     while i < end and 48 <= buf[i] <= 57:
         seen = True
         d = buf[i] - 48
@@ -219,6 +220,7 @@ def _scan_number(buf: np.ndarray, i: int, end: int, pow10f: np.ndarray
                 nd += 1
         else:
             exp10 += 1
+            truncated |= d != 0
         i += 1
     if i < end and buf[i] == 46:  # '.'
         i += 1
@@ -230,6 +232,8 @@ def _scan_number(buf: np.ndarray, i: int, end: int, pow10f: np.ndarray
                     mant = mant * np.uint64(10) + np.uint64(d)
                     nd += 1
                 exp10 -= 1
+            else:
+                truncated |= d != 0
             i += 1
     if not seen:
         return 0.0, start
@@ -247,28 +251,7 @@ def _scan_number(buf: np.ndarray, i: int, end: int, pow10f: np.ndarray
                 j += 1
             exp10 += -e if eneg else e
             i = j
-    x = float(mant)
-    if mant == np.uint64(0):
-        x = 0.0
-    elif exp10 != 0:
-        # exact powers of ten up to 1e22: one correctly rounded operation when mant ≤ 2^53
-        # (Clinger's fast path); beyond, the error stays within 2 ulp
-        if 0 < exp10 <= 22:
-            x = x * pow10f[exp10 + 349]
-        elif -22 <= exp10 < 0:
-            x = x / pow10f[-exp10 + 349]
-        elif exp10 > 0:
-            if exp10 + nd > 330:
-                x = math.inf
-            else:
-                x = x * pow10f[22 + 349] * pow10f[exp10 - 22 + 349]
-        else:
-            if exp10 + nd < -345:
-                x = 0.0
-            elif exp10 < -300:
-                x = x / pow10f[22 + 349] / pow10f[-exp10 - 22 + 349]
-            else:
-                x = x / pow10f[-exp10 + 349]
+    x = _to_double(mant, exp10, truncated, pow10f)
     return (-x if neg else x), i
 
 
@@ -424,7 +407,126 @@ def _intrinsics():
 
         return types.void(arr, idx, types.uint64), codegen
 
-    return load_u64, store_u64
+    @intrinsic
+    def mul_u128(typingctx, a, b):  # pragma: no cover - compiled
+        def codegen(context, builder, signature, args):
+            wide = ir.IntType(128)
+            p = builder.mul(builder.zext(args[0], wide), builder.zext(args[1], wide))
+            lo = builder.trunc(p, ir.IntType(64))
+            hi = builder.trunc(builder.lshr(p, ir.Constant(wide, 64)), ir.IntType(64))
+            return context.make_tuple(builder, signature.return_type, [hi, lo])
+
+        return types.UniTuple(types.uint64, 2)(types.uint64, types.uint64), codegen
+
+    @intrinsic
+    def bits_to_float(typingctx, x):  # pragma: no cover - compiled
+        def codegen(context, builder, signature, args):
+            return builder.bitcast(args[0], ir.DoubleType())
+
+        return types.float64(types.uint64), codegen
+
+    return load_u64, store_u64, mul_u128, bits_to_float
+
+
+def _mul_u128(a, b):  # pragma: no cover - replaced by the intrinsic when compiled
+    p = int(a) * int(b)
+    return np.uint64(p >> 64), np.uint64(p & (2**64 - 1))
+
+
+def _bits_to_float(x):  # pragma: no cover - replaced by the intrinsic when compiled
+    return float(np.array([x], dtype=np.uint64).view(np.float64)[0])
+
+
+def _powers_of_five_128() -> np.ndarray:
+    """5**q for q = −342 … 308 as 128-bit normalised mantissas (high, low words), truncated
+    (q ≥ 0) or rounded up (q < 0): the table of the Eisel–Lemire algorithm (Lemire, "Number
+    parsing at a gigabyte per second", 2021; the fast_float library's generator).
+    """
+    out = []
+    for q in range(-342, 309):
+        if q < 0:
+            p5 = 5**-q
+            z = p5.bit_length()  # 2**(z-1) < p5 < 2**z
+            if q >= -27:
+                c = 2 ** (z + 127) // p5 + 1
+            else:
+                c = 2 ** (2 * z + 128) // p5 + 1
+                while c >= 1 << 128:
+                    c //= 2
+        else:
+            c = 5**q
+            while c < 1 << 127:
+                c *= 2
+            while c >= 1 << 128:
+                c //= 2
+        out += [c >> 64, c & (2**64 - 1)]
+    return np.array(out, dtype=np.uint64)
+
+
+_POW5_128 = _powers_of_five_128()
+
+
+def _eisel_lemire(w, q):  # pragma: no cover - compiled
+    """The double nearest to ``w``·10^``q`` (``w`` > 0 exact, at most 19 digits), correctly
+    rounded (ties to even), subnormals, zero and infinity included — the Eisel–Lemire
+    algorithm; its 128-bit product needs no fallback for such ``w`` (Mushtak & Lemire,
+    "Fast number parsing without fallback", 2023).
+    """
+    if q < -342:
+        return 0.0
+    if q > 308:
+        return math.inf
+    lz = np.int64(_leading_zeros(w))
+    w = w << np.uint64(lz)
+    k = 2 * (q + 342)
+    hi, lo = _mul_u128(w, _POW5_128[k])
+    if (hi & np.uint64(0x1FF)) == np.uint64(0x1FF):
+        hi2, _ = _mul_u128(w, _POW5_128[k + 1])
+        lo = lo + hi2
+        if hi2 > lo:
+            hi += np.uint64(1)
+    upper = np.int64(hi >> np.uint64(63))
+    shift = np.uint64(upper + 9)
+    mant = hi >> shift
+    p2 = (((152170 + 65536) * q) >> 16) + 63 + upper - lz + 1023
+    if p2 <= 0:  # subnormal
+        if 1 - p2 >= 64:
+            return 0.0
+        mant = mant >> np.uint64(1 - p2)
+        mant += mant & np.uint64(1)
+        mant = mant >> np.uint64(1)
+        p2 = 0 if mant < np.uint64(1 << 52) else 1
+        return _bits_to_float(mant | (np.uint64(p2) << np.uint64(52)))
+    if (lo <= np.uint64(1) and -4 <= q <= 23 and (mant & np.uint64(3)) == np.uint64(1)
+            and (mant << shift) == hi):
+        mant &= ~np.uint64(1)  # exactly half-way: round to even
+    mant += mant & np.uint64(1)
+    mant = mant >> np.uint64(1)
+    if mant >= np.uint64(1 << 53):
+        mant = np.uint64(1 << 52)
+        p2 += 1
+    mant &= ~np.uint64(1 << 52)
+    if p2 >= 0x7FF:
+        return math.inf
+    return _bits_to_float(mant | (np.uint64(p2) << np.uint64(52)))
+
+
+def _to_double(mant, exp10, truncated, pow10f):  # pragma: no cover - compiled
+    """``mant``·10^``exp10`` correctly rounded: Clinger's exact fast path when it applies
+    (``mant`` ≤ 2^53, |exp10| ≤ 22), else Eisel–Lemire. ``truncated``: digits beyond the 19
+    in ``mant`` were dropped (and not all zero); the result is then that of ``mant`` or
+    ``mant + 1`` — correctly rounded unless the two differ, and within 1 ulp always.
+    """
+    if mant == np.uint64(0):
+        return 0.0
+    if not truncated and mant <= np.uint64(9007199254740992) and -22 <= exp10 <= 22:
+        x = float(mant)
+        if exp10 > 0:
+            return x * pow10f[exp10 + 349]
+        if exp10 < 0:
+            return x / pow10f[-exp10 + 349]
+        return x
+    return _eisel_lemire(mant, exp10)
 
 
 def _load_u64(buf, i):  # pragma: no cover - replaced by the intrinsic when compiled
@@ -481,7 +583,7 @@ def _scan_plain_number(buf, i, pow10f):  # pragma: no cover - compiled
     """`_scan_number` for the common forms (``-12.5``, ``6.2e-07``: at most 19 digits, an
     exponent of at most 3 digits), eight digits per step, at least 32 bytes before the end
     of ``buf``; ``(value, stop)`` with ``stop == -1`` where the general scanner must decide
-    (no number, another form, or a value Clinger's exact fast path does not cover).
+    (no number, or another form).
     """
     neg = buf[i] == 45
     if neg:
@@ -530,13 +632,7 @@ def _scan_plain_number(buf, i, pow10f):  # pragma: no cover - compiled
             return 0.0, -1
         exp10 += -e if eneg else e
         i = j
-    if mant > np.uint64(9007199254740992) or exp10 > 22 or exp10 < -22:
-        return 0.0, -1
-    x = float(mant)
-    if exp10 > 0:
-        x = x * pow10f[exp10 + 349]
-    elif exp10 < 0:
-        x = x / pow10f[-exp10 + 349]
+    x = _to_double(mant, exp10, False, pow10f)
     return (-x if neg else x), i
 
 
@@ -686,11 +782,13 @@ def _install_helpers() -> None:
     from numba.cpython.unsafe.numbers import leading_zeros, trailing_zeros
 
     glob = globals()
-    glob["_load_u64"], glob["_store_u64"] = _intrinsics()
+    glob["_load_u64"], glob["_store_u64"], glob["_mul_u128"], glob["_bits_to_float"] = \
+        _intrinsics()
     glob["_trailing_zeros"] = trailing_zeros
     glob["_leading_zeros"] = leading_zeros
     for name in ("_zero_bytes", "_non_digits", "_digits_value", "_scan_plain_number",
-                 "_gather_high_bits", "_skip_fields", "_eight_digits"):
+                 "_gather_high_bits", "_skip_fields", "_eight_digits", "_eisel_lemire",
+                 "_to_double"):
         glob[name] = numba.njit(cache=True, nogil=True, inline="always")(glob[name])
     _helpers = True
 
