@@ -64,7 +64,9 @@ def _format_rows(values: np.ndarray, out: np.ndarray, pow10: np.ndarray,
                 x = x * 1e-100
                 shift = 100
             # decimal exponent from the binary one, then fixed up against the power table
-            e = int(math.floor((math.frexp(x)[1] - 1) * 0.30102999566398120))
+            # (floor(e2·log10 2) as (e2·78913) >> 18, exact for |e2| < 2^11; x is normal here)
+            e2 = np.int64((_float_bits(x) >> np.uint64(52)) & np.uint64(0x7FF)) - 1023
+            e = (e2 * 78913) >> 18
             if x >= pow10f[e + 350]:
                 e += 1
             elif x < pow10f[e + 349]:
@@ -425,12 +427,23 @@ def _intrinsics():
 
         return types.float64(types.uint64), codegen
 
-    return load_u64, store_u64, mul_u128, bits_to_float
+    @intrinsic
+    def float_bits(typingctx, x):  # pragma: no cover - compiled
+        def codegen(context, builder, signature, args):
+            return builder.bitcast(args[0], ir.IntType(64))
+
+        return types.uint64(types.float64), codegen
+
+    return load_u64, store_u64, mul_u128, bits_to_float, float_bits
 
 
 def _mul_u128(a, b):  # pragma: no cover - replaced by the intrinsic when compiled
     p = int(a) * int(b)
     return np.uint64(p >> 64), np.uint64(p & (2**64 - 1))
+
+
+def _float_bits(x):  # pragma: no cover - replaced by the intrinsic when compiled
+    return np.array([x], dtype=np.float64).view(np.uint64)[0]
 
 
 def _bits_to_float(x):  # pragma: no cover - replaced by the intrinsic when compiled
@@ -782,8 +795,8 @@ def _install_helpers() -> None:
     from numba.cpython.unsafe.numbers import leading_zeros, trailing_zeros
 
     glob = globals()
-    glob["_load_u64"], glob["_store_u64"], glob["_mul_u128"], glob["_bits_to_float"] = \
-        _intrinsics()
+    (glob["_load_u64"], glob["_store_u64"], glob["_mul_u128"], glob["_bits_to_float"],
+     glob["_float_bits"]) = _intrinsics()
     glob["_trailing_zeros"] = trailing_zeros
     glob["_leading_zeros"] = leading_zeros
     for name in ("_zero_bytes", "_non_digits", "_digits_value", "_scan_plain_number",
