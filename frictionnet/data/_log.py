@@ -394,24 +394,27 @@ def read_log(source: Any, *, columns: Mapping[str, str] | None = None,
     if n_read == 0:
         raise InputError(f"{label}: header only, no data rows")
     # blank lines at the end of the file (an editor's or spreadsheet's) are not data rows
-    empty = np.ones(n_read, dtype=bool)
-    for v in arrays.values():
-        empty &= np.isnan(v)
-    n_rows = n_read - (int(np.argmin(empty[::-1])) if not empty.all() else n_read)
+    n_rows = n_read
+    if any(math.isnan(v[-1]) for v in arrays.values()):  # (one row read: no copy)
+        empty = _empty_rows(arrays, n_read)
+        n_rows = n_read - (int(np.argmin(empty[::-1])) if not empty.all() else n_read)
     if n_rows == 0:
         raise InputError(f"{label}: header only, no data rows")
     if n_rows < n_read:
         arrays = {k: v[:n_rows] for k, v in arrays.items()}
-        empty = empty[:n_rows]
     for name, f in factors.items():
         if f != 1.0:
             arrays[name] = arrays[name] * f
-    # finite and within the physical bounds (frictionnet.bounds; NaN is outside)
-    valid = np.ones(n_rows, dtype=bool)
-    plausible = {name: _plausible(name, arrays[name]) for name in used}
-    for ok in plausible.values():
-        valid &= ok
-    n_invalid = int(n_rows - np.count_nonzero(valid))
+    # finite and within the physical bounds (frictionnet.bounds; NaN is outside); the common
+    # case, every value valid, costs a min and a max per column, no mask
+    n_invalid = 0
+    if not all(_all_plausible(name, arrays[name]) for name in used):
+        valid = np.ones(n_rows, dtype=bool)
+        plausible = {name: _plausible(name, arrays[name]) for name in used}
+        for ok in plausible.values():
+            valid &= ok
+        n_invalid = int(n_rows - np.count_nonzero(valid))
+        empty = _empty_rows(arrays, n_rows)
     line = None  # row number of each kept row, only built when rows are dropped
     if n_invalid:
         if not drop_invalid:
@@ -439,7 +442,8 @@ def read_log(source: Any, *, columns: Mapping[str, str] | None = None,
     if t.size < 2:
         raise InputError(f"{label}: only {t.size} valid data row; need a time series")
     dt = np.diff(t)
-    if not np.all(dt > 0):
+    dt_min, dt_max = float(dt.min()), float(dt.max())
+    if not dt_min > 0:
         k = int(np.argmax(~(dt > 0))) + 1
         ln = int(line[k]) if line is not None else k + first
         prev = int(line[k - 1]) if line is not None else k - 1 + first
@@ -449,9 +453,11 @@ def read_log(source: Any, *, columns: Mapping[str, str] | None = None,
                          f"{prev}); time must strictly increase")
     period = float(np.median(dt))
     check_bounds("time_step_s", period, source=label, column=used["t"])
-    dev = np.abs(dt - period) > sampling_tolerance * period
+    # (rounding is monotonic: the extreme steps tell whether any step deviates)
+    tol = sampling_tolerance * period
     resampled = None
-    if np.any(dev):
+    if dt_max - period > tol or period - dt_min > tol:
+        dev = np.abs(dt - period) > tol
         k = int(np.argmax(dev)) + 1
         # gaps left by dropped rows are whole multiples of the period: fill them
         gaps_only = line is not None and bool(np.all(
@@ -483,6 +489,23 @@ def read_log(source: Any, *, columns: Mapping[str, str] | None = None,
             "rows_dropped_invalid": n_invalid, "resampled": resampled,
             "sampling_tolerance": sampling_tolerance}
     return LogData(path=p, frame=frame, sample_period_s=period, metadata=metadata, info=info)
+
+
+def _empty_rows(arrays: Mapping[str, np.ndarray], n: int) -> np.ndarray:
+    """Rows where every read column is NaN (a blank line)."""
+    empty = np.ones(n, dtype=bool)
+    for v in arrays.values():
+        empty &= np.isnan(v[:n])
+    return empty
+
+
+def _all_plausible(name: str, values: np.ndarray) -> bool:
+    """Whether every value is within its bounds (NaN propagates through min/max: False)."""
+    from ..bounds import bound_of
+
+    b = bound_of(QUANTITIES[name])
+    lo, hi = float(values.min()), float(values.max())
+    return (lo >= b.low if b.low_inclusive else lo > b.low) and hi <= b.high
 
 
 def _plausible(name: str, values: np.ndarray) -> np.ndarray:
