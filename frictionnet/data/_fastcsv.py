@@ -77,34 +77,45 @@ def _format_rows(values: np.ndarray, out: np.ndarray, pow10: np.ndarray,
                 mi = np.uint64(pow10[_SIG - 1])
                 e += 1
             e += shift
-            # the ten digits as text in `sc` (most significant first), eight at a time
+            # the ten digits as text, most significant first, in two words kept in
+            # registers: bytes 0-7 in `ta`, 8-9 in `tb`
             hi = mi // np.uint64(100000000)
             raw = _eight_digits(mi - hi * np.uint64(100000000))
-            sc[0] = np.uint8(48 + hi // np.uint64(10))
-            sc[1] = np.uint8(48 + hi % np.uint64(10))
-            _store_u64(sc, 2, raw + np.uint64(0x3030303030303030))
+            text = raw + np.uint64(0x3030303030303030)
+            ta = (np.uint64(48) + hi // np.uint64(10)) | (
+                (np.uint64(48) + hi % np.uint64(10)) << np.uint64(8)) | (text << np.uint64(16))
+            tb = text >> np.uint64(48)
             # significant digits: strip the trailing zeros (the zero bytes at raw's top)
             if raw != 0:
                 nd = _SIG - (np.int64(_leading_zeros(raw)) >> 3)
             else:
-                nd = 2 if sc[1] != 48 else 1
+                nd = 2 if hi % np.uint64(10) != 0 else 1
             if 0 <= e < _SIG:  # ddd.ddd: all ten digits, then the fraction one byte on
-                _store_u64(out, pos, _load_u64(sc, 0))
-                _store_u64(out, pos + 8, _load_u64(sc, 8))
+                _store_u64(out, pos, ta)
+                _store_u64(out, pos + 8, tb)
                 if nd > e + 1:
                     out[pos + e + 1] = 46  # '.'
-                    _store_u64(out, pos + e + 2, _load_u64(sc, e + 1))
-                    _store_u64(out, pos + e + 10, _load_u64(sc, e + 9))
+                    sh = e + 1  # the text from digit sh on: shift the 80-bit pair by sh bytes
+                    if sh < 8:
+                        lo = (ta >> np.uint64(8 * sh)) | (tb << np.uint64(64 - 8 * sh))
+                        hi8 = tb >> np.uint64(8 * sh)
+                    else:
+                        lo = tb >> np.uint64(8 * (sh - 8))
+                        hi8 = np.uint64(0)
+                    _store_u64(out, pos + sh + 1, lo)
+                    _store_u64(out, pos + sh + 9, hi8)
                     pos += nd + 1
                 else:
                     pos += e + 1
             elif -4 <= e < 0:  # 0.000ddd
                 _store_u64(out, pos, np.uint64(0x3030303030302E30))  # '0.000000'
                 z = pos + 1 - e
-                _store_u64(out, z, _load_u64(sc, 0))
-                _store_u64(out, z + 8, _load_u64(sc, 8))
+                _store_u64(out, z, ta)
+                _store_u64(out, z + 8, tb)
                 pos = z + nd
             else:
+                _store_u64(sc, 0, ta)
+                _store_u64(sc, 8, tb)
                 out[pos] = sc[0]
                 pos += 1
                 if nd > 1:
