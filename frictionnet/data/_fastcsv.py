@@ -156,9 +156,12 @@ def _kernel():
     return _compiled
 
 
-def _format_block(values: np.ndarray) -> memoryview:
+def _format_block(values: np.ndarray, out: np.ndarray | None = None) -> memoryview:
+    """The text of ``values``' rows, formatted into ``out`` (reused) or a new buffer."""
     # (+32: the formatter stores eight bytes at a time past a field's end)
-    out = np.empty(values.shape[0] * (values.shape[1] * _MAX_FIELD + 1) + 32, dtype=np.uint8)
+    size = values.shape[0] * (values.shape[1] * _MAX_FIELD + 1) + 32
+    if out is None or out.size < size:
+        out = np.empty(size, dtype=np.uint8)
     n = _kernel()(values, out, _POW10_INT, _POW10_FLOAT)
     return memoryview(out)[:n]
 
@@ -194,12 +197,28 @@ def write_csv(path: str | os.PathLike[str], header: list[str], values: np.ndarra
     with open(path, "wb") as fh:
         fh.write((",".join(header) + "\n").encode())
         if workers <= 1 or len(blocks) <= 1:
+            buf = None
             for block in blocks:
-                fh.write(_format_block(block))
-            return
-        with ThreadPoolExecutor(max_workers=workers) as pool:
-            for text in pool.map(_format_block, blocks):
+                text = _format_block(block, buf)
                 fh.write(text)
+                buf = text.obj
+            return
+        # a ring of 2 x workers text buffers, reused: block i is formatted into buffer
+        # i mod ring once block i - ring has been written (fresh pages cost the kernel a
+        # fault and a zeroing each, ~20 % of the formatting itself)
+        from collections import deque
+
+        ring = 2 * workers
+        size = min(block_rows, arr.shape[0]) * (arr.shape[1] * _MAX_FIELD + 1) + 32
+        buffers = [np.empty(size, dtype=np.uint8) for _ in range(min(ring, len(blocks)))]
+        pending: deque = deque()
+        with ThreadPoolExecutor(max_workers=workers) as pool:
+            for i, block in enumerate(blocks):
+                if len(pending) == ring:
+                    fh.write(pending.popleft().result())
+                pending.append(pool.submit(_format_block, block, buffers[i % ring]))
+            while pending:
+                fh.write(pending.popleft().result())
 
 
 # ---------------------------------------------------------------------------------------------
