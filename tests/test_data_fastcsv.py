@@ -123,3 +123,26 @@ def test_large_log_bad_value_names_its_line(tmp_path: Path, where: str) -> None:
     with pytest.raises(InputError, match=rf"LOG.csv: line {k + 1}: column 'pb': non-numeric "
                        r"value '12x'"):
         read_log(path)
+
+
+def test_skipped_columns_short_and_long_lines() -> None:
+    """Fields not read are skipped eight bytes at a time; a line short of fields (the skip
+    meets its LF) fills NaN, one with too many is reported, on any line of a long buffer."""
+    rng = np.random.default_rng(2)
+    rows = [[f"{v:.10g}" for v in rng.normal(size=7) * 10.0 ** rng.integers(-5, 9, 7)]
+            for _ in range(3000)]
+    rows[1500] = rows[1500][:3]  # short: fields 3… missing
+    rows[2999] = rows[2999][:5]  # short, the last line
+    lines = [",".join(r) for r in rows]
+    data = ("a,b,c,d,e,f,g\n" + "\n".join(lines) + "\n").encode()
+    out_col = np.array([0, -1, -1, 1, -1, -1, 2])  # read a, d, g
+    got, err = parse_numeric_csv(np.frombuffer(data, dtype=np.uint8), 14, 7, out_col, 3,
+                                 threads=1)
+    assert err is None
+    expect = np.array([[float(r[k]) if k < len(r) else np.nan for k in (0, 3, 6)]
+                       for r in rows])
+    np.testing.assert_array_equal(got, expect)
+    bad = data.replace(lines[2000].encode(), (lines[2000] + ",1").encode())
+    _, err = parse_numeric_csv(np.frombuffer(bad, dtype=np.uint8), 14, 7, out_col, 3,
+                               threads=1)
+    assert err is not None and err[:3] == (1, 2000, 8)

@@ -686,31 +686,28 @@ def _gather_high_bits(x):  # pragma: no cover - compiled
 
 
 def _skip_fields(buf, pos, m):  # pragma: no cover - compiled
-    """Index of the ``m``-th field delimiter (',' or LF) from ``pos``, 64 bytes a step, or
+    """Index of the ``m``-th field delimiter (',' or LF) from ``pos``, eight bytes a step, or
     −1 when a LF comes before it (a short line) or the scan nears the end of ``buf``.
     """
     comma = np.uint64(0x2C2C2C2C2C2C2C2C)
     lf = np.uint64(0x0A0A0A0A0A0A0A0A)
-    base = pos
-    while base + 64 <= buf.size:
-        dm = np.uint64(0)
-        lm = np.uint64(0)
-        for k in range(8):
-            x = _load_u64(buf, base + 8 * k)
-            lz = _zero_bytes(x ^ lf)
-            dm |= _gather_high_bits(lz | _zero_bytes(x ^ comma)) << np.uint64(8 * k)
-            lm |= _gather_high_bits(lz) << np.uint64(8 * k)
-        while m > 1 and dm != 0:
-            dm &= dm - np.uint64(1)
-            m -= 1
-        if dm != 0:
-            p = np.int64(_trailing_zeros(dm))
-            if lm & ((np.uint64(1) << np.uint64(p)) - np.uint64(1)):
+    ones = np.uint64(_ONES)
+    while pos + 8 <= buf.size:
+        x = _load_u64(buf, pos)
+        lz = _zero_bytes(x ^ lf)
+        d = lz | _zero_bytes(x ^ comma)
+        c = np.int64(((d >> np.uint64(7)) * ones) >> np.uint64(56))  # delimiters here
+        if c >= m:
+            for _ in range(m - 1):
+                d &= d - np.uint64(1)
+            p = np.int64(_trailing_zeros(d)) >> 3
+            if lz & ((np.uint64(1) << np.uint64(8 * p)) - np.uint64(1)):
                 return -1
-            return base + p
-        if lm:
+            return pos + p
+        if lz:
             return -1
-        base += 64
+        m -= c
+        pos += 8
     return -1
 
 
