@@ -1,12 +1,24 @@
-"""Private fast CSV writer for float tables (numba-compiled number formatting).
+"""Private fast CSV reader and writer for float tables (numba-compiled, GIL released).
 
-pandas' ``to_csv`` and ``np.savetxt`` format about 1–3 million numbers per second, which
-dominates the ``prepare`` path; this writer formats ~30 million per second. Numbers are written
-with 10 significant digits, like ``'%.10g'`` (fixed notation for exponents −5…9, scientific
-otherwise, trailing zeros removed); a value read back is within 5e-10 relative of the original
-(the last digit may differ from C's correctly rounded ``%.10g`` in rare half-way cases).
+Writer: pandas' ``to_csv`` and ``np.savetxt`` format about 1–3 million numbers per second;
+this writer formats ~50 million per second per thread (ten digits of text built eight at a
+time in 64-bit words). Numbers are written with 10 significant digits, like ``'%.10g'`` (fixed
+notation for exponents −5…9, scientific otherwise, trailing zeros removed); a value read back
+is within 5e-10 relative of the original (the last digit may differ from C's correctly
+rounded ``%.10g`` in rare half-way cases). Ten digits, not the shortest round-trip repr: the
+patterns are filtered, differentiated measurements whose noise is at the 1e-3…1e-6 relative
+level, so 5e-10 is far below anything downstream (training, baselines) can see, and the
+fixed width is ~2x cheaper to produce than a shortest-repr search.
+
+Reader: a plain line (``1.5,-2e-3,...``) is taken by a fast path that works on 64-bit words
+(SWAR): digits are found and converted eight at a time, fields that are not read are skipped
+by counting delimiters eight bytes a step, lines are counted the same way. Anything else
+(quotes, spaces, empty cells, missing-value words, wrong field counts, the file's last bytes)
+goes through the general byte-at-a-time path. Both paths convert with Clinger's exact fast
+path (mantissa ≤ 2^53, |exponent| ≤ 22) and otherwise the Eisel–Lemire algorithm, so every
+number of up to 19 significant digits is correctly rounded (what Python's ``float()`` gives);
+beyond 19 digits the dropped ones can only decide between two neighbours, within 1 ulp.
 """
-
 from __future__ import annotations
 
 import math
