@@ -895,8 +895,7 @@ def parse_numeric_csv(buf: np.ndarray, start: int, n_fields: int, out_col: np.nd
     parse, count = _reader_kernels()
     end = buf.size
     workers = threads or min(4, os.cpu_count() or 1)
-    # four spans per worker: a thread slowed by other processes leaves its share to the others
-    n_blocks = 4 * workers if workers > 1 and end - start > (1 << 22) else 1
+    n_blocks = workers if end - start > (1 << 22) else 1
     bounds = [start]
     for k in range(1, n_blocks):
         cut = start + (end - start) * k // n_blocks
@@ -906,22 +905,22 @@ def parse_numeric_csv(buf: np.ndarray, start: int, n_fields: int, out_col: np.nd
         bounds.append(max(bounds[-1], cut + nl + 1))
     bounds.append(end)
     spans = list(zip(bounds[:-1], bounds[1:], strict=True))
-    out = np.empty((0, n_out), dtype=np.float64, order="F")
-    offsets = np.zeros(len(spans) + 1, dtype=np.int64)
+    if len(spans) > 1:
+        with ThreadPoolExecutor(max_workers=len(spans)) as pool:
+            counts = list(pool.map(lambda s: count(buf, s[0], s[1]), spans))
+    else:
+        counts = [count(buf, s, e) for s, e in spans]
+    offsets = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+    out = np.empty((int(offsets[-1]), n_out), dtype=np.float64, order="F")
 
     def work(k: int) -> tuple[int, int, int, int, int, int]:
         s, e = spans[k]
         return parse(buf, s, e, n_fields, out_col, out, int(offsets[k]), _POW10_FLOAT)
 
     if len(spans) > 1:
-        with ThreadPoolExecutor(max_workers=workers) as pool:
-            counts = list(pool.map(lambda s: count(buf, s[0], s[1]), spans))
-            offsets[1:] = np.cumsum(counts)
-            out = np.empty((int(offsets[-1]), n_out), dtype=np.float64, order="F")
+        with ThreadPoolExecutor(max_workers=len(spans)) as pool:
             results = list(pool.map(work, range(len(spans))))
     else:
-        offsets[1] = count(buf, start, end)
-        out = np.empty((int(offsets[-1]), n_out), dtype=np.float64, order="F")
         results = [work(0)]
     for k, (_, code, row, field, a, b) in enumerate(results):
         if code != _OK:
