@@ -1,12 +1,24 @@
-"""Private fast CSV writer for float tables (numba-compiled number formatting).
+"""Private fast CSV reader and writer for float tables (numba-compiled, GIL released).
 
-pandas' ``to_csv`` and ``np.savetxt`` format about 1–3 million numbers per second, which
-dominates the ``prepare`` path; this writer formats ~30 million per second. Numbers are written
-with 10 significant digits, like ``'%.10g'`` (fixed notation for exponents −5…9, scientific
-otherwise, trailing zeros removed); a value read back is within 5e-10 relative of the original
-(the last digit may differ from C's correctly rounded ``%.10g`` in rare half-way cases).
+Writer: pandas' ``to_csv`` and ``np.savetxt`` format about 1–3 million numbers per second;
+this writer formats ~50 million per second per thread (ten digits of text built eight at a
+time in 64-bit words). Numbers are written with 10 significant digits, like ``'%.10g'`` (fixed
+notation for exponents −5…9, scientific otherwise, trailing zeros removed); a value read back
+is within 5e-10 relative of the original (the last digit may differ from C's correctly
+rounded ``%.10g`` in rare half-way cases). Ten digits, not the shortest round-trip repr: the
+patterns are filtered, differentiated measurements whose noise is at the 1e-3…1e-6 relative
+level, so 5e-10 is far below anything downstream (training, baselines) can see, and the
+fixed width is ~2x cheaper to produce than a shortest-repr search.
+
+Reader: a plain line (``1.5,-2e-3,...``) is taken by a fast path that works on 64-bit words
+(SWAR): digits are found and converted eight at a time, fields that are not read are skipped
+by counting delimiters eight bytes a step, lines are counted the same way. Anything else
+(quotes, spaces, empty cells, missing-value words, wrong field counts, the file's last bytes)
+goes through the general byte-at-a-time path. Both paths convert with Clinger's exact fast
+path (mantissa ≤ 2^53, |exponent| ≤ 22) and otherwise the Eisel–Lemire algorithm, so every
+number of up to 19 significant digits is correctly rounded (what Python's ``float()`` gives);
+beyond 19 digits the dropped ones can only decide between two neighbours, within 1 ulp.
 """
-
 from __future__ import annotations
 
 import math
@@ -20,6 +32,7 @@ _SIG = 10  # significant digits
 _MAX_FIELD = 26  # sign + 10 digits + point + up to 4 leading zeros + 'e-308' + separator, padded
 _POW10_INT = np.array([10**k for k in range(_SIG + 1)], dtype=np.int64)
 # 10**k for k = -349 … 349 (index k + 349), correctly rounded by Python's float parser
+_POW10_U64 = np.array([10**k for k in range(20)], dtype=np.uint64)
 _POW10_FLOAT = np.array([float(f"1e{k}") for k in range(-349, 350)], dtype=np.float64)
 
 
@@ -28,7 +41,7 @@ def _format_rows(values: np.ndarray, out: np.ndarray, pow10: np.ndarray,
     """Format a 2-D float64 array into ``out`` (uint8), comma-separated rows; return the length."""
     n, k = values.shape
     pos = 0
-    digits = np.empty(_SIG, dtype=np.uint8)
+    sc = np.zeros(32, dtype=np.uint8)  # scratch: the digits of one number, as text
     for i in range(n):
         for j in range(k):
             x = values[i, j]
@@ -63,7 +76,9 @@ def _format_rows(values: np.ndarray, out: np.ndarray, pow10: np.ndarray,
                 x = x * 1e-100
                 shift = 100
             # decimal exponent from the binary one, then fixed up against the power table
-            e = int(math.floor((math.frexp(x)[1] - 1) * 0.30102999566398120))
+            # (floor(e2·log10 2) as (e2·78913) >> 18, exact for |e2| < 2^11; x is normal here)
+            e2 = np.int64((_float_bits(x) >> np.uint64(52)) & np.uint64(0x7FF)) - 1023
+            e = (e2 * 78913) >> 18
             if x >= pow10f[e + 350]:
                 e += 1
             elif x < pow10f[e + 349]:
@@ -74,49 +89,52 @@ def _format_rows(values: np.ndarray, out: np.ndarray, pow10: np.ndarray,
                 mi = np.uint64(pow10[_SIG - 1])
                 e += 1
             e += shift
-            # digits, most significant first; count significant ones (strip trailing zeros)
-            nd = _SIG
-            # two halves of five digits in 32-bit arithmetic (cheaper than 64-bit division)
-            hi = np.uint32(mi // np.uint64(100000))
-            lo = np.uint32(mi - np.uint64(hi) * np.uint64(100000))
-            for d in range(4, -1, -1):
-                q = lo // np.uint32(10)
-                digits[d + 5] = np.uint8(lo - q * np.uint32(10))
-                lo = q
-                q = hi // np.uint32(10)
-                digits[d] = np.uint8(hi - q * np.uint32(10))
-                hi = q
-            while nd > 1 and digits[nd - 1] == 0:
-                nd -= 1
-            if -4 <= e < _SIG:
-                if e >= 0:
-                    for d in range(e + 1):
-                        out[pos] = 48 + (digits[d] if d < nd else 0)
-                        pos += 1
-                    if nd > e + 1:
-                        out[pos] = 46  # '.'
-                        pos += 1
-                        for d in range(e + 1, nd):
-                            out[pos] = 48 + digits[d]
-                            pos += 1
-                else:
-                    out[pos] = 48
-                    out[pos + 1] = 46
-                    pos += 2
-                    for _ in range(-e - 1):
-                        out[pos] = 48
-                        pos += 1
-                    for d in range(nd):
-                        out[pos] = 48 + digits[d]
-                        pos += 1
+            # the ten digits as text, most significant first, in two words kept in
+            # registers: bytes 0-7 in `ta`, 8-9 in `tb`
+            hi = mi // np.uint64(100000000)
+            raw = _eight_digits(mi - hi * np.uint64(100000000))
+            text = raw + np.uint64(0x3030303030303030)
+            ta = (np.uint64(48) + hi // np.uint64(10)) | (
+                (np.uint64(48) + hi % np.uint64(10)) << np.uint64(8)) | (text << np.uint64(16))
+            tb = text >> np.uint64(48)
+            # significant digits: strip the trailing zeros (the zero bytes at raw's top)
+            if raw != 0:
+                nd = _SIG - (np.int64(_leading_zeros(raw)) >> 3)
             else:
-                out[pos] = 48 + digits[0]
+                nd = 2 if hi % np.uint64(10) != 0 else 1
+            if 0 <= e < _SIG:  # ddd.ddd: all ten digits, then the fraction one byte on
+                _store_u64(out, pos, ta)
+                _store_u64(out, pos + 8, tb)
+                if nd > e + 1:
+                    out[pos + e + 1] = 46  # '.'
+                    sh = e + 1  # the text from digit sh on: shift the 80-bit pair by sh bytes
+                    if sh < 8:
+                        lo = (ta >> np.uint64(8 * sh)) | (tb << np.uint64(64 - 8 * sh))
+                        hi8 = tb >> np.uint64(8 * sh)
+                    else:
+                        lo = tb >> np.uint64(8 * (sh - 8))
+                        hi8 = np.uint64(0)
+                    _store_u64(out, pos + sh + 1, lo)
+                    _store_u64(out, pos + sh + 9, hi8)
+                    pos += nd + 1
+                else:
+                    pos += e + 1
+            elif -4 <= e < 0:  # 0.000ddd
+                _store_u64(out, pos, np.uint64(0x3030303030302E30))  # '0.000000'
+                z = pos + 1 - e
+                _store_u64(out, z, ta)
+                _store_u64(out, z + 8, tb)
+                pos = z + nd
+            else:
+                _store_u64(sc, 0, ta)
+                _store_u64(sc, 8, tb)
+                out[pos] = sc[0]
                 pos += 1
                 if nd > 1:
                     out[pos] = 46
                     pos += 1
                     for d in range(1, nd):
-                        out[pos] = 48 + digits[d]
+                        out[pos] = sc[d]
                         pos += 1
                 out[pos] = 101  # 'e'
                 pos += 1
@@ -145,12 +163,17 @@ def _kernel():
     if _compiled is None:
         import numba
 
+        _install_helpers()
         _compiled = numba.njit(cache=True, nogil=True)(_format_rows)
     return _compiled
 
 
-def _format_block(values: np.ndarray) -> memoryview:
-    out = np.empty(values.shape[0] * (values.shape[1] * _MAX_FIELD + 1), dtype=np.uint8)
+def _format_block(values: np.ndarray, out: np.ndarray | None = None) -> memoryview:
+    """The text of ``values``' rows, formatted into ``out`` (reused) or a new buffer."""
+    # (+32: the formatter stores eight bytes at a time past a field's end)
+    size = values.shape[0] * (values.shape[1] * _MAX_FIELD + 1) + 32
+    if out is None or out.size < size:
+        out = np.empty(size, dtype=np.uint8)
     n = _kernel()(values, out, _POW10_INT, _POW10_FLOAT)
     return memoryview(out)[:n]
 
@@ -186,12 +209,28 @@ def write_csv(path: str | os.PathLike[str], header: list[str], values: np.ndarra
     with open(path, "wb") as fh:
         fh.write((",".join(header) + "\n").encode())
         if workers <= 1 or len(blocks) <= 1:
+            buf = None
             for block in blocks:
-                fh.write(_format_block(block))
-            return
-        with ThreadPoolExecutor(max_workers=workers) as pool:
-            for text in pool.map(_format_block, blocks):
+                text = _format_block(block, buf)
                 fh.write(text)
+                buf = text.obj
+            return
+        # a ring of 2 x workers text buffers, reused: block i is formatted into buffer
+        # i mod ring once block i - ring has been written (fresh pages cost the kernel a
+        # fault and a zeroing each, ~20 % of the formatting itself)
+        from collections import deque
+
+        ring = 2 * workers
+        size = min(block_rows, arr.shape[0]) * (arr.shape[1] * _MAX_FIELD + 1) + 32
+        buffers = [np.empty(size, dtype=np.uint8) for _ in range(min(ring, len(blocks)))]
+        pending: deque = deque()
+        with ThreadPoolExecutor(max_workers=workers) as pool:
+            for i, block in enumerate(blocks):
+                if len(pending) == ring:
+                    fh.write(pending.popleft().result())
+                pending.append(pool.submit(_format_block, block, buffers[i % ring]))
+            while pending:
+                fh.write(pending.popleft().result())
 
 
 # ---------------------------------------------------------------------------------------------
@@ -215,6 +254,7 @@ def _scan_number(buf: np.ndarray, i: int, end: int, pow10f: np.ndarray
     nd = 0  # significant digits taken into mant
     exp10 = 0
     seen = False
+    truncated = False
     while i < end and 48 <= buf[i] <= 57:
         seen = True
         d = buf[i] - 48
@@ -224,6 +264,7 @@ def _scan_number(buf: np.ndarray, i: int, end: int, pow10f: np.ndarray
                 nd += 1
         else:
             exp10 += 1
+            truncated |= d != 0
         i += 1
     if i < end and buf[i] == 46:  # '.'
         i += 1
@@ -235,6 +276,8 @@ def _scan_number(buf: np.ndarray, i: int, end: int, pow10f: np.ndarray
                     mant = mant * np.uint64(10) + np.uint64(d)
                     nd += 1
                 exp10 -= 1
+            else:
+                truncated |= d != 0
             i += 1
     if not seen:
         return 0.0, start
@@ -252,28 +295,7 @@ def _scan_number(buf: np.ndarray, i: int, end: int, pow10f: np.ndarray
                 j += 1
             exp10 += -e if eneg else e
             i = j
-    x = float(mant)
-    if mant == np.uint64(0):
-        x = 0.0
-    elif exp10 != 0:
-        # exact powers of ten up to 1e22: one correctly rounded operation when mant ≤ 2^53
-        # (Clinger's fast path); beyond, the error stays within 2 ulp
-        if 0 < exp10 <= 22:
-            x = x * pow10f[exp10 + 349]
-        elif -22 <= exp10 < 0:
-            x = x / pow10f[-exp10 + 349]
-        elif exp10 > 0:
-            if exp10 + nd > 330:
-                x = math.inf
-            else:
-                x = x * pow10f[22 + 349] * pow10f[exp10 - 22 + 349]
-        else:
-            if exp10 + nd < -345:
-                x = 0.0
-            elif exp10 < -300:
-                x = x / pow10f[22 + 349] / pow10f[-exp10 - 22 + 349]
-            else:
-                x = x / pow10f[-exp10 + 349]
+    x = _to_double(mant, exp10, truncated, pow10f)
     return (-x if neg else x), i
 
 
@@ -398,35 +420,354 @@ def _parse_block(buf: np.ndarray, start: int, end: int, n_fields: int, out_col: 
     return row, _OK, 0, 0, 0, 0
 
 
+# --- word-at-a-time helpers (SWAR: eight bytes per 64-bit operation) -------------------------
+_ONES = 0x0101010101010101
+_HIGH = 0x8080808080808080
+_LOW7 = 0x7F7F7F7F7F7F7F7F
+
+
+def _intrinsics():
+    """Unaligned little-endian 64-bit load/store on a uint8 array (numba intrinsics)."""
+    from llvmlite import ir
+    from numba import types
+    from numba.extending import intrinsic
+
+    @intrinsic
+    def load_u64(typingctx, arr, idx):  # pragma: no cover - compiled
+        def codegen(context, builder, signature, args):
+            a = context.make_array(signature.args[0])(context, builder, args[0])
+            ptr = builder.bitcast(builder.gep(a.data, [args[1]]), ir.IntType(64).as_pointer())
+            return builder.load(ptr, align=1)
+
+        return types.uint64(arr, idx), codegen
+
+    @intrinsic
+    def store_u64(typingctx, arr, idx, val):  # pragma: no cover - compiled
+        def codegen(context, builder, signature, args):
+            a = context.make_array(signature.args[0])(context, builder, args[0])
+            ptr = builder.bitcast(builder.gep(a.data, [args[1]]), ir.IntType(64).as_pointer())
+            builder.store(args[2], ptr, align=1)
+            return context.get_dummy_value()
+
+        return types.void(arr, idx, types.uint64), codegen
+
+    @intrinsic
+    def mul_u128(typingctx, a, b):  # pragma: no cover - compiled
+        def codegen(context, builder, signature, args):
+            wide = ir.IntType(128)
+            p = builder.mul(builder.zext(args[0], wide), builder.zext(args[1], wide))
+            lo = builder.trunc(p, ir.IntType(64))
+            hi = builder.trunc(builder.lshr(p, ir.Constant(wide, 64)), ir.IntType(64))
+            return context.make_tuple(builder, signature.return_type, [hi, lo])
+
+        return types.UniTuple(types.uint64, 2)(types.uint64, types.uint64), codegen
+
+    @intrinsic
+    def bits_to_float(typingctx, x):  # pragma: no cover - compiled
+        def codegen(context, builder, signature, args):
+            return builder.bitcast(args[0], ir.DoubleType())
+
+        return types.float64(types.uint64), codegen
+
+    @intrinsic
+    def float_bits(typingctx, x):  # pragma: no cover - compiled
+        def codegen(context, builder, signature, args):
+            return builder.bitcast(args[0], ir.IntType(64))
+
+        return types.uint64(types.float64), codegen
+
+    return load_u64, store_u64, mul_u128, bits_to_float, float_bits
+
+
+def _mul_u128(a, b):  # pragma: no cover - replaced by the intrinsic when compiled
+    p = int(a) * int(b)
+    return np.uint64(p >> 64), np.uint64(p & (2**64 - 1))
+
+
+def _float_bits(x):  # pragma: no cover - replaced by the intrinsic when compiled
+    return np.array([x], dtype=np.float64).view(np.uint64)[0]
+
+
+def _bits_to_float(x):  # pragma: no cover - replaced by the intrinsic when compiled
+    return float(np.array([x], dtype=np.uint64).view(np.float64)[0])
+
+
+def _powers_of_five_128() -> np.ndarray:
+    """5**q for q = −342 … 308 as 128-bit normalised mantissas (high, low words), truncated
+    (q ≥ 0) or rounded up (q < 0): the table of the Eisel–Lemire algorithm (Lemire, "Number
+    parsing at a gigabyte per second", 2021; the fast_float library's generator).
+    """
+    out = []
+    for q in range(-342, 309):
+        if q < 0:
+            p5 = 5**-q
+            z = p5.bit_length()  # 2**(z-1) < p5 < 2**z
+            if q >= -27:
+                c = 2 ** (z + 127) // p5 + 1
+            else:
+                c = 2 ** (2 * z + 128) // p5 + 1
+                while c >= 1 << 128:
+                    c //= 2
+        else:
+            c = 5**q
+            while c < 1 << 127:
+                c *= 2
+            while c >= 1 << 128:
+                c //= 2
+        out += [c >> 64, c & (2**64 - 1)]
+    return np.array(out, dtype=np.uint64)
+
+
+_POW5_128 = _powers_of_five_128()
+
+
+def _eisel_lemire(w, q):  # pragma: no cover - compiled
+    """The double nearest to ``w``·10^``q`` (``w`` > 0 exact, at most 19 digits), correctly
+    rounded (ties to even), subnormals, zero and infinity included — the Eisel–Lemire
+    algorithm; its 128-bit product needs no fallback for such ``w`` (Mushtak & Lemire,
+    "Fast number parsing without fallback", 2023).
+    """
+    if q < -342:
+        return 0.0
+    if q > 308:
+        return math.inf
+    lz = np.int64(_leading_zeros(w))
+    w = w << np.uint64(lz)
+    k = 2 * (q + 342)
+    hi, lo = _mul_u128(w, _POW5_128[k])
+    if (hi & np.uint64(0x1FF)) == np.uint64(0x1FF):
+        hi2, _ = _mul_u128(w, _POW5_128[k + 1])
+        lo = lo + hi2
+        if hi2 > lo:
+            hi += np.uint64(1)
+    upper = np.int64(hi >> np.uint64(63))
+    shift = np.uint64(upper + 9)
+    mant = hi >> shift
+    p2 = (((152170 + 65536) * q) >> 16) + 63 + upper - lz + 1023
+    if p2 <= 0:  # subnormal
+        if 1 - p2 >= 64:
+            return 0.0
+        mant = mant >> np.uint64(1 - p2)
+        mant += mant & np.uint64(1)
+        mant = mant >> np.uint64(1)
+        p2 = 0 if mant < np.uint64(1 << 52) else 1
+        return _bits_to_float(mant | (np.uint64(p2) << np.uint64(52)))
+    if (lo <= np.uint64(1) and -4 <= q <= 23 and (mant & np.uint64(3)) == np.uint64(1)
+            and (mant << shift) == hi):
+        mant &= ~np.uint64(1)  # exactly half-way: round to even
+    mant += mant & np.uint64(1)
+    mant = mant >> np.uint64(1)
+    if mant >= np.uint64(1 << 53):
+        mant = np.uint64(1 << 52)
+        p2 += 1
+    mant &= ~np.uint64(1 << 52)
+    if p2 >= 0x7FF:
+        return math.inf
+    return _bits_to_float(mant | (np.uint64(p2) << np.uint64(52)))
+
+
+def _to_double(mant, exp10, truncated, pow10f):  # pragma: no cover - compiled
+    """``mant``·10^``exp10`` correctly rounded: Clinger's exact fast path when it applies
+    (``mant`` ≤ 2^53, |exp10| ≤ 22), else Eisel–Lemire. ``truncated``: digits beyond the 19
+    in ``mant`` were dropped (and not all zero); the result is then that of ``mant`` or
+    ``mant + 1`` — correctly rounded unless the two differ, and within 1 ulp always.
+    """
+    if mant == np.uint64(0):
+        return 0.0
+    if not truncated and mant <= np.uint64(9007199254740992) and -22 <= exp10 <= 22:
+        x = float(mant)
+        if exp10 > 0:
+            return x * pow10f[exp10 + 349]
+        if exp10 < 0:
+            return x / pow10f[-exp10 + 349]
+        return x
+    return _eisel_lemire(mant, exp10)
+
+
+def _load_u64(buf, i):  # pragma: no cover - replaced by the intrinsic when compiled
+    return np.uint64(int.from_bytes(bytes(buf[i:i + 8]), "little"))
+
+
+def _store_u64(out, i, val):  # pragma: no cover - replaced by the intrinsic when compiled
+    out[i:i + 8] = np.frombuffer(int(val).to_bytes(8, "little"), dtype=np.uint8)
+
+
+def _trailing_zeros(x):  # pragma: no cover - replaced by numba's intrinsic when compiled
+    return (int(x) & -int(x)).bit_length() - 1
+
+
+def _leading_zeros(x):  # pragma: no cover - replaced by numba's intrinsic when compiled
+    return 64 - int(x).bit_length()
+
+
+def _eight_digits(n):  # pragma: no cover - compiled
+    """The eight decimal digits of ``n`` < 10⁸ as bytes 0…9 of a word, most significant in
+    the lowest byte (so that a little-endian store writes them in reading order).
+    """
+    merged = (n // np.uint64(10000)) | ((n % np.uint64(10000)) << np.uint64(32))
+    div100 = ((merged * np.uint64(10486)) >> np.uint64(20)) & np.uint64(0x0000007F0000007F)
+    merged = div100 | ((merged - div100 * np.uint64(100)) << np.uint64(16))
+    div10 = ((merged * np.uint64(103)) >> np.uint64(10)) & np.uint64(0x000F000F000F000F)
+    return div10 | ((merged - div10 * np.uint64(10)) << np.uint64(8))
+
+
+def _zero_bytes(x):  # pragma: no cover - compiled
+    """High bit set in every zero byte of ``x`` (exact: no false positives)."""
+    low7 = np.uint64(_LOW7)
+    return ~(((x & low7) + low7) | x) & np.uint64(_HIGH)
+
+
+def _non_digits(w):  # pragma: no cover - compiled
+    """High bit set in every byte of ``w`` that is not an ASCII digit."""
+    x = w & np.uint64(_LOW7)
+    above = x + np.uint64(0x4646464646464646)  # ≥ 0x80 where x ≥ ':'
+    below = ~(x + np.uint64(0x5050505050505050))  # ≥ 0x80 where x < '0'
+    return (above | below | w) & np.uint64(_HIGH)
+
+
+def _digits_value(w, k):  # pragma: no cover - compiled
+    """The integer written by the first ``k`` (1…8) bytes of ``w``, all ASCII digits."""
+    v = (w - np.uint64(0x3030303030303030)) << np.uint64(8 * (8 - k))
+    v = v * np.uint64(10) + (v >> np.uint64(8))
+    mask = np.uint64(0x000000FF000000FF)
+    return ((v & mask) * np.uint64(0x000F424000000064)
+            + ((v >> np.uint64(16)) & mask) * np.uint64(0x0000271000000001)) >> np.uint64(32)
+
+
+def _scan_plain_number(buf, i, pow10f):  # pragma: no cover - compiled
+    """`_scan_number` for the common forms (``-12.5``, ``6.2e-07``: at most 19 digits, an
+    exponent of at most 3 digits), eight digits per step, at least 32 bytes before the end
+    of ``buf``; ``(value, stop)`` with ``stop == -1`` where the general scanner must decide
+    (no number, or another form).
+    """
+    neg = buf[i] == 45
+    if neg:
+        i += 1
+    mant = np.uint64(0)
+    nd = 0
+    while True:  # integer digits
+        w = _load_u64(buf, i)
+        nond = _non_digits(w)
+        k = 8 if nond == 0 else np.int64(_trailing_zeros(nond)) >> 3
+        if k:
+            mant = mant * np.uint64(_POW10_U64[k]) + _digits_value(w, k)
+            nd += k
+            i += k
+        if k < 8 or nd > 19:
+            break
+    exp10 = 0
+    if buf[i] == 46:  # '.'
+        i += 1
+        while True:
+            w = _load_u64(buf, i)
+            nond = _non_digits(w)
+            k = 8 if nond == 0 else np.int64(_trailing_zeros(nond)) >> 3
+            if k:
+                mant = mant * np.uint64(_POW10_U64[k]) + _digits_value(w, k)
+                nd += k
+                exp10 -= k
+                i += k
+            if k < 8 or nd > 19:
+                break
+    if nd == 0 or nd > 19:
+        return 0.0, -1
+    c = buf[i]
+    if c == 101 or c == 69:  # 'e' 'E'
+        j = i + 1
+        eneg = buf[j] == 45
+        if eneg or buf[j] == 43:
+            j += 1
+        e = 0
+        m = 0
+        while m < 4 and 48 <= buf[j] <= 57:
+            e = e * 10 + (buf[j] - 48)
+            j += 1
+            m += 1
+        if m == 0 or m == 4:
+            return 0.0, -1
+        exp10 += -e if eneg else e
+        i = j
+    x = _to_double(mant, exp10, False, pow10f)
+    return (-x if neg else x), i
+
+
+def _gather_high_bits(x):  # pragma: no cover - compiled
+    """The high bit of each byte of ``x`` as an 8-bit mask (bit k: byte k)."""
+    return (((x >> np.uint64(7)) & np.uint64(_ONES)) * np.uint64(0x0102040810204080)
+            ) >> np.uint64(56)
+
+
+def _skip_fields(buf, pos, m):  # pragma: no cover - compiled
+    """Index of the ``m``-th field delimiter (',' or LF) from ``pos``, eight bytes a step, or
+    −1 when a LF comes before it (a short line) or the scan nears the end of ``buf``.
+    """
+    comma = np.uint64(0x2C2C2C2C2C2C2C2C)
+    lf = np.uint64(0x0A0A0A0A0A0A0A0A)
+    ones = np.uint64(_ONES)
+    while pos + 8 <= buf.size:
+        x = _load_u64(buf, pos)
+        lz = _zero_bytes(x ^ lf)
+        d = lz | _zero_bytes(x ^ comma)
+        c = np.int64(((d >> np.uint64(7)) * ones) >> np.uint64(56))  # delimiters here
+        if c >= m:
+            for _ in range(m - 1):
+                d &= d - np.uint64(1)
+            p = np.int64(_trailing_zeros(d)) >> 3
+            if lz & ((np.uint64(1) << np.uint64(8 * p)) - np.uint64(1)):
+                return -1
+            return pos + p
+        if lz:
+            return -1
+        m -= c
+        pos += 8
+    return -1
+
+
 def _parse_plain(buf: np.ndarray, start: int, end: int, n_fields: int, out_col: np.ndarray,
                  out: np.ndarray, row0: int, pow10f: np.ndarray
                  ) -> tuple[int, int]:  # pragma: no cover - compiled
     """Fast path for plain lines (``1.5,-2e3,...`` with LF or CR LF): parse lines from
     ``start`` until one is not plain; return ``(rows parsed, offset of that line)``.
 
-    ``buf[end - 1]`` must be a newline (the scans need no bounds check before it).
+    ``buf[end - 1]`` must be a newline (the scans need no bounds check before it). Lines
+    closer than 64 bytes to the end of ``buf`` are left to the general path (the scans read
+    eight bytes at a time).
     """
     pos = start
     row = 0
     last = n_fields - 1
+    safe = buf.size - 64
+    skip_run = np.zeros(n_fields, dtype=np.int64)  # fields not read from f on
+    for f in range(n_fields - 1, -1, -1):
+        if out_col[f] < 0:
+            skip_run[f] = 1 + (skip_run[f + 1] if f + 1 < n_fields else 0)
     while pos < end:
         line = pos
-        for f in range(n_fields):
+        f = 0
+        while f < n_fields:
+            if pos > safe:
+                return row, line
             c = out_col[f]
             if c >= 0:
-                x, stop = _scan_number(buf, pos, end, pow10f)
-                if stop == pos:
-                    return row, line
+                x, stop = _scan_plain_number(buf, pos, pow10f)
+                if stop < 0:
+                    x, stop = _scan_number(buf, pos, end, pow10f)
+                    if stop == pos:
+                        return row, line
                 pos = stop
                 out[row0 + row, c] = x
                 if buf[pos] == 13 and f == last:  # CR LF
                     pos += 1
             else:
-                while buf[pos] != 44 and buf[pos] != 10:
-                    pos += 1
+                r = skip_run[f]
+                pos = _skip_fields(buf, pos, r)
+                f += r - 1
+                if pos < 0:
+                    return row, line
             if buf[pos] != (44 if f < last else 10):
                 return row, line
             pos += 1
+            f += 1
         row += 1
     return row, pos
 
@@ -463,15 +804,45 @@ def _parse_fast(buf: np.ndarray, start: int, end: int, n_fields: int, out_col: n
 
 
 def _count_lines(buf: np.ndarray, start: int, end: int) -> int:  # pragma: no cover - compiled
-    n = 0
-    for i in range(start, end):
-        n += buf[i] == 10  # branch-free: vectorised by LLVM
+    """Lines in ``buf[start:end]`` (a last line without newline counts), eight bytes a step."""
+    n = np.uint64(0)
+    lf = np.uint64(0x0A0A0A0A0A0A0A0A)
+    ones = np.uint64(_ONES)
+    i = start
+    while i + 8 <= end:
+        hit = _zero_bytes(_load_u64(buf, i) ^ lf) >> np.uint64(7)  # one bit per LF byte
+        n += (hit * ones) >> np.uint64(56)  # their sum, in the top byte
+        i += 8
+    while i < end:
+        n += np.uint64(buf[i] == 10)
+        i += 1
     if end > start and buf[end - 1] != 10:
-        n += 1
-    return n
+        n += np.uint64(1)
+    return int(n)
 
 
 _readers = None
+_helpers = False
+
+
+def _install_helpers() -> None:
+    """Compile the word-at-a-time helpers shared by the reader and the writer (once)."""
+    global _helpers
+    if _helpers:
+        return
+    import numba
+    from numba.cpython.unsafe.numbers import leading_zeros, trailing_zeros
+
+    glob = globals()
+    (glob["_load_u64"], glob["_store_u64"], glob["_mul_u128"], glob["_bits_to_float"],
+     glob["_float_bits"]) = _intrinsics()
+    glob["_trailing_zeros"] = trailing_zeros
+    glob["_leading_zeros"] = leading_zeros
+    for name in ("_zero_bytes", "_non_digits", "_digits_value", "_scan_plain_number",
+                 "_gather_high_bits", "_skip_fields", "_eight_digits", "_eisel_lemire",
+                 "_to_double"):
+        glob[name] = numba.njit(cache=True, nogil=True, inline="always")(glob[name])
+    _helpers = True
 
 
 def _reader_kernels():
@@ -479,6 +850,7 @@ def _reader_kernels():
     if _readers is None:
         import numba
 
+        _install_helpers()
         glob = _parse_block.__globals__
         glob["_scan_number"] = numba.njit(cache=True, nogil=True)(_scan_number)
         glob["_parse_number"] = numba.njit(cache=True, nogil=True)(_parse_number)

@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import csv
 import math
+import mmap
+import os
+import stat
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -23,6 +26,7 @@ CANONICAL_COLUMNS = tuple(DIMENSIONS)
 _TRUTH = ("true_friction", "true_v")
 _DEFAULT_SAMPLING_TOLERANCE = 0.01
 _LOG_FORMAT = "frictionnet-log"
+_MAP_MIN_BYTES = 1 << 20  # CSV logs from this size on are memory-mapped, not copied
 
 
 @dataclass(frozen=True)
@@ -131,13 +135,13 @@ def _unquote(name: str) -> str:
     return name
 
 
-def _csv_header(label: str, data: bytes) -> tuple[list[str], int]:
+def _csv_header(label: str, data: bytes | mmap.mmap) -> tuple[list[str], int]:
     """Column names of the header line and the offset of the first data line.
 
     Accepted: comma-delimited, names optionally double-quoted, whitespace around them, a
     UTF-8 byte-order mark, LF or CR LF. Refused with a hint: another delimiter.
     """
-    if not data or data.isspace():  # isspace stops at the first other byte (no copy)
+    if not len(data) or (data[:4096].isspace() and bytes(data).isspace()):
         raise InputError(f"{label}: empty file (expected a CSV header and data rows)")
     end = data.find(b"\n")
     start = len(data) if end < 0 else end + 1
@@ -164,11 +168,12 @@ def _csv_header(label: str, data: bytes) -> tuple[list[str], int]:
     return names, start
 
 
-def _field_text(data: bytes, a: int, b: int) -> str:
+def _field_text(data: bytes | mmap.mmap, a: int, b: int) -> str:
     return data[a:b].decode("utf-8", errors="replace")
 
 
-def _parse_csv(label: str, data: bytes, header: list[str], start: int, used: dict[str, str]
+def _parse_csv(label: str, data: bytes | mmap.mmap, header: list[str], start: int,
+               used: dict[str, str]
                ) -> dict[str, np.ndarray]:
     """The used columns of a CSV buffer as float arrays (data line k is file line k + 2)."""
     from ._fastcsv import parse_numeric_csv
@@ -280,7 +285,7 @@ def _read_source(source: Any, columns: Mapping[str, str]
 
         return label, p, header, load_parquet, metadata, side, "row"
     try:
-        data = p.read_bytes()  # read once (a pipe cannot be read twice)
+        data = _file_bytes(p)
     except FileNotFoundError:
         raise InputError(f"{p}: file not found") from None
     except OSError as exc:
@@ -290,6 +295,21 @@ def _read_source(source: Any, columns: Mapping[str, str]
         raise InputError(f"{p}: header only, no data rows")
     return (label, p, header, lambda used: _parse_csv(label, data, header, start, used),
             metadata, side, "line")
+
+
+def _file_bytes(p: Path) -> bytes | mmap.mmap:
+    """The file's bytes, read once (a pipe cannot be read twice); a large regular file is
+    mapped instead of copied (read-only, pre-faulted: ~15x cheaper than reading 100 MB).
+    """
+    with open(p, "rb") as fh:
+        st = os.fstat(fh.fileno())
+        if stat.S_ISREG(st.st_mode) and st.st_size >= _MAP_MIN_BYTES:
+            try:
+                return mmap.mmap(fh.fileno(), 0, flags=mmap.MAP_PRIVATE
+                                 | getattr(mmap, "MAP_POPULATE", 0), prot=mmap.PROT_READ)
+            except (OSError, ValueError, AttributeError):  # no mmap here: read it
+                pass
+        return fh.read()
 
 
 def read_log(source: Any, *, columns: Mapping[str, str] | None = None,
@@ -374,24 +394,27 @@ def read_log(source: Any, *, columns: Mapping[str, str] | None = None,
     if n_read == 0:
         raise InputError(f"{label}: header only, no data rows")
     # blank lines at the end of the file (an editor's or spreadsheet's) are not data rows
-    empty = np.ones(n_read, dtype=bool)
-    for v in arrays.values():
-        empty &= np.isnan(v)
-    n_rows = n_read - (int(np.argmin(empty[::-1])) if not empty.all() else n_read)
+    n_rows = n_read
+    if any(math.isnan(v[-1]) for v in arrays.values()):  # (one row read: no copy)
+        empty = _empty_rows(arrays, n_read)
+        n_rows = n_read - (int(np.argmin(empty[::-1])) if not empty.all() else n_read)
     if n_rows == 0:
         raise InputError(f"{label}: header only, no data rows")
     if n_rows < n_read:
         arrays = {k: v[:n_rows] for k, v in arrays.items()}
-        empty = empty[:n_rows]
     for name, f in factors.items():
         if f != 1.0:
             arrays[name] = arrays[name] * f
-    # finite and within the physical bounds (frictionnet.bounds; NaN is outside)
-    valid = np.ones(n_rows, dtype=bool)
-    plausible = {name: _plausible(name, arrays[name]) for name in used}
-    for ok in plausible.values():
-        valid &= ok
-    n_invalid = int(n_rows - np.count_nonzero(valid))
+    # finite and within the physical bounds (frictionnet.bounds; NaN is outside); the common
+    # case, every value valid, costs a min and a max per column, no mask
+    n_invalid = 0
+    if not all(_all_plausible(name, arrays[name]) for name in used):
+        valid = np.ones(n_rows, dtype=bool)
+        plausible = {name: _plausible(name, arrays[name]) for name in used}
+        for ok in plausible.values():
+            valid &= ok
+        n_invalid = int(n_rows - np.count_nonzero(valid))
+        empty = _empty_rows(arrays, n_rows)
     line = None  # row number of each kept row, only built when rows are dropped
     if n_invalid:
         if not drop_invalid:
@@ -419,7 +442,8 @@ def read_log(source: Any, *, columns: Mapping[str, str] | None = None,
     if t.size < 2:
         raise InputError(f"{label}: only {t.size} valid data row; need a time series")
     dt = np.diff(t)
-    if not np.all(dt > 0):
+    dt_min, dt_max = float(dt.min()), float(dt.max())
+    if not dt_min > 0:
         k = int(np.argmax(~(dt > 0))) + 1
         ln = int(line[k]) if line is not None else k + first
         prev = int(line[k - 1]) if line is not None else k - 1 + first
@@ -429,9 +453,11 @@ def read_log(source: Any, *, columns: Mapping[str, str] | None = None,
                          f"{prev}); time must strictly increase")
     period = float(np.median(dt))
     check_bounds("time_step_s", period, source=label, column=used["t"])
-    dev = np.abs(dt - period) > sampling_tolerance * period
+    # (rounding is monotonic: the extreme steps tell whether any step deviates)
+    tol = sampling_tolerance * period
     resampled = None
-    if np.any(dev):
+    if dt_max - period > tol or period - dt_min > tol:
+        dev = np.abs(dt - period) > tol
         k = int(np.argmax(dev)) + 1
         # gaps left by dropped rows are whole multiples of the period: fill them
         gaps_only = line is not None and bool(np.all(
@@ -463,6 +489,23 @@ def read_log(source: Any, *, columns: Mapping[str, str] | None = None,
             "rows_dropped_invalid": n_invalid, "resampled": resampled,
             "sampling_tolerance": sampling_tolerance}
     return LogData(path=p, frame=frame, sample_period_s=period, metadata=metadata, info=info)
+
+
+def _empty_rows(arrays: Mapping[str, np.ndarray], n: int) -> np.ndarray:
+    """Rows where every read column is NaN (a blank line)."""
+    empty = np.ones(n, dtype=bool)
+    for v in arrays.values():
+        empty &= np.isnan(v[:n])
+    return empty
+
+
+def _all_plausible(name: str, values: np.ndarray) -> bool:
+    """Whether every value is within its bounds (NaN propagates through min/max: False)."""
+    from ..bounds import bound_of
+
+    b = bound_of(QUANTITIES[name])
+    lo, hi = float(values.min()), float(values.max())
+    return (lo >= b.low if b.low_inclusive else lo > b.low) and hi <= b.high
 
 
 def _plausible(name: str, values: np.ndarray) -> np.ndarray:
