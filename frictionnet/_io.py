@@ -33,10 +33,15 @@ from .errors import InputError
 __all__ = ["atomic_path", "atomic_paths", "staged_folder", "write_json",
            "read_json", "sidecar_json", "json_default", "check_output_file",
            "check_output_dir", "check_input_file", "os_error_message", "human_seconds",
-           "shown_path", "is_special_file", "StagedFolder", "TMP_TAG"]
+           "shown_path", "is_special_file", "StagedFolder", "TMP_TAG", "LOG_FORMAT",
+           "LOG_FORMAT_VERSION"]
 
 #: Marker in every temporary file or folder name this package creates.
 TMP_TAG = "frictionnet-tmp"
+#: Format id and version of a log's metadata (``LOG.json``): written by the simulated rig
+#: (`frictionnet.rig`), checked by the log readers (`frictionnet.rig`, `frictionnet.data`).
+LOG_FORMAT = "frictionnet-log"
+LOG_FORMAT_VERSION = 1
 _NAME_KEEP = 60            # characters of the target's name kept in a temporary name
 _STAGE_ENV = "FRICTIONNET_STAGE_"   # + a hash of the folder: its stage, for DDP workers
 _TMP_RE = re.compile(r"\.(?P<name>[^/]*?)\." + TMP_TAG + r"-(?P<pid>\d+)-[^/]*")

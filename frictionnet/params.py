@@ -10,7 +10,8 @@ from typing import Any
 
 from .errors import ParameterError
 
-__all__ = ["CylinderParams", "ValveParams", "check_finite", "check_positive"]
+__all__ = ["CylinderParams", "ValveParams", "check_finite", "check_positive", "finite_number",
+           "positive_number"]
 
 
 def check_finite(obj: Any) -> None:
@@ -27,6 +28,29 @@ def check_positive(obj: Any, *names: str) -> None:
         val = getattr(obj, name)
         if not val > 0:
             raise ParameterError(f"{type(obj).__name__}.{name}", f"must be > 0, got {val}")
+
+
+def finite_number(name: str, value: Any) -> float:
+    """``value`` as a finite float; else `ParameterError` naming ``name``.
+
+    The library's check of one scalar argument (`check_finite` / `check_positive` check the
+    fields of a parameter dataclass); the command line has its own argparse types.
+    """
+    try:
+        out = float(value)
+    except (TypeError, ValueError):
+        raise ParameterError(name, f"must be a number, got {value!r}") from None
+    if not math.isfinite(out):
+        raise ParameterError(name, f"must be finite, got {value!r}")
+    return out
+
+
+def positive_number(name: str, value: Any) -> float:
+    """``value`` as a finite float > 0; else `ParameterError` naming ``name``."""
+    out = finite_number(name, value)
+    if not out > 0:
+        raise ParameterError(name, f"must be > 0, got {value!r}")
+    return out
 
 
 @dataclass(frozen=True)

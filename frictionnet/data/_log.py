@@ -15,17 +15,17 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from .._io import read_json, sidecar_json
+from .._io import LOG_FORMAT, read_json, sidecar_json
 from ..bounds import check_bounds
 from ..errors import InputError
 from ._units import DIMENSIONS, QUANTITIES, to_si_factor
 
-__all__ = ["LogData", "read_log", "CANONICAL_COLUMNS"]
+__all__ = ["LogData", "read_log", "CANONICAL_COLUMNS", "TRUTH_COLUMNS"]
 
 CANONICAL_COLUMNS = tuple(DIMENSIONS)
-_TRUTH = ("true_friction", "true_v")
+#: Truth columns a simulated log carries that the patterns keep beside the measurements.
+TRUTH_COLUMNS = ("true_friction", "true_v")
 _DEFAULT_SAMPLING_TOLERANCE = 0.01
-_LOG_FORMAT = "frictionnet-log"
 _MAP_MIN_BYTES = 1 << 20  # CSV logs from this size on are memory-mapped, not copied
 
 
@@ -103,7 +103,7 @@ def _resolve_columns(path: str, header: list[str], columns: Mapping[str, str]
     if "v" in columns:
         need("v", "the measured velocity (--column v=...)")
         used["v"] = src["v"]
-    for k in _TRUTH:
+    for k in TRUTH_COLUMNS:
         if src[k] in present:
             used[k] = src[k]
         elif k in columns:
@@ -256,7 +256,7 @@ def _read_source(source: Any, columns: Mapping[str, str]
         except OSError as exc:
             raise InputError(f"{side}: cannot read the log's metadata sidecar "
                              f"({exc.strerror})") from None
-        if isinstance(loaded, dict) and loaded.get("format", _LOG_FORMAT) == _LOG_FORMAT:
+        if isinstance(loaded, dict) and loaded.get("format", LOG_FORMAT) == LOG_FORMAT:
             metadata = loaded
     if p.suffix.lower() == ".parquet":
         import importlib.util

@@ -20,7 +20,7 @@ from ..bounds import check_bounds
 from ..errors import InputError, ParameterError
 from ._diff import get_differentiator
 from ._fastcsv import write_csv
-from ._log import LogData
+from ._log import TRUTH_COLUMNS, LogData
 
 __all__ = ["Patterns", "make_patterns", "read_patterns", "PATTERN_COLUMNS",
            "DEFAULT_METHOD", "DEFAULT_PARAMS"]
@@ -28,7 +28,6 @@ __all__ = ["Patterns", "make_patterns", "read_patterns", "PATTERN_COLUMNS",
 PATTERN_COLUMNS = ("t", "force", "velocity", "acceleration", "friction", "position")
 # columns a patterns file must have (files written before `position` existed still load)
 _REQUIRED = ("force", "velocity", "acceleration", "friction")
-_TRUTH = ("true_friction", "true_v")
 DEFAULT_METHOD = "butter-central"
 DEFAULT_PARAMS: dict[str, dict[str, Any]] = {"savgol": {}, "butter-central": {}}
 _FORMAT = "frictionnet-patterns"
@@ -318,7 +317,7 @@ def make_patterns(log: LogData, *, method: str = DEFAULT_METHOD,
         mass_src = ("estimated: inverse-dynamics least squares force = M·a + Fv·v + "
                     f"Fc·sign(v) + offset (decimated by {mass_q})")
     out["friction"] = out["force"] - mass * out["acceleration"]
-    truth = [k for k in _TRUTH if k in frame.columns]
+    truth = [k for k in TRUTH_COLUMNS if k in frame.columns]
     for k in truth:
         out[k] = frame[k].to_numpy()[sl]
     n_edge_kept = len(out["t"])

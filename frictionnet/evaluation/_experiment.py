@@ -12,7 +12,7 @@ from typing import Any
 
 from ..control import CascadeController, CascadeGains, OracleEstimator
 from ..errors import ParameterError
-from ..params import CylinderParams, ValveParams
+from ..params import CylinderParams, ValveParams, check_positive
 from ..rig import (
     LuGreFriction,
     Provenance,
@@ -99,10 +99,7 @@ class ExperimentSettings:
         if isinstance(d, bool) or not isinstance(d, int) or d < 0:
             raise ParameterError("ExperimentSettings.delay_samples",
                                  f"must be an integer ≥ 0, got {d!r}")
-        for name in ("lambda_per_s", "ts_s", "kp_per_s", "kd_N_s_per_m", "amplitude_m"):
-            value = getattr(self, name)
-            if not value > 0:
-                raise ParameterError(f"ExperimentSettings.{name}", f"must be > 0, got {value}")
+        check_positive(self, "lambda_per_s", "ts_s", "kp_per_s", "kd_N_s_per_m", "amplitude_m")
         if self.reference is not None and not (callable(self.reference)
                                                and hasattr(self.reference, "sample")):
             raise ParameterError("ExperimentSettings.reference",

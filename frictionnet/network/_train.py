@@ -33,7 +33,7 @@ import pandas as pd
 from .._io import human_seconds, shown_path, staged_folder, write_json
 from .._version import __version__
 from ..errors import InputError, ParameterError
-from ..estimators import NetSpec
+from ..estimators import WEIGHTS_FORMAT, NetSpec
 
 __all__ = ["TrainConfig", "TrainResult", "train_network", "OPTIMIZERS", "honest_metrics",
            "DEFAULT_ITERATIONS"]
@@ -658,7 +658,7 @@ def _train_network(patterns: Any, cfg: TrainConfig, *, run_dir: Path,
     nz = dm.normaliser
     fit_time = float(sum(f.fit_time_s for f in fits))
     metadata: dict[str, Any] = {
-        "format": "frictionnet-weights",
+        "format": WEIGHTS_FORMAT,
         "software_version": __version__,
         "training_data": source,
         "spec": spec.to_dict(),

@@ -86,7 +86,7 @@ import pandas as pd
 
 from ..control import CascadeController, CascadeGains, apply_valve_deadzone
 from ..errors import InputError, ParameterError
-from ..params import CylinderParams, ValveParams
+from ..params import CylinderParams, ValveParams, positive_number
 from ..trajectory import Trajectory, reference_trajectory
 from ._friction import LuGreFriction, StribeckFriction
 from ._log import SimulationLog
@@ -803,8 +803,7 @@ def identify(
     for name, val in (("mech_cutoff_hz", mech_cutoff_hz), ("pre_cutoff_hz", pre_cutoff_hz),
                       ("chamber_cutoff_hz", chamber_cutoff_hz), ("window_s", window_s),
                       ("edge_span_V", edge_span_V)):
-        if not (math.isfinite(val) and val > 0):
-            raise ParameterError(name, f"must be > 0, got {val}")
+        positive_number(name, val)
     if not 0 < stroke_margin < 1:
         raise ParameterError("stroke_margin", f"must be in (0, 1), got {stroke_margin}")
     if not (math.isfinite(min_speed_m_per_s) and min_speed_m_per_s >= 0):

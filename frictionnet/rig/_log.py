@@ -12,13 +12,17 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from .._io import atomic_paths, json_default, read_json, sidecar_json
+from .._io import (
+    LOG_FORMAT,
+    LOG_FORMAT_VERSION,
+    atomic_paths,
+    json_default,
+    read_json,
+    sidecar_json,
+)
 from ..errors import InputError
 
 __all__ = ["SimulationLog", "read_log_file", "LOG_COLUMNS", "LOG_FORMAT", "LOG_FORMAT_VERSION"]
-
-LOG_FORMAT = "frictionnet-log"
-LOG_FORMAT_VERSION = 1
 
 #: Column name -> SI unit, in file order.
 LOG_COLUMNS: dict[str, str] = {

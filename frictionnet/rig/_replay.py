@@ -14,7 +14,7 @@ import numba
 import numpy as np
 
 from ..errors import ParameterError
-from ..params import CylinderParams
+from ..params import CylinderParams, positive_number
 from ._plant import _advance, plant_params
 
 __all__ = ["replay_open_loop"]
@@ -83,8 +83,7 @@ def replay_open_loop(*, cylinder: CylinderParams, friction: Any, x0: np.ndarray,
         raise ParameterError("x0", f"expected shape ({starts.size}, 5), got {x0.shape}")
     if n_steps < 1 or (starts.size and (starts.min() < 0 or starts.max() + n_steps > ue.size)):
         raise ParameterError("starts", "windows must lie inside the command array")
-    if not (math.isfinite(ts_s) and ts_s > 0):
-        raise ParameterError("ts_s", f"must be > 0, got {ts_s}")
+    ts_s = positive_number("ts_s", ts_s)
     n_sub = substeps or max(1, math.ceil(ts_s / _MAX_SUBSTEP_S - 1e-9))
     pp = plant_params(cylinder, "two-chamber")
     fp = np.ascontiguousarray(friction.params_array(), dtype=np.float64)

@@ -11,7 +11,7 @@ import pandas as pd
 from .._version import __version__
 from ..control import LAW_PARAMS
 from ..errors import InputError, ParameterError
-from ..params import CylinderParams, ValveParams
+from ..params import CylinderParams, ValveParams, finite_number, positive_number
 from ..trajectory import Trajectory
 from ._friction import FrictionModel, LuGreFriction
 from ._log import LOG_COLUMNS, LOG_FORMAT, LOG_FORMAT_VERSION, SimulationLog
@@ -118,7 +118,7 @@ def simulate(
     """
     _check_types(cylinder=cylinder, valve=valve, sensors=sensors)
     friction = _check_friction(friction)
-    ts_s = _positive_float("ts_s", ts_s)
+    ts_s = positive_number("ts_s", ts_s)
     n_sub = _substeps(substeps, ts_s)
     if hydraulics not in HYDRAULICS:
         raise ParameterError("hydraulics", f"expected one of {sorted(HYDRAULICS)}, "
@@ -133,11 +133,11 @@ def simulate(
         raise ParameterError("controller", "must have step(t_s, y_m, v_m_per_s, p_delta_Pa)")
     stroke = STROKE_FRACTION * cylinder.singular_position_m
     yd0 = float(trajectory(0.0)[0])
-    y0 = yd0 if y0_m is None else _finite_float("y0_m", y0_m)
+    y0 = yd0 if y0_m is None else finite_number("y0_m", y0_m)
     if not abs(y0) < stroke:
         raise ParameterError("y0_m", f"initial position {y0} m outside the usable stroke "
                                      f"±{stroke:.4g} m ({STROKE_FRACTION}·v/(2A))")
-    duration = trajectory.duration_s if duration_s is None else _positive_float(
+    duration = trajectory.duration_s if duration_s is None else positive_number(
         "duration_s", duration_s)
     n = int(round(duration / ts_s)) + 1
     t = np.arange(n) * ts_s
@@ -268,23 +268,6 @@ def _run_python(controller: Any, x: np.ndarray, noise: np.ndarray, sp: np.ndarra
 
 
 # -- validation ---------------------------------------------------------------------------
-
-def _finite_float(name: str, value: Any) -> float:
-    try:
-        out = float(value)
-    except (TypeError, ValueError):
-        raise ParameterError(name, f"must be a number, got {value!r}") from None
-    if not math.isfinite(out):
-        raise ParameterError(name, f"must be finite, got {value!r}")
-    return out
-
-
-def _positive_float(name: str, value: Any) -> float:
-    out = _finite_float(name, value)
-    if not out > 0:
-        raise ParameterError(name, f"must be > 0, got {value!r}")
-    return out
-
 
 def _substeps(substeps: int | None, ts_s: float) -> int:
     if substeps is None:
