@@ -16,7 +16,7 @@ from ..errors import InputError
 __all__ = ["positive_int", "nonnegative_int", "seed", "positive_float", "nonnegative_float",
            "finite_float", "open_unit_interval", "momentum", "cpu_count",
            "available_memory_bytes", "check_devices", "check_simulation_size",
-           "progress_enabled", "human_bytes", "wrote"]
+           "progress_enabled", "human_bytes", "wrote", "name_value_pairs"]
 
 #: Largest seed (NumPy and Lightning's ``seed_everything`` take 32-bit seeds).
 MAX_SEED = 2**32 - 1
@@ -80,6 +80,17 @@ momentum = _float_type(lambda v: 0 <= v < 1, "a number in [0, 1)")
 
 
 # ----------------------------------------------------------------------------- machine
+def name_value_pairs(values: list[str] | None, option: str) -> dict[str, str]:
+    """``NAME=VALUE`` items of a repeatable option (``--column``, ``--unit``) as a dict."""
+    out: dict[str, str] = {}
+    for item in values or []:
+        name, sep, value = item.partition("=")
+        if not sep or not name.strip() or not value.strip():
+            raise InputError(f"{option} {item!r}: expected NAME=VALUE")
+        out[name.strip()] = value.strip()
+    return out
+
+
 def cpu_count() -> int:
     """CPU cores this process may use (its affinity mask, else ``os.cpu_count()``)."""
     try:

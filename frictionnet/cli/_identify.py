@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError, ParameterError
+from ._common import name_value_pairs
 
 __all__ = ["add_parser", "run"]
 
@@ -17,16 +18,6 @@ __all__ = ["add_parser", "run"]
 _EXTRA = ("uc", "u", "yd", "fault")
 _VOLT = {"V": 1.0, "mV": 1e-3}
 _OPTION_OF = {"free": "--free", "window_s": "--window", "seed": "--seed"}
-
-
-def _pairs(values: list[str] | None, option: str) -> dict[str, str]:
-    out: dict[str, str] = {}
-    for item in values or []:
-        name, sep, value = item.partition("=")
-        if not sep or not name.strip() or not value.strip():
-            raise InputError(f"{option} {item!r}: expected NAME=VALUE")
-        out[name.strip()] = value.strip()
-    return out
 
 
 def add_parser(subparsers: Any) -> argparse.ArgumentParser:
@@ -128,7 +119,8 @@ def run(args: argparse.Namespace) -> int:
     js = check_output_file(args.json, option="--json", inputs=(log, args.rig, out)) \
         if args.json else None
     start = rig_from_args(args)
-    data = _read(log, _pairs(args.column, "--column"), _pairs(args.unit, "--unit"))
+    data = _read(log, name_value_pairs(args.column, "--column"),
+                 name_value_pairs(args.unit, "--unit"))
     try:
         res = identify(data, cylinder=start.cylinder, valve=start.valve,
                        friction=start.friction, sensors=start.sensors, gains=start.gains,

@@ -19,16 +19,6 @@ _OPTION_OF = {"mass_kg": "--mass", "area_m2": "--area", "area_a_m2": "--area-a",
               "order": "--filter-order", "edge": "--edge"}
 
 
-def _pairs(values: list[str] | None, option: str) -> dict[str, str]:
-    out: dict[str, str] = {}
-    for item in values or []:
-        name, sep, value = item.partition("=")
-        if not sep or not name.strip() or not value.strip():
-            raise InputError(f"{option} {item!r}: expected NAME=VALUE")
-        out[name.strip()] = value.strip()
-    return out
-
-
 def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     """Register the ``prepare`` sub-command."""
     p = subparsers.add_parser(
@@ -131,8 +121,9 @@ def run(args: argparse.Namespace) -> int:
     log = Path(args.log)
     plot = None if args.no_plot else Path(args.plot) if args.plot else out.with_suffix(".png")
     try:
-        patterns = prepare(log, out, columns=_pairs(args.column, "--column"),
-                           units=_pairs(args.unit, "--unit"), drop_invalid=args.drop_invalid,
+        patterns = prepare(log, out, columns=c.name_value_pairs(args.column, "--column"),
+                           units=c.name_value_pairs(args.unit, "--unit"),
+                           drop_invalid=args.drop_invalid,
                            resample=args.resample, method=method, params=params,
                            mass_kg=args.mass, area_m2=args.area, area_a_m2=args.area_a,
                            area_b_m2=args.area_b, estimate_mass=args.estimate_mass,
