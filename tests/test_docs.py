@@ -58,3 +58,50 @@ def test_readme_names_the_paper_and_points_to_the_spec():
     for printed in ("`ṗΔ = A f(y) ẏ + Ks g u`", "`u − ce`", "−2t⁷ + 7t⁶ − 8.4t⁵ + 3.5t⁴"):
         assert printed in spec
     assert spec.count("*Correction") >= 3
+
+
+# commands whose rows belong to the rig-file / identification sections (docs/SPEC.md §9)
+_RIG_COMMANDS = ("rig", "identify")
+_GLOBAL = {"-h", "--help", "-q", "--quiet", "-v", "--verbose", "--progress", "--no-progress"}
+
+
+def _command_options() -> dict[str, set[str]]:
+    import argparse
+
+    from frictionnet.cli import build_parser
+
+    parser = build_parser()
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    out = {}
+    for name, p in sub.choices.items():
+        opts = {s for a in p._actions for s in a.option_strings if s.startswith("--")}
+        nested = [a for a in p._actions if isinstance(a, argparse._SubParsersAction)]
+        for a in nested:  # e.g. `datasets list|path`: the actions are named instead
+            opts |= set(a.choices)
+        out[name] = opts - _GLOBAL
+    return out
+
+
+def test_spec_commands_table_lists_every_command_and_option():
+    """docs/SPEC.md §8.2 describes the CLI as it is: each command has a row naming each option."""
+    text = SPEC.read_text()
+    table = text[text.index("### 8.2 Commands"):text.index("### 8.3")]
+    rows = [line for line in table.splitlines() if line.startswith("| `frictionnet ")]
+    missing = []
+    for command, options in _command_options().items():
+        if command in _RIG_COMMANDS:
+            continue
+        row = next((r for r in rows if r.startswith(f"| `frictionnet {command} ")), None)
+        if row is None:
+            missing.append(command)
+            continue
+        missing += [f"{command} {o}" for o in sorted(options)
+                    if not re.search(re.escape(o) + r"(?![\w-])", row)]
+    assert not missing, f"docs/SPEC.md §8.2 lacks: {missing}"
+
+
+def test_spec_documents_the_global_options():
+    text = SPEC.read_text()
+    table = text[text.index("### 8.2 Commands"):text.index("### 8.3")]
+    for opt in ("-q/--quiet", "-v/--verbose", "--progress/--no-progress", "-V"):
+        assert opt in table
