@@ -56,8 +56,25 @@ def smooth_step(tau: np.ndarray | float) -> tuple[np.ndarray, np.ndarray, np.nda
     return s, ds, dds
 
 
+class _Knots:
+    """Figures shared by the trajectories through knots ``t_knots_s`` [s], ``y_knots_m`` [m]."""
+
+    t_knots_s: tuple[float, ...]
+    y_knots_m: tuple[float, ...]
+
+    @property
+    def duration_s(self) -> float:
+        """Time of the last knot (sample) [s]."""
+        return self.t_knots_s[-1]
+
+    @property
+    def max_abs_position_m(self) -> float:
+        """Largest |position| of the knots (samples) [m]."""
+        return max(abs(v) for v in self.y_knots_m)
+
+
 @dataclass(frozen=True)
-class Trajectory:
+class Trajectory(_Knots):
     """Piecewise trajectory of smooth steps between knots.
 
     Segment ``i`` runs from ``t_knots_s[i]`` to ``t_knots_s[i+1]`` and moves from
@@ -91,16 +108,6 @@ class Trajectory:
             raise ParameterError("Trajectory.t_knots_s", "knot times must strictly increase")
         object.__setattr__(self, "t_knots_s", tuple(float(v) for v in t))
         object.__setattr__(self, "y_knots_m", tuple(float(v) for v in y))
-
-    @property
-    def duration_s(self) -> float:
-        """Time of the last knot [s]."""
-        return self.t_knots_s[-1]
-
-    @property
-    def max_abs_position_m(self) -> float:
-        """Largest |position| reached [m]."""
-        return max(abs(v) for v in self.y_knots_m)
 
     def __call__(self, t_s: float) -> tuple[float, float, float]:
         """Evaluate at one instant: (yd [m], ẏd [m/s], ÿd [m/s²]). Pure Python, no arrays.
@@ -269,7 +276,7 @@ SPLINE_DEGREE = 5
 
 
 @dataclass(frozen=True)
-class SampledTrajectory:
+class SampledTrajectory(_Knots):
     """A desired trajectory through sampled positions: a quintic interpolating spline.
 
     Velocity and acceleration are the spline's first and second derivatives
@@ -343,16 +350,6 @@ class SampledTrajectory:
     def from_csv(cls, path: str | os.PathLike[str]) -> SampledTrajectory:
         """Read a reference from a CSV of ``t`` [s] and ``yd`` [m] (`read_reference_csv`)."""
         return read_reference_csv(path)
-
-    @property
-    def duration_s(self) -> float:
-        """Time of the last sample [s]."""
-        return self.t_knots_s[-1]
-
-    @property
-    def max_abs_position_m(self) -> float:
-        """Largest |position| of the samples [m]."""
-        return max(abs(v) for v in self.y_knots_m)
 
     def __call__(self, t_s: float) -> tuple[float, float, float]:
         """Evaluate at one instant: (yd [m], ẏd [m/s], ÿd [m/s²]). Pure Python, no arrays."""

@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import os
-from pathlib import Path
 from typing import Any
 
+from .._io import check_input_file
 from ..errors import InputError
 from ._files import read_json_capped
 
@@ -38,11 +38,7 @@ def load_estimator(path: str | os.PathLike[str]) -> Any:
     from ._network import WEIGHTS_FORMAT, NetworkEstimator
     from ._parametric import ESTIMATOR_FORMAT, baseline_from_dict
 
-    p = Path(path)
-    if p.is_dir():
-        raise InputError(f"{p}: is a folder, expected an estimator file (.npz or .json)")
-    if not p.is_file():
-        raise InputError(f"{p}: file not found")
+    p = check_input_file(path)
     suffix = p.suffix.lower()
     if suffix == ".npz":
         return NetworkEstimator.load(p)

@@ -57,7 +57,7 @@ from typing import Any
 
 import numpy as np
 
-from .._io import atomic_path
+from .._io import atomic_path, check_input_file
 from .._version import __version__
 from ..errors import InputError, ParameterError
 from ._base import PAPER_INPUTS, EstimatorBase
@@ -474,11 +474,7 @@ class NetworkEstimator(EstimatorBase):
             ``format_version``, metadata that is not a JSON object, an oversized entry, or a
             file that is not a weights file at all.
         """
-        p = Path(path)
-        if p.is_dir():
-            raise InputError(f"{p}: is a folder, expected a weights file (.npz or .json)")
-        if not p.is_file():
-            raise InputError(f"{p}: file not found")
+        p = check_input_file(path)
         suffix = p.suffix.lower()
         if suffix == ".json":
             return cls.from_dict(read_json_capped(p), source=str(p))
