@@ -526,6 +526,18 @@ def _check_parent(p: Path, option: str) -> None:
     os.unlink(probe)
 
 
+def _output_path(path: str | os.PathLike[str], option: str,
+                 inputs: tuple[str | os.PathLike[str] | None, ...]) -> Path:
+    """``path`` as a `Path`: not empty and not one of ``inputs`` (InputError otherwise)."""
+    p = Path(path)
+    if str(p) == "":
+        raise InputError(f"{option}: empty path")
+    for src in inputs:
+        if src is not None and _same_file(p, Path(src)):
+            raise InputError(f"{p}: {option}: the output would overwrite the input {src}")
+    return p
+
+
 def check_output_file(path: str | os.PathLike[str], *, option: str,
                       inputs: tuple[str | os.PathLike[str] | None, ...] = ()) -> Path:
     """Check, before any work, that ``path`` can be written as an output file.
@@ -535,12 +547,7 @@ def check_output_file(path: str | os.PathLike[str], *, option: str,
     ``inputs`` (writing it would destroy an input). A special file (FIFO, ``/dev/stdout``)
     is accepted: it is written in place. Returns ``path`` as a `Path`.
     """
-    p = Path(path)
-    if str(p) == "":
-        raise InputError(f"{option}: empty path")
-    for src in inputs:
-        if src is not None and _same_file(p, Path(src)):
-            raise InputError(f"{p}: {option}: the output would overwrite the input {src}")
+    p = _output_path(path, option, inputs)
     if p.is_dir():
         raise InputError(f"{p}: {option}: is a folder, expected a file path")
     if is_special_file(p):
@@ -556,12 +563,7 @@ def check_output_file(path: str | os.PathLike[str], *, option: str,
 def check_output_dir(path: str | os.PathLike[str], *, option: str,
                      inputs: tuple[str | os.PathLike[str] | None, ...] = ()) -> Path:
     """Like `check_output_file` for an output folder: it must be a folder or not exist yet."""
-    p = Path(path)
-    if str(p) == "":
-        raise InputError(f"{option}: empty path")
-    for src in inputs:
-        if src is not None and _same_file(p, Path(src)):
-            raise InputError(f"{p}: {option}: the output would overwrite the input {src}")
+    p = _output_path(path, option, inputs)
     if p.exists() and not p.is_dir():
         raise InputError(f"{p}: {option}: is a file, expected a folder")
     if is_special_file(p):
