@@ -33,10 +33,15 @@ from .errors import InputError
 __all__ = ["atomic_path", "atomic_paths", "staged_folder", "write_json",
            "read_json", "sidecar_json", "json_default", "check_output_file",
            "check_output_dir", "check_input_file", "os_error_message", "human_seconds",
-           "shown_path", "is_special_file", "StagedFolder", "TMP_TAG"]
+           "shown_path", "is_special_file", "StagedFolder", "TMP_TAG", "LOG_FORMAT",
+           "LOG_FORMAT_VERSION"]
 
 #: Marker in every temporary file or folder name this package creates.
 TMP_TAG = "frictionnet-tmp"
+#: Format id and version of a log's metadata (``LOG.json``): written by the simulated rig
+#: (`frictionnet.rig`), checked by the log readers (`frictionnet.rig`, `frictionnet.data`).
+LOG_FORMAT = "frictionnet-log"
+LOG_FORMAT_VERSION = 1
 _NAME_KEEP = 60            # characters of the target's name kept in a temporary name
 _STAGE_ENV = "FRICTIONNET_STAGE_"   # + a hash of the folder: its stage, for DDP workers
 _TMP_RE = re.compile(r"\.(?P<name>[^/]*?)\." + TMP_TAG + r"-(?P<pid>\d+)-[^/]*")
@@ -521,6 +526,18 @@ def _check_parent(p: Path, option: str) -> None:
     os.unlink(probe)
 
 
+def _output_path(path: str | os.PathLike[str], option: str,
+                 inputs: tuple[str | os.PathLike[str] | None, ...]) -> Path:
+    """``path`` as a `Path`: not empty and not one of ``inputs`` (InputError otherwise)."""
+    p = Path(path)
+    if str(p) == "":
+        raise InputError(f"{option}: empty path")
+    for src in inputs:
+        if src is not None and _same_file(p, Path(src)):
+            raise InputError(f"{p}: {option}: the output would overwrite the input {src}")
+    return p
+
+
 def check_output_file(path: str | os.PathLike[str], *, option: str,
                       inputs: tuple[str | os.PathLike[str] | None, ...] = ()) -> Path:
     """Check, before any work, that ``path`` can be written as an output file.
@@ -530,12 +547,7 @@ def check_output_file(path: str | os.PathLike[str], *, option: str,
     ``inputs`` (writing it would destroy an input). A special file (FIFO, ``/dev/stdout``)
     is accepted: it is written in place. Returns ``path`` as a `Path`.
     """
-    p = Path(path)
-    if str(p) == "":
-        raise InputError(f"{option}: empty path")
-    for src in inputs:
-        if src is not None and _same_file(p, Path(src)):
-            raise InputError(f"{p}: {option}: the output would overwrite the input {src}")
+    p = _output_path(path, option, inputs)
     if p.is_dir():
         raise InputError(f"{p}: {option}: is a folder, expected a file path")
     if is_special_file(p):
@@ -551,12 +563,7 @@ def check_output_file(path: str | os.PathLike[str], *, option: str,
 def check_output_dir(path: str | os.PathLike[str], *, option: str,
                      inputs: tuple[str | os.PathLike[str] | None, ...] = ()) -> Path:
     """Like `check_output_file` for an output folder: it must be a folder or not exist yet."""
-    p = Path(path)
-    if str(p) == "":
-        raise InputError(f"{option}: empty path")
-    for src in inputs:
-        if src is not None and _same_file(p, Path(src)):
-            raise InputError(f"{p}: {option}: the output would overwrite the input {src}")
+    p = _output_path(path, option, inputs)
     if p.exists() and not p.is_dir():
         raise InputError(f"{p}: {option}: is a file, expected a folder")
     if is_special_file(p):
