@@ -264,3 +264,25 @@ def test_cli_identify_writes_a_twin_rig_file(tmp_path):
     assert main(["identify", str(csv), "--out", str(out2), "--unit", "uc=kV",
                  "--column", "uc=valve_V", "--column", "pa=pA_bar"]) == 2
     assert not out2.exists()
+
+
+def test_identify_with_a_computation_delay():
+    """A rig with one sample of computation delay: the chamber fit and the replays apply the
+    logged command one sample late (as the rig did); ignoring the delay moves the edges."""
+    cyl, valve, fric = RIGS["A"]
+    traj = excitation_trajectory(12.0, seed=1)
+    log = simulate(CascadeController(traj), traj, cylinder=cyl, valve=valve, friction=fric,
+                   sensors=SensorParams(), seed=1, delay_samples=1)
+    assert log.metadata["rig"]["delay_samples"] == 1
+    res = identify(log, friction=_start("A"))  # the delay from the log's metadata
+    assert res.details["settings"]["delay_samples"] == 1
+    assert res.validation["closed_loop"]["delay_samples"] == 1
+    assert res.value("valve_gain") == pytest.approx(cyl.valve_gain, rel=0.05)
+    assert abs(res.value("cd_V") - valve.cd_V) < 0.1
+    assert res.validation["closed_loop"]["tracking_error_rms_ratio"] == pytest.approx(
+        1.0, abs=0.15)
+    # the command paired one sample early with the pressure derivatives: no valid fit
+    with pytest.raises(InputError, match="1/β"):
+        identify(log, friction=_start("A"), delay_samples=0)
+    with pytest.raises(ParameterError, match="delay_samples"):
+        identify(log, delay_samples=-1)

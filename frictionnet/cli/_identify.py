@@ -135,7 +135,9 @@ def run(args: argparse.Namespace) -> int:
                        free=args.free, validate=not args.no_validate,
                        controller_cylinder=start.controller_cylinder,
                        controller_valve=start.controller_valve, window_s=args.window,
-                       seed=args.seed)
+                       seed=args.seed,
+                       # the rig file's computation delay; without one, the log's metadata
+                       delay_samples=start.delay_samples if args.rig else None)
     except ParameterError as exc:
         option = _OPTION_OF.get(exc.name)
         if option is None:

@@ -205,6 +205,17 @@ class _Signals:
     fault: np.ndarray
     ts: float
     metadata: dict[str, Any]
+    delay: int = 0
+
+    @property
+    def uc_applied(self) -> np.ndarray:
+        """The command that reaches the valve in each period: uc delayed by ``delay``
+        samples (0 V before the first command arrives), as the rig's card applies it.
+        """
+        if self.delay == 0:
+            return self.uc
+        return np.concatenate([np.zeros(min(self.delay, self.uc.size)),
+                               self.uc[: max(0, self.uc.size - self.delay)]])
 
 
 def _signals(log: Any) -> _Signals:
@@ -294,8 +305,8 @@ def _fit_mechanics(sig: _Signals, keep: np.ndarray, cylinder: CylinderParams, *,
                    free_mass: bool, free_friction: bool, cutoff_hz: float,
                    min_speed: float, n_blocks: int) -> dict[str, Any]:
     """Mass and static friction curve (`StribeckBaseline`) from the sliding samples."""
-    from ..baselines import StribeckBaseline
     from ..data import get_differentiator
+    from ..estimators import StribeckBaseline
 
     diff = get_differentiator("butter-central", cutoff_hz=cutoff_hz, order=4,
                               edge=int(round(3.0 / (cutoff_hz * sig.ts))))
@@ -529,7 +540,7 @@ class _Chambers:
         dpa, dpb = np.diff(pa) / ts, np.diff(pb) / ts
         v = np.diff(y) / ts
         pam, pbm, ym = 0.5 * (pa[1:] + pa[:-1]), 0.5 * (pb[1:] + pb[:-1]), 0.5 * (y[1:] + y[:-1])
-        ucs = np.clip(sig.uc[:-1], -valve.u_max_V, valve.u_max_V)
+        ucs = np.clip(sig.uc_applied[:-1], -valve.u_max_V, valve.u_max_V)
         self.ucs = ucs
         va = 0.5 * c.volume_m3 + c.area_m2 * ym
         vb = 0.5 * c.volume_m3 - c.area_m2 * ym
@@ -736,6 +747,7 @@ def identify(
     edge_span_V: float = 1.5,
     window_s: float = 1.0,
     seed: int = 0,
+    delay_samples: int | None = None,
 ) -> IdentificationResult:
     """Estimate an actuator's parameters from one logged run and validate the twin.
 
@@ -783,6 +795,11 @@ def identify(
         Window length of the open-loop replay [s].
     seed : int
         Sensor-noise seed of the closed-loop replay.
+    delay_samples : int, optional
+        Computation delay of the logged rig [whole samples]: the command logged at sample k
+        reached the valve at k + delay_samples. The chamber fit and the open-loop replay
+        use the command so delayed, the closed-loop replay runs the twin with this delay.
+        Default: the log metadata's ``rig.delay_samples`` (a `SimulationLog`), else 0.
 
     Returns
     -------
@@ -810,6 +827,12 @@ def identify(
     if not (math.isfinite(min_speed_m_per_s) and min_speed_m_per_s >= 0):
         raise ParameterError("min_speed_m_per_s", f"must be ≥ 0, got {min_speed_m_per_s}")
     sig = _signals(log)
+    if delay_samples is None:
+        delay_samples = (sig.metadata.get("rig") or {}).get("delay_samples", 0) or 0
+    if isinstance(delay_samples, bool) or not isinstance(delay_samples, int | np.integer) \
+            or delay_samples < 0:
+        raise ParameterError("delay_samples", f"must be an integer ≥ 0, got {delay_samples!r}")
+    sig = dataclasses.replace(sig, delay=int(delay_samples))
     nyq = 0.5 / sig.ts
     for name, val in (("mech_cutoff_hz", mech_cutoff_hz), ("pre_cutoff_hz", pre_cutoff_hz),
                       ("chamber_cutoff_hz", chamber_cutoff_hz)):
@@ -818,7 +841,7 @@ def identify(
 
     # samples left out: stroke ends, saturation, faults (widened by the filters' settling)
     stroke = stroke_margin * cylinder.singular_position_m
-    bad = (np.abs(sig.y) >= stroke) | (np.abs(sig.uc) >= valve.u_max_V) | sig.fault
+    bad = (np.abs(sig.y) >= stroke) | (np.abs(sig.uc_applied) >= valve.u_max_V) | sig.fault
     keep = ~_dilate(bad, int(round(0.05 / sig.ts)))
     details: dict[str, Any] = {
         "samples": int(sig.t.size), "sample_period_s": sig.ts,
@@ -828,7 +851,7 @@ def identify(
         "settings": {"mech_cutoff_hz": mech_cutoff_hz, "min_speed_m_per_s": min_speed_m_per_s,
                      "pre_cutoff_hz": pre_cutoff_hz, "chamber_cutoff_hz": chamber_cutoff_hz,
                      "stroke_margin": stroke_margin, "edge_span_V": edge_span_V,
-                     "free": sorted(groups)},
+                     "free": sorted(groups), "delay_samples": sig.delay},
     }
     estimates: dict[str, dict[str, Any]] = {}
     assumed: dict[str, str] = {
@@ -1029,7 +1052,8 @@ def _validate_open_loop(sig: _Signals, keep: np.ndarray, mech: dict[str, Any],
     fric_force = mech["force"] - cylinder.mass_kg * mech["acceleration"] - cylinder.load_force_N
     x0 = np.column_stack([y[starts], vel[starts], pa[starts], pb[starts],
                           _bristle_state(friction, vel[starts], fric_force[starts])])
-    ue = apply_valve_deadzone(np.clip(sig.uc, -valve.u_max_V, valve.u_max_V), valve=valve)
+    ue = apply_valve_deadzone(np.clip(sig.uc_applied, -valve.u_max_V, valve.u_max_V),
+                              valve=valve)
     sim = replay_open_loop(cylinder=cylinder, friction=friction, x0=x0, starts=starts,
                            ue_V=ue, n_steps=n_win, ts_s=ts)
     idx = (starts[:, None] + np.arange(n_win)[None, :]).ravel()
@@ -1112,7 +1136,7 @@ def _validate_closed_loop(sig: _Signals, cylinder: CylinderParams, valve: ValveP
     try:
         twin = simulate(controller, traj, cylinder=cylinder, valve=valve, friction=friction,
                         sensors=sensors, ts_s=sig.ts, seed=seed, duration_s=duration,
-                        y0_m=float(sig.y[0]))
+                        y0_m=float(sig.y[0]), delay_samples=sig.delay)
     except InputError as exc:
         return {"failed": str(exc)}
     f = twin.frame
@@ -1126,6 +1150,7 @@ def _validate_closed_loop(sig: _Signals, cylinder: CylinderParams, valve: ValveP
     rms_twin = float(np.sqrt(np.mean(e_twin ** 2)))
     return {
         "controller": "cascade (CC, no friction feed-forward)",
+        "delay_samples": sig.delay,
         "controller_believes": {"cylinder": ctrl_cyl.to_dict(), "valve": ctrl_valve.to_dict()},
         "tracking_error_fit_percent": fit_percent(e_log, e_twin),
         "load_pressure_fit_percent": fit_percent(pd_log, pd_twin),
