@@ -53,6 +53,26 @@ def _start(rig: str):
     return LuGreFriction() if isinstance(RIGS[rig][2], LuGreFriction) else StribeckFriction()
 
 
+def test_plot_identification_draws_the_validation(tmp_path):
+    from frictionnet.rig import plot_identification
+
+    res = identify(_log("A", 8.0), friction=_start("A"))
+    ol, cl = res.traces["open_loop"], res.traces["closed_loop"]
+    assert ol["v_twin"].shape == ol["t_s"].shape == (res.validation["open_loop"]["windows"],
+                                                     1000)
+    # the traces are what the fit % was computed on
+    good = np.all(np.isfinite(ol["v_twin"]), axis=1)
+    assert fit_percent(ol["v_log"][good].ravel(), ol["v_twin"][good].ravel()) == \
+        pytest.approx(res.validation["open_loop"]["velocity_fit_percent"])
+    assert fit_percent(cl["e_log_m"], cl["e_twin_m"]) == pytest.approx(
+        res.validation["closed_loop"]["tracking_error_fit_percent"])
+    out = plot_identification(res, tmp_path / "v.png")
+    assert out.stat().st_size > 10_000
+    with pytest.raises(ParameterError, match="validate"):
+        plot_identification(identify(_log("A", 8.0), validate=False), tmp_path / "x.png")
+    assert not (tmp_path / "x.png").exists()
+
+
 def test_fit_percent_analytic():
     x = np.sin(np.linspace(0, 10, 1001))
     assert fit_percent(x, x) == pytest.approx(100.0)
@@ -257,6 +277,14 @@ def test_cli_identify_writes_a_twin_rig_file(tmp_path):
 
     report = json.loads(js.read_text())
     assert report["validation"]["closed_loop"]["tracking_error_fit_percent"] > 50.0
+    png = js.with_suffix(".png")  # the validation figure beside --json
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    # --plot needs the validation; refused before any output
+    out3, png3 = tmp_path / "twin3.toml", tmp_path / "fig3.png"
+    assert main(["identify", str(csv), "--out", str(out3), "--plot", str(png3),
+                 "--no-validate", "--column", "uc=valve_V", "--column", "pa=pA_bar",
+                 "--unit", "pa=bar", "--unit", "pb=bar"]) == 2
+    assert not out3.exists() and not png3.exists()
     # bad input: exit 2, no output
     out2 = tmp_path / "twin2.toml"
     assert main(["identify", str(csv), "--out", str(out2), "--free", "mass,colour"]) == 2

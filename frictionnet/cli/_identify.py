@@ -48,6 +48,10 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, metavar="TWIN.toml", help="the twin's rig file")
     p.add_argument("--json", metavar="REPORT.json",
                    help="identification report: estimates ± σ, assumed, validation")
+    p.add_argument("--plot", metavar="OUT.png",
+                   help="figure of the validation (open-loop velocity and load pressure, "
+                        "closed-loop tracking error, log vs twin); default with --json: "
+                        "REPORT.png beside it")
     p.add_argument("--free", default=",".join(FREE_GROUPS), metavar="LIST",
                    help=f"parameter groups to estimate, comma-separated (default: all: "
                         f"{','.join(FREE_GROUPS)})")
@@ -119,14 +123,21 @@ def _read(log: Path, columns: dict[str, str], units: dict[str, str]) -> Any:
 
 def run(args: argparse.Namespace) -> int:
     """Execute ``identify``."""
-    from .._io import atomic_path, check_output_file
-    from ..rig import identify, save_rig
+    from .._io import atomic_paths, check_output_file
+    from ..rig import identify, plot_identification
     from ._rig import rig_from_args
 
     log = Path(args.log)
     out = check_output_file(args.out, option="--out", inputs=(log, args.rig))
     js = check_output_file(args.json, option="--json", inputs=(log, args.rig, out)) \
         if args.json else None
+    if args.plot is not None and args.no_validate:
+        raise InputError("--plot: the figure shows the validation; drop --no-validate")
+    png_arg = args.plot if args.plot is not None else (
+        Path(args.json).with_suffix(".png") if js is not None and not args.no_validate
+        else None)
+    png = check_output_file(png_arg, option="--plot", inputs=(log, args.rig, out, js)) \
+        if png_arg is not None else None
     start = rig_from_args(args)
     data = _read(log, _pairs(args.column, "--column"), _pairs(args.unit, "--unit"))
     try:
@@ -146,12 +157,15 @@ def run(args: argparse.Namespace) -> int:
     twin = res.to_rig(start, source=str(log))
     report = {"log": str(log), "start_rig": args.rig or "paper preset", "twin_rig": str(out),
               **res.to_dict()}
-    if js is not None:
-        with atomic_path(out) as tmp_rig, atomic_path(js) as tmp_js:
-            tmp_rig.write_text(twin.to_toml(), encoding="utf-8")
-            tmp_js.write_text(json.dumps(report, indent=2, default=float) + "\n")
-    else:
-        save_rig(twin, out)
+    # all or none: the rig file, the report and the figure are renamed into place together
+    finals = [out, *(p for p in (js, png) if p is not None)]
+    with atomic_paths(*finals) as tmps:
+        tmp = dict(zip(map(str, finals), tmps, strict=True))
+        tmp[str(out)].write_text(twin.to_toml(), encoding="utf-8")
+        if js is not None:
+            tmp[str(js)].write_text(json.dumps(report, indent=2, default=float) + "\n")
+        if png is not None:
+            plot_identification(res, tmp[str(png)])
     for name, e in res.estimates.items():
         print(f"{name:28s} {e['value']:12.6g} ± {e['std']:.3g} {e['unit']}  "
               f"(start {e['start']:.6g})")
@@ -169,5 +183,6 @@ def run(args: argparse.Namespace) -> int:
               f"{1e3 * cl['tracking_error_rms_twin_m']:.3f} mm")
     elif cl:
         print(f"closed loop: {cl.get('skipped') or cl.get('failed')}")
-    print(f"{out}: twin rig file" + (f"; {js}: report" if js else ""))
+    print(f"{out}: twin rig file" + (f"; {js}: report" if js else "")
+          + (f"; {png}: validation figure" if png else ""))
     return 0

@@ -40,6 +40,7 @@ from __future__ import annotations
 
 from ._friction import FrictionModel, LuGreFriction, StribeckFriction
 from ._identify import FREE_GROUPS, IdentificationResult, identify
+from ._identify_plot import plot_identification
 from ._log import LOG_COLUMNS, SimulationLog, read_log_file
 from ._replay import replay_open_loop
 from ._rigfile import (
@@ -66,6 +67,7 @@ __all__ = [
     "identify",
     "FREE_GROUPS",
     "IdentificationResult",
+    "plot_identification",
     "replay_open_loop",
     "RigConfig",
     "Provenance",

@@ -143,6 +143,11 @@ class IdentificationResult:
         ``"open_loop"`` and ``"closed_loop"`` fit % and RMS figures (empty when not run).
     details : dict
         Fit settings and figures: samples used, relative errors, filter settings, run time.
+    traces : dict
+        The validation's signals, for `plot_identification` (not in `to_dict`):
+        ``"open_loop"`` — ``t_s`` (n_windows, n_steps) and the compared log/twin velocity
+        [m/s] and load pressure [Pa] (``v_log``, ``v_twin``, ``p_log``, ``p_twin``);
+        ``"closed_loop"`` — ``t_s``, ``e_log_m``, ``e_twin_m`` (tracking errors y − yd).
     """
 
     cylinder: CylinderParams
@@ -154,6 +159,7 @@ class IdentificationResult:
     assumed: dict[str, str]
     validation: dict[str, Any] = field(default_factory=dict)
     details: dict[str, Any] = field(default_factory=dict)
+    traces: dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
 
     def value(self, name: str) -> float:
         """Identified value of ``name`` (a key of `estimates`)."""
@@ -1018,25 +1024,29 @@ def identify(
     twin_fric = dataclasses.replace(friction, **new_fric)
     details["identify_s"] = time.perf_counter() - t_start
     validation: dict[str, Any] = {}
+    traces: dict[str, Any] = {}
     if validate:
         validation["open_loop"] = _validate_open_loop(sig, keep, mech, twin_cyl, twin_valve,
-                                                      twin_fric, window_s=window_s)
+                                                      twin_fric, window_s=window_s,
+                                                      traces=traces)
         validation["closed_loop"] = _validate_closed_loop(
             sig, twin_cyl, twin_valve, twin_fric, sensors, gains, start_cylinder=cylinder,
             start_valve=valve,
             controller_cylinder=controller_cylinder, controller_valve=controller_valve,
-            trajectory=trajectory, seed=seed)
+            trajectory=trajectory, seed=seed, traces=traces)
         details["validate_s"] = time.perf_counter() - t_start - details["identify_s"]
     return IdentificationResult(cylinder=twin_cyl, valve=twin_valve, friction=twin_fric,
                                 sensors=sensors, gains=gains, estimates=estimates,
-                                assumed=assumed, validation=validation, details=details)
+                                assumed=assumed, validation=validation, details=details,
+                                traces=traces)
 
 
 # -- validation ---------------------------------------------------------------------------
 
 def _validate_open_loop(sig: _Signals, keep: np.ndarray, mech: dict[str, Any],
                         cylinder: CylinderParams, valve: ValveParams, friction: Any, *,
-                        window_s: float, compare_hz: float = 15.0) -> dict[str, Any]:
+                        window_s: float, compare_hz: float = 15.0,
+                        traces: dict[str, Any] | None = None) -> dict[str, Any]:
     ts = sig.ts
     n_win = max(2, int(round(window_s / ts)))
     vel = np.gradient(_lowpass(sig.y, 50.0, ts), ts)  # start states
@@ -1067,9 +1077,14 @@ def _validate_open_loop(sig: _Signals, keep: np.ndarray, mech: dict[str, Any],
     v_hat = lp(sim[:, :, 1])
     p_hat = lp(sim[:, :, 2] - sim[:, :, 3])
     v_hat[~ok] = np.nan
-    v_hat, p_hat = v_hat.ravel(), p_hat.ravel()
     pd_raw = (sig.pa - sig.pb)[idx].reshape(starts.size, n_win)
-    pd_log = lp(pd_raw).ravel()
+    pd_log = lp(pd_raw)
+    if traces is not None:
+        traces["open_loop"] = {"t_s": sig.t[idx].reshape(starts.size, n_win),
+                               "v_log": v_ref[idx].reshape(starts.size, n_win),
+                               "v_twin": v_hat.copy(), "p_log": pd_log.copy(),
+                               "p_twin": p_hat.copy()}
+    v_hat, p_hat, pd_log = v_hat.ravel(), p_hat.ravel(), pd_log.ravel()
     good = np.isfinite(v_hat)
     idx, v_hat, p_hat, pd_log = idx[good], v_hat[good], p_hat[good], pd_log[good]
     return {"windows": int(starts.size), "window_s": n_win * ts,
@@ -1112,7 +1127,7 @@ def _validate_closed_loop(sig: _Signals, cylinder: CylinderParams, valve: ValveP
                           start_cylinder: CylinderParams, start_valve: ValveParams,
                           controller_cylinder: CylinderParams | None,
                           controller_valve: ValveParams | None, trajectory: Any,
-                          seed: int) -> dict[str, Any]:
+                          seed: int, traces: dict[str, Any] | None = None) -> dict[str, Any]:
     meta = sig.metadata
     traj = trajectory
     if traj is None:
@@ -1148,6 +1163,8 @@ def _validate_closed_loop(sig: _Signals, cylinder: CylinderParams, valve: ValveP
     pd_twin = _lowpass(f["pa"].to_numpy()[:n] - f["pb"].to_numpy()[:n], 50.0, sig.ts)
     rms_log = float(np.sqrt(np.mean(e_log ** 2)))
     rms_twin = float(np.sqrt(np.mean(e_twin ** 2)))
+    if traces is not None:
+        traces["closed_loop"] = {"t_s": sig.t[:n].copy(), "e_log_m": e_log, "e_twin_m": e_twin}
     return {
         "controller": "cascade (CC, no friction feed-forward)",
         "delay_samples": sig.delay,
