@@ -74,7 +74,6 @@ def plot_identification(result: Any, path: str | os.PathLike[str], *,
                     label="log")
             ax.plot(*_joined(t, scale * ol_tr[f"{key}_twin"][sel]), color="C1", lw=1.0,
                     ls="--", label="twin (replayed command, re-started every window)")
-            ax.plot(t[:, 0], scale * ol_tr[f"{key}_log"][sel][:, 0], "o", color="C1", ms=3)
             ax.set_ylabel(label)
             ax.set_xlabel("t [s]")
             ax.grid(alpha=0.3)
