@@ -305,6 +305,7 @@ def test_identify_with_a_computation_delay():
     res = identify(log, friction=_start("A"))  # the delay from the log's metadata
     assert res.details["settings"]["delay_samples"] == 1
     assert res.validation["closed_loop"]["delay_samples"] == 1
+    assert res.to_rig().delay_samples == 1  # the twin keeps the delay it was identified with
     assert res.value("valve_gain") == pytest.approx(cyl.valve_gain, rel=0.05)
     assert abs(res.value("cd_V") - valve.cd_V) < 0.1
     assert res.validation["closed_loop"]["tracking_error_rms_ratio"] == pytest.approx(

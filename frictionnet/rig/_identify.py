@@ -170,8 +170,9 @@ class IdentificationResult:
         return float(self.estimates[name]["std"])
 
     def to_rig(self, start: Any = None, *, source: str = "") -> Any:
-        """The twin as a `RigConfig`: ``start``'s sensors, controller and delay, the
-        identified parameters, and a `Provenance` listing identified and assumed ones.
+        """The twin as a `RigConfig`: ``start``'s sensors and controller, the computation
+        delay the identification used, the identified parameters, and a `Provenance`
+        listing identified and assumed ones.
         """
         from ._rigfile import Provenance, RigConfig
 
@@ -182,8 +183,10 @@ class IdentificationResult:
                           source=source,
                           std={_table_key(k): abs(e["std"]) for k, e in self.estimates.items()
                                if math.isfinite(e["std"])})
+        delay = (self.details.get("settings") or {}).get("delay_samples")
         return base.replace(cylinder=self.cylinder, valve=self.valve, friction=self.friction,
-                            provenance=prov)
+                            provenance=prov, delay_samples=int(
+                                base.delay_samples if delay is None else delay))
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready report: twin parameters, estimates, assumed parameters, validation."""
