@@ -53,6 +53,26 @@ def _start(rig: str):
     return LuGreFriction() if isinstance(RIGS[rig][2], LuGreFriction) else StribeckFriction()
 
 
+def test_plot_identification_draws_the_validation(tmp_path):
+    from frictionnet.rig import plot_identification
+
+    res = identify(_log("A", 8.0), friction=_start("A"))
+    ol, cl = res.traces["open_loop"], res.traces["closed_loop"]
+    assert ol["v_twin"].shape == ol["t_s"].shape == (res.validation["open_loop"]["windows"],
+                                                     1000)
+    # the traces are what the fit % was computed on
+    good = np.all(np.isfinite(ol["v_twin"]), axis=1)
+    assert fit_percent(ol["v_log"][good].ravel(), ol["v_twin"][good].ravel()) == \
+        pytest.approx(res.validation["open_loop"]["velocity_fit_percent"])
+    assert fit_percent(cl["e_log_m"], cl["e_twin_m"]) == pytest.approx(
+        res.validation["closed_loop"]["tracking_error_fit_percent"])
+    out = plot_identification(res, tmp_path / "v.png")
+    assert out.stat().st_size > 10_000
+    with pytest.raises(ParameterError, match="validate"):
+        plot_identification(identify(_log("A", 8.0), validate=False), tmp_path / "x.png")
+    assert not (tmp_path / "x.png").exists()
+
+
 def test_fit_percent_analytic():
     x = np.sin(np.linspace(0, 10, 1001))
     assert fit_percent(x, x) == pytest.approx(100.0)
@@ -257,6 +277,14 @@ def test_cli_identify_writes_a_twin_rig_file(tmp_path):
 
     report = json.loads(js.read_text())
     assert report["validation"]["closed_loop"]["tracking_error_fit_percent"] > 50.0
+    png = js.with_suffix(".png")  # the validation figure beside --json
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    # --plot needs the validation; refused before any output
+    out3, png3 = tmp_path / "twin3.toml", tmp_path / "fig3.png"
+    assert main(["identify", str(csv), "--out", str(out3), "--plot", str(png3),
+                 "--no-validate", "--column", "uc=valve_V", "--column", "pa=pA_bar",
+                 "--unit", "pa=bar", "--unit", "pb=bar"]) == 2
+    assert not out3.exists() and not png3.exists()
     # bad input: exit 2, no output
     out2 = tmp_path / "twin2.toml"
     assert main(["identify", str(csv), "--out", str(out2), "--free", "mass,colour"]) == 2
@@ -264,3 +292,26 @@ def test_cli_identify_writes_a_twin_rig_file(tmp_path):
     assert main(["identify", str(csv), "--out", str(out2), "--unit", "uc=kV",
                  "--column", "uc=valve_V", "--column", "pa=pA_bar"]) == 2
     assert not out2.exists()
+
+
+def test_identify_with_a_computation_delay():
+    """A rig with one sample of computation delay: the chamber fit and the replays apply the
+    logged command one sample late (as the rig did); ignoring the delay moves the edges."""
+    cyl, valve, fric = RIGS["A"]
+    traj = excitation_trajectory(12.0, seed=1)
+    log = simulate(CascadeController(traj), traj, cylinder=cyl, valve=valve, friction=fric,
+                   sensors=SensorParams(), seed=1, delay_samples=1)
+    assert log.metadata["rig"]["delay_samples"] == 1
+    res = identify(log, friction=_start("A"))  # the delay from the log's metadata
+    assert res.details["settings"]["delay_samples"] == 1
+    assert res.validation["closed_loop"]["delay_samples"] == 1
+    assert res.to_rig().delay_samples == 1  # the twin keeps the delay it was identified with
+    assert res.value("valve_gain") == pytest.approx(cyl.valve_gain, rel=0.05)
+    assert abs(res.value("cd_V") - valve.cd_V) < 0.1
+    assert res.validation["closed_loop"]["tracking_error_rms_ratio"] == pytest.approx(
+        1.0, abs=0.15)
+    # the command paired one sample early with the pressure derivatives: no valid fit
+    with pytest.raises(InputError, match="1/β"):
+        identify(log, friction=_start("A"), delay_samples=0)
+    with pytest.raises(ParameterError, match="delay_samples"):
+        identify(log, delay_samples=-1)

@@ -143,6 +143,11 @@ class IdentificationResult:
         ``"open_loop"`` and ``"closed_loop"`` fit % and RMS figures (empty when not run).
     details : dict
         Fit settings and figures: samples used, relative errors, filter settings, run time.
+    traces : dict
+        The validation's signals, for `plot_identification` (not in `to_dict`):
+        ``"open_loop"`` — ``t_s`` (n_windows, n_steps) and the compared log/twin velocity
+        [m/s] and load pressure [Pa] (``v_log``, ``v_twin``, ``p_log``, ``p_twin``);
+        ``"closed_loop"`` — ``t_s``, ``e_log_m``, ``e_twin_m`` (tracking errors y − yd).
     """
 
     cylinder: CylinderParams
@@ -154,6 +159,7 @@ class IdentificationResult:
     assumed: dict[str, str]
     validation: dict[str, Any] = field(default_factory=dict)
     details: dict[str, Any] = field(default_factory=dict)
+    traces: dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
 
     def value(self, name: str) -> float:
         """Identified value of ``name`` (a key of `estimates`)."""
@@ -164,8 +170,9 @@ class IdentificationResult:
         return float(self.estimates[name]["std"])
 
     def to_rig(self, start: Any = None, *, source: str = "") -> Any:
-        """The twin as a `RigConfig`: ``start``'s sensors, controller and delay, the
-        identified parameters, and a `Provenance` listing identified and assumed ones.
+        """The twin as a `RigConfig`: ``start``'s sensors and controller, the computation
+        delay the identification used, the identified parameters, and a `Provenance`
+        listing identified and assumed ones.
         """
         from ._rigfile import Provenance, RigConfig
 
@@ -176,8 +183,10 @@ class IdentificationResult:
                           source=source,
                           std={_table_key(k): abs(e["std"]) for k, e in self.estimates.items()
                                if math.isfinite(e["std"])})
+        delay = (self.details.get("settings") or {}).get("delay_samples")
         return base.replace(cylinder=self.cylinder, valve=self.valve, friction=self.friction,
-                            provenance=prov)
+                            provenance=prov, delay_samples=int(
+                                base.delay_samples if delay is None else delay))
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready report: twin parameters, estimates, assumed parameters, validation."""
@@ -205,6 +214,17 @@ class _Signals:
     fault: np.ndarray
     ts: float
     metadata: dict[str, Any]
+    delay: int = 0
+
+    @property
+    def uc_applied(self) -> np.ndarray:
+        """The command that reaches the valve in each period: uc delayed by ``delay``
+        samples (0 V before the first command arrives), as the rig's card applies it.
+        """
+        if self.delay == 0:
+            return self.uc
+        return np.concatenate([np.zeros(min(self.delay, self.uc.size)),
+                               self.uc[: max(0, self.uc.size - self.delay)]])
 
 
 def _signals(log: Any) -> _Signals:
@@ -294,8 +314,8 @@ def _fit_mechanics(sig: _Signals, keep: np.ndarray, cylinder: CylinderParams, *,
                    free_mass: bool, free_friction: bool, cutoff_hz: float,
                    min_speed: float, n_blocks: int) -> dict[str, Any]:
     """Mass and static friction curve (`StribeckBaseline`) from the sliding samples."""
-    from ..baselines import StribeckBaseline
     from ..data import get_differentiator
+    from ..estimators import StribeckBaseline
 
     diff = get_differentiator("butter-central", cutoff_hz=cutoff_hz, order=4,
                               edge=int(round(3.0 / (cutoff_hz * sig.ts))))
@@ -529,7 +549,7 @@ class _Chambers:
         dpa, dpb = np.diff(pa) / ts, np.diff(pb) / ts
         v = np.diff(y) / ts
         pam, pbm, ym = 0.5 * (pa[1:] + pa[:-1]), 0.5 * (pb[1:] + pb[:-1]), 0.5 * (y[1:] + y[:-1])
-        ucs = np.clip(sig.uc[:-1], -valve.u_max_V, valve.u_max_V)
+        ucs = np.clip(sig.uc_applied[:-1], -valve.u_max_V, valve.u_max_V)
         self.ucs = ucs
         va = 0.5 * c.volume_m3 + c.area_m2 * ym
         vb = 0.5 * c.volume_m3 - c.area_m2 * ym
@@ -736,6 +756,7 @@ def identify(
     edge_span_V: float = 1.5,
     window_s: float = 1.0,
     seed: int = 0,
+    delay_samples: int | None = None,
 ) -> IdentificationResult:
     """Estimate an actuator's parameters from one logged run and validate the twin.
 
@@ -783,6 +804,11 @@ def identify(
         Window length of the open-loop replay [s].
     seed : int
         Sensor-noise seed of the closed-loop replay.
+    delay_samples : int, optional
+        Computation delay of the logged rig [whole samples]: the command logged at sample k
+        reached the valve at k + delay_samples. The chamber fit and the open-loop replay
+        use the command so delayed, the closed-loop replay runs the twin with this delay.
+        Default: the log metadata's ``rig.delay_samples`` (a `SimulationLog`), else 0.
 
     Returns
     -------
@@ -809,6 +835,12 @@ def identify(
     if not (math.isfinite(min_speed_m_per_s) and min_speed_m_per_s >= 0):
         raise ParameterError("min_speed_m_per_s", f"must be ≥ 0, got {min_speed_m_per_s}")
     sig = _signals(log)
+    if delay_samples is None:
+        delay_samples = (sig.metadata.get("rig") or {}).get("delay_samples", 0) or 0
+    if isinstance(delay_samples, bool) or not isinstance(delay_samples, int | np.integer) \
+            or delay_samples < 0:
+        raise ParameterError("delay_samples", f"must be an integer ≥ 0, got {delay_samples!r}")
+    sig = dataclasses.replace(sig, delay=int(delay_samples))
     nyq = 0.5 / sig.ts
     for name, val in (("mech_cutoff_hz", mech_cutoff_hz), ("pre_cutoff_hz", pre_cutoff_hz),
                       ("chamber_cutoff_hz", chamber_cutoff_hz)):
@@ -817,7 +849,7 @@ def identify(
 
     # samples left out: stroke ends, saturation, faults (widened by the filters' settling)
     stroke = stroke_margin * cylinder.singular_position_m
-    bad = (np.abs(sig.y) >= stroke) | (np.abs(sig.uc) >= valve.u_max_V) | sig.fault
+    bad = (np.abs(sig.y) >= stroke) | (np.abs(sig.uc_applied) >= valve.u_max_V) | sig.fault
     keep = ~_dilate(bad, int(round(0.05 / sig.ts)))
     details: dict[str, Any] = {
         "samples": int(sig.t.size), "sample_period_s": sig.ts,
@@ -827,7 +859,7 @@ def identify(
         "settings": {"mech_cutoff_hz": mech_cutoff_hz, "min_speed_m_per_s": min_speed_m_per_s,
                      "pre_cutoff_hz": pre_cutoff_hz, "chamber_cutoff_hz": chamber_cutoff_hz,
                      "stroke_margin": stroke_margin, "edge_span_V": edge_span_V,
-                     "free": sorted(groups)},
+                     "free": sorted(groups), "delay_samples": sig.delay},
     }
     estimates: dict[str, dict[str, Any]] = {}
     assumed: dict[str, str] = {
@@ -994,25 +1026,29 @@ def identify(
     twin_fric = dataclasses.replace(friction, **new_fric)
     details["identify_s"] = time.perf_counter() - t_start
     validation: dict[str, Any] = {}
+    traces: dict[str, Any] = {}
     if validate:
         validation["open_loop"] = _validate_open_loop(sig, keep, mech, twin_cyl, twin_valve,
-                                                      twin_fric, window_s=window_s)
+                                                      twin_fric, window_s=window_s,
+                                                      traces=traces)
         validation["closed_loop"] = _validate_closed_loop(
             sig, twin_cyl, twin_valve, twin_fric, sensors, gains, start_cylinder=cylinder,
             start_valve=valve,
             controller_cylinder=controller_cylinder, controller_valve=controller_valve,
-            trajectory=trajectory, seed=seed)
+            trajectory=trajectory, seed=seed, traces=traces)
         details["validate_s"] = time.perf_counter() - t_start - details["identify_s"]
     return IdentificationResult(cylinder=twin_cyl, valve=twin_valve, friction=twin_fric,
                                 sensors=sensors, gains=gains, estimates=estimates,
-                                assumed=assumed, validation=validation, details=details)
+                                assumed=assumed, validation=validation, details=details,
+                                traces=traces)
 
 
 # -- validation ---------------------------------------------------------------------------
 
 def _validate_open_loop(sig: _Signals, keep: np.ndarray, mech: dict[str, Any],
                         cylinder: CylinderParams, valve: ValveParams, friction: Any, *,
-                        window_s: float, compare_hz: float = 15.0) -> dict[str, Any]:
+                        window_s: float, compare_hz: float = 15.0,
+                        traces: dict[str, Any] | None = None) -> dict[str, Any]:
     ts = sig.ts
     n_win = max(2, int(round(window_s / ts)))
     vel = np.gradient(_lowpass(sig.y, 50.0, ts), ts)  # start states
@@ -1028,7 +1064,8 @@ def _validate_open_loop(sig: _Signals, keep: np.ndarray, mech: dict[str, Any],
     fric_force = mech["force"] - cylinder.mass_kg * mech["acceleration"] - cylinder.load_force_N
     x0 = np.column_stack([y[starts], vel[starts], pa[starts], pb[starts],
                           _bristle_state(friction, vel[starts], fric_force[starts])])
-    ue = apply_valve_deadzone(np.clip(sig.uc, -valve.u_max_V, valve.u_max_V), valve=valve)
+    ue = apply_valve_deadzone(np.clip(sig.uc_applied, -valve.u_max_V, valve.u_max_V),
+                              valve=valve)
     sim = replay_open_loop(cylinder=cylinder, friction=friction, x0=x0, starts=starts,
                            ue_V=ue, n_steps=n_win, ts_s=ts)
     idx = (starts[:, None] + np.arange(n_win)[None, :]).ravel()
@@ -1042,9 +1079,14 @@ def _validate_open_loop(sig: _Signals, keep: np.ndarray, mech: dict[str, Any],
     v_hat = lp(sim[:, :, 1])
     p_hat = lp(sim[:, :, 2] - sim[:, :, 3])
     v_hat[~ok] = np.nan
-    v_hat, p_hat = v_hat.ravel(), p_hat.ravel()
     pd_raw = (sig.pa - sig.pb)[idx].reshape(starts.size, n_win)
-    pd_log = lp(pd_raw).ravel()
+    pd_log = lp(pd_raw)
+    if traces is not None:
+        traces["open_loop"] = {"t_s": sig.t[idx].reshape(starts.size, n_win),
+                               "v_log": v_ref[idx].reshape(starts.size, n_win),
+                               "v_twin": v_hat.copy(), "p_log": pd_log.copy(),
+                               "p_twin": p_hat.copy()}
+    v_hat, p_hat, pd_log = v_hat.ravel(), p_hat.ravel(), pd_log.ravel()
     good = np.isfinite(v_hat)
     idx, v_hat, p_hat, pd_log = idx[good], v_hat[good], p_hat[good], pd_log[good]
     return {"windows": int(starts.size), "window_s": n_win * ts,
@@ -1087,7 +1129,7 @@ def _validate_closed_loop(sig: _Signals, cylinder: CylinderParams, valve: ValveP
                           start_cylinder: CylinderParams, start_valve: ValveParams,
                           controller_cylinder: CylinderParams | None,
                           controller_valve: ValveParams | None, trajectory: Any,
-                          seed: int) -> dict[str, Any]:
+                          seed: int, traces: dict[str, Any] | None = None) -> dict[str, Any]:
     meta = sig.metadata
     traj = trajectory
     if traj is None:
@@ -1111,7 +1153,7 @@ def _validate_closed_loop(sig: _Signals, cylinder: CylinderParams, valve: ValveP
     try:
         twin = simulate(controller, traj, cylinder=cylinder, valve=valve, friction=friction,
                         sensors=sensors, ts_s=sig.ts, seed=seed, duration_s=duration,
-                        y0_m=float(sig.y[0]))
+                        y0_m=float(sig.y[0]), delay_samples=sig.delay)
     except InputError as exc:
         return {"failed": str(exc)}
     f = twin.frame
@@ -1123,8 +1165,11 @@ def _validate_closed_loop(sig: _Signals, cylinder: CylinderParams, valve: ValveP
     pd_twin = _lowpass(f["pa"].to_numpy()[:n] - f["pb"].to_numpy()[:n], 50.0, sig.ts)
     rms_log = float(np.sqrt(np.mean(e_log ** 2)))
     rms_twin = float(np.sqrt(np.mean(e_twin ** 2)))
+    if traces is not None:
+        traces["closed_loop"] = {"t_s": sig.t[:n].copy(), "e_log_m": e_log, "e_twin_m": e_twin}
     return {
         "controller": "cascade (CC, no friction feed-forward)",
+        "delay_samples": sig.delay,
         "controller_believes": {"cylinder": ctrl_cyl.to_dict(), "valve": ctrl_valve.to_dict()},
         "tracking_error_fit_percent": fit_percent(e_log, e_twin),
         "load_pressure_fit_percent": fit_percent(pd_log, pd_twin),
