@@ -10,19 +10,9 @@ import threading
 from pathlib import Path
 
 import pytest
-from _robust import assert_refused, copy_inputs, leftovers, make_inputs, run_cli, run_main, tree
+from _robust import assert_refused, leftovers, run_cli, run_main, tree
 
 LONG = "n" * 300     # longer than any file system's NAME_MAX (255 bytes)
-
-
-@pytest.fixture(scope="module")
-def inputs(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    return make_inputs(tmp_path_factory.mktemp("inputs"))
-
-
-@pytest.fixture()
-def d(tmp_path: Path, inputs: Path) -> Path:
-    return copy_inputs(inputs, tmp_path)
 
 
 # every command with an output, the output given by OUT

@@ -7,7 +7,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from _robust import copy_inputs, leftovers, make_inputs, run_cli, run_main
+from _robust import leftovers, make_inputs, run_cli, run_main
 
 from frictionnet.bench._training import _synthetic_patterns
 
@@ -19,11 +19,6 @@ def inputs(tmp_path_factory: pytest.TempPathFactory) -> Path:
     d = make_inputs(tmp_path_factory.mktemp("inputs"))
     _synthetic_patterns(1000).to_csv(d / "S.csv", index=False)
     return d
-
-
-@pytest.fixture()
-def d(tmp_path: Path, inputs: Path) -> Path:
-    return copy_inputs(inputs, tmp_path)
 
 
 @pytest.mark.parametrize("extra", [[], ["--progress"]], ids=["piped", "piped-progress"])

@@ -7,20 +7,10 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from _robust import assert_refused, copy_inputs, leftovers, make_inputs, run_main, tree
+from _robust import assert_refused, leftovers, run_main, tree
 
 from frictionnet.cli import _common
 from frictionnet.errors import InputError
-
-
-@pytest.fixture(scope="module")
-def inputs(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    return make_inputs(tmp_path_factory.mktemp("inputs"))
-
-
-@pytest.fixture()
-def d(tmp_path: Path, inputs: Path) -> Path:
-    return copy_inputs(inputs, tmp_path)
 
 
 @pytest.mark.parametrize("argv, needles", [
