@@ -60,8 +60,6 @@ def test_readme_names_the_paper_and_points_to_the_spec():
     assert spec.count("*Correction") >= 3
 
 
-# commands whose rows belong to the rig-file / identification sections (docs/SPEC.md §9)
-_RIG_COMMANDS = ("rig", "identify")
 _GLOBAL = {"-h", "--help", "-q", "--quiet", "-v", "--verbose", "--progress", "--no-progress"}
 
 
@@ -89,9 +87,8 @@ def test_spec_commands_table_lists_every_command_and_option():
     rows = [line for line in table.splitlines() if line.startswith("| `frictionnet ")]
     missing = []
     for command, options in _command_options().items():
-        if command in _RIG_COMMANDS:
-            continue
-        row = next((r for r in rows if r.startswith(f"| `frictionnet {command} ")), None)
+        # a command with sub-commands (`rig init`, `rig show`) may take one row each
+        row = " ".join(r for r in rows if r.startswith(f"| `frictionnet {command} ")) or None
         if row is None:
             missing.append(command)
             continue
