@@ -315,3 +315,38 @@ def test_identify_with_a_computation_delay():
         identify(log, friction=_start("A"), delay_samples=0)
     with pytest.raises(ParameterError, match="delay_samples"):
         identify(log, delay_samples=-1)
+
+
+def test_instrumental_variables_step():
+    """IDIM-IV: with the regressors' own signal as instrument (Z = X) the IV solution is
+    the least-squares one; identify records its simulate → re-solve iterations and the twin
+    carries the last one."""
+    from frictionnet.rig import _identify as ident
+
+    cyl, valve, fric = RIGS["A"]
+    log = _log("A", 8.0)
+    sig = ident._signals(log)
+    keep = np.ones(sig.t.size, bool)
+    kw = {"free_mass": True, "free_friction": True, "n_blocks": 10, "cutoff_hz": 20.0,
+          "state_cutoff_hz": 200.0,
+          "levels": np.array([fric.coulomb_N, fric.static_N, fric.stribeck_velocity_m_per_s])}
+    ls = ident._fit_dynamic(sig, keep, cyl, fric, **kw)["values"]
+    iv = ident._fit_dynamic(sig, keep, cyl, fric, instrument_y=sig.y, **kw)["values"]
+    for name in ("mass_kg", "sigma2_N_s_per_m", "load_force_N"):
+        assert iv[name] == pytest.approx(ls[name], rel=1e-6, abs=1e-6)
+    # 8 s: the instruments are too weak, the IV solution lands > 3σ away and is rejected
+    short = identify(log, friction=_start("A"), validate=False)
+    assert "rejected" in short.details["instrumental_variables"]
+    off = identify(log, friction=_start("A"), validate=False, instrumental_variables=False)
+    assert "instrumental_variables" not in off.details
+    assert short.value("mass_kg") == off.value("mass_kg")
+    res = identify(_log("A", 15.0), friction=_start("A"), validate=False, iv_iterations=2)
+    hist = res.details["instrumental_variables"]["iterations"]
+    assert len(hist) == 2 and "rejected" not in res.details["instrumental_variables"]
+    assert res.cylinder.mass_kg == pytest.approx(hist[-1]["mass_kg"])
+    assert res.friction.sigma2_N_s_per_m == pytest.approx(hist[-1]["sigma2_N_s_per_m"])
+    assert "IDIM-IV" in res.estimates["mass_kg"]["source"]
+    # the second iteration's instruments come from the twin with the first IV mass
+    assert hist[1]["mass_kg"] != hist[0]["mass_kg"]
+    with pytest.raises(ParameterError, match="iv_iterations"):
+        identify(log, iv_iterations=-1)

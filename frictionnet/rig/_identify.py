@@ -409,7 +409,9 @@ def _jackknife_std(J: np.ndarray, r: np.ndarray, block: np.ndarray, n_blocks: in
 def _fit_dynamic(sig: _Signals, keep: np.ndarray, cylinder: CylinderParams,
                  friction: LuGreFriction | StribeckFriction, *, free_mass: bool,
                  free_friction: bool, cutoff_hz: float, state_cutoff_hz: float,
-                 n_blocks: int, coulomb_start_N: float | None = None) -> dict[str, Any]:
+                 n_blocks: int, coulomb_start_N: float | None = None,
+                 instrument_y: np.ndarray | None = None,
+                 levels: np.ndarray | None = None) -> dict[str, Any]:
     """Mass, Stribeck levels, viscous coefficient and offset, the friction model run along
     the measured (wide-band) velocity.
 
@@ -420,6 +422,11 @@ def _fit_dynamic(sig: _Signals, keep: np.ndarray, cylinder: CylinderParams,
     are linear in (M, σ2, FL) for given (Fc, Fs, vs) (variable projection,
     scipy.optimize.least_squares on the three), and every column is low-passed with the
     same zero-phase filter (parallel filtering).
+
+    With ``instrument_y`` (the position of a noise-free closed-loop simulation of the current
+    twin, same reference and controller) the linear part is solved by instrumental
+    variables, θ = (Zᵀ X)⁻¹ Zᵀ y, Z the same columns computed from the simulated position
+    (IDIM-IV), the Stribeck ``levels`` (Fc, Fs, vs) held.
     """
     from scipy.optimize import least_squares
 
@@ -471,16 +478,30 @@ def _fit_dynamic(sig: _Signals, keep: np.ndarray, cylinder: CylinderParams,
         X = np.column_stack(cols)[rows] if cols else np.zeros((rows.size, 0))
         return X, target[rows]
 
+    Z = None
+    if instrument_y is not None:
+        _, vel_z, acc_z = diff.differentiate(instrument_y, sig.ts)
+        zcols = ([acc_z] if free_mass else []) + ([vel_z, np.ones_like(vel_z)]
+                                                  if free_friction else [])
+        Z = np.column_stack(zcols)[rows] if zcols else None
+
     def lin(p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         X, y = parts(p)
         if X.shape[1] == 0:
             return np.zeros(0), y, X
-        beta = np.linalg.lstsq(X, y, rcond=None)[0]
+        if Z is not None:
+            sc = np.linalg.norm(X, axis=0)
+            sc[sc == 0] = 1.0
+            beta = np.linalg.solve(Z.T @ (X / sc), Z.T @ y) / sc
+        else:
+            beta = np.linalg.lstsq(X, y, rcond=None)[0]
         return beta, y - X @ beta, X
 
     fc0 = coulomb_start_N if coulomb_start_N and coulomb_start_N > 1.0 else friction.coulomb_N
     p0 = np.array([fc0, friction.static_N, friction.stribeck_velocity_m_per_s])
-    if free_friction:
+    if levels is not None:
+        p = np.asarray(levels, dtype=float)
+    elif free_friction:
         # multi-start over the Stribeck velocity and the breakaway ratio (local minima)
         best = None
         for vs0 in (0.3, 1.0, 3.0):
@@ -510,7 +531,13 @@ def _fit_dynamic(sig: _Signals, keep: np.ndarray, cylinder: CylinderParams,
     values = dict(zip(names, [*(p if free_friction else []), *beta], strict=True))
     tau = _autocorr_time(r, int(3.0 / (cutoff_hz * sig.ts)))
     std: dict[str, float] = {}
-    if J.shape[1]:
+    if Z is not None and X.shape[1]:
+        # IV covariance σ²·τ·(ZᵀX)⁻¹ ZᵀZ (XᵀZ)⁻¹ of the linear part (levels held)
+        sigma2 = float(r @ r) / max(1, r.size - X.shape[1])
+        zx_inv = np.linalg.inv(Z.T @ X)
+        cov = sigma2 * tau * zx_inv @ (Z.T @ Z) @ zx_inv.T
+        std = dict(zip(lin_names, np.sqrt(np.clip(np.diag(cov), 0.0, None)), strict=True))
+    elif J.shape[1]:
         sigma2 = float(r @ r) / max(1, r.size - J.shape[1])
         scale = np.linalg.norm(J, axis=0)
         scale[scale == 0] = 1.0
@@ -757,6 +784,8 @@ def identify(
     window_s: float = 1.0,
     seed: int = 0,
     delay_samples: int | None = None,
+    instrumental_variables: bool = True,
+    iv_iterations: int = 2,
 ) -> IdentificationResult:
     """Estimate an actuator's parameters from one logged run and validate the twin.
 
@@ -809,6 +838,14 @@ def identify(
         reached the valve at k + delay_samples. The chamber fit and the open-loop replay
         use the command so delayed, the closed-loop replay runs the twin with this delay.
         Default: the log metadata's ``rig.delay_samples`` (a `SimulationLog`), else 0.
+    instrumental_variables : bool
+        Re-solve the linear part of the mechanical fit (M, viscous coefficient, offset; the
+        Stribeck levels held) by instrumental variables (IDIM-IV): the instruments are the
+        same columns computed from a noise-free closed-loop simulation of the current twin
+        with the logged reference and controller (needs ``yd`` or a trajectory; skipped
+        otherwise). Default True.
+    iv_iterations : int
+        Simulate → re-solve iterations of the instrumental-variable step.
 
     Returns
     -------
@@ -832,6 +869,9 @@ def identify(
         positive_number(name, val)
     if not 0 < stroke_margin < 1:
         raise ParameterError("stroke_margin", f"must be in (0, 1), got {stroke_margin}")
+    if isinstance(iv_iterations, bool) or not isinstance(iv_iterations, int | np.integer) \
+            or iv_iterations < 0:
+        raise ParameterError("iv_iterations", f"must be an integer ≥ 0, got {iv_iterations!r}")
     if not (math.isfinite(min_speed_m_per_s) and min_speed_m_per_s >= 0):
         raise ParameterError("min_speed_m_per_s", f"must be ≥ 0, got {min_speed_m_per_s}")
     sig = _signals(log)
@@ -1024,6 +1064,66 @@ def identify(
     twin_cyl = dataclasses.replace(cylinder, **new_cyl)
     twin_valve = dataclasses.replace(valve, ce_V=min(ce, 0.0), cd_V=max(cd, 0.0))
     twin_fric = dataclasses.replace(friction, **new_fric)
+    lin_free = [k for k in ("mass_kg", viscous_field, "load_force_N") if k in mv]
+    if instrumental_variables and iv_iterations > 0 and lin_free:
+        setup = _closed_loop_setup(sig, gains, start_cylinder=cylinder, start_valve=valve,
+                                   controller_cylinder=controller_cylinder,
+                                   controller_valve=controller_valve, trajectory=trajectory)
+        if setup is not None:
+            quiet = dataclasses.replace(sensors, position_noise_m=0.0, pressure_noise_Pa=0.0)
+            levels = (np.array([mv["coulomb_N"], mv["static_N"],
+                                mv["stribeck_velocity_m_per_s"]])
+                      if "friction" in groups else None)
+            history: list[dict[str, float]] = []
+            iv_val = {k: float(mv[k]) for k in lin_free}
+            iv_std = {k: float(ms[k]) for k in lin_free}
+            cyl_i, fric_i = twin_cyl, twin_fric
+            failed = ""
+            for _ in range(iv_iterations):
+                try:
+                    run = simulate(setup[0], setup[1], cylinder=cyl_i, valve=twin_valve,
+                                   friction=fric_i, sensors=quiet, ts_s=sig.ts, seed=seed,
+                                   duration_s=float(sig.t[-1] - sig.t[0]),
+                                   y0_m=float(sig.y[0]), delay_samples=sig.delay)
+                except InputError as exc:
+                    failed = f"simulation failed: {exc}"
+                    break
+                y_sim = run.frame["y"].to_numpy()
+                if y_sim.size < sig.t.size:
+                    failed = "the simulation is shorter than the log"
+                    break
+                iv = _fit_dynamic(sig, keep, cylinder, friction, cutoff_hz=friction_cutoff_hz,
+                                  state_cutoff_hz=state_cutoff_hz, levels=levels,
+                                  instrument_y=y_sim[: sig.t.size], **fit_kw)
+                # weak instruments (short logs) can throw the IV solution far off: it must
+                # stay within 3σ of the least-squares one (and the mass positive)
+                far = [k for k in lin_free if not abs(iv["values"][k] - mv[k]) <= 3.0 * ms[k]]
+                if far or iv["values"].get("mass_kg", 1.0) <= 0:
+                    failed = ("IV solution more than 3σ from least squares in "
+                              + ", ".join(far or ["mass_kg"]))
+                    break
+                for k in lin_free:
+                    iv_val[k] = float(iv["values"][k])
+                    iv_std[k] = max(float(ms[k]), float(iv["std"][k]))
+                history.append(dict(iv_val))
+                cyl_i = dataclasses.replace(cyl_i, **{k: iv_val[k] for k in
+                                                      ("mass_kg", "load_force_N") if k in iv_val})
+                if viscous_field in iv_val:
+                    fric_i = dataclasses.replace(fric_i, **{viscous_field:
+                                                            max(iv_val[viscous_field], 0.0)})
+            if failed:
+                details["instrumental_variables"] = {
+                    "rejected": failed + "; the least-squares estimates are kept",
+                    "iterations": history}
+            else:
+                twin_cyl, twin_fric = cyl_i, fric_i
+                for k in lin_free:
+                    mv[k], ms[k] = iv_val[k], iv_std[k]
+                    estimates[k]["value"] = iv_val[k]
+                    estimates[k]["std"] = iv_std[k]
+                    estimates[k]["source"] += ("; IDIM-IV (instruments from a noise-free "
+                                               "closed-loop simulation of the twin)")
+                details["instrumental_variables"] = {"iterations": history}
     details["identify_s"] = time.perf_counter() - t_start
     validation: dict[str, Any] = {}
     traces: dict[str, Any] = {}
@@ -1124,12 +1224,11 @@ def _log_params(meta: Mapping[str, Any], cylinder: CylinderParams, valve: ValveP
     return cyl, val
 
 
-def _validate_closed_loop(sig: _Signals, cylinder: CylinderParams, valve: ValveParams,
-                          friction: Any, sensors: SensorParams, gains: CascadeGains, *,
-                          start_cylinder: CylinderParams, start_valve: ValveParams,
-                          controller_cylinder: CylinderParams | None,
-                          controller_valve: ValveParams | None, trajectory: Any,
-                          seed: int, traces: dict[str, Any] | None = None) -> dict[str, Any]:
+def _closed_loop_setup(sig: _Signals, gains: CascadeGains, *, start_cylinder: CylinderParams,
+                       start_valve: ValveParams, controller_cylinder: CylinderParams | None,
+                       controller_valve: ValveParams | None, trajectory: Any
+                       ) -> tuple[Any, Any, CylinderParams, ValveParams] | None:
+    """The logged run's reference and controller (None without a reference)."""
     meta = sig.metadata
     traj = trajectory
     if traj is None:
@@ -1140,7 +1239,7 @@ def _validate_closed_loop(sig: _Signals, cylinder: CylinderParams, valve: ValveP
         elif sig.yd is not None:
             traj = reference_trajectory(sig.t, sig.yd, name="logged yd", source="log")
         else:
-            return {"skipped": "no reference: the log has no 'yd' column"}
+            return None
     ctrl_cyl, ctrl_valve = _log_params(meta, start_cylinder, start_valve)
     if controller_cylinder is not None:
         ctrl_cyl = controller_cylinder
@@ -1149,6 +1248,22 @@ def _validate_closed_loop(sig: _Signals, cylinder: CylinderParams, valve: ValveP
     if abs(gains.ts_s - sig.ts) > 1e-9 * sig.ts:
         gains = gains.with_(ts_s=sig.ts)
     controller = CascadeController(traj, cylinder=ctrl_cyl, valve=ctrl_valve, gains=gains)
+    return controller, traj, ctrl_cyl, ctrl_valve
+
+
+def _validate_closed_loop(sig: _Signals, cylinder: CylinderParams, valve: ValveParams,
+                          friction: Any, sensors: SensorParams, gains: CascadeGains, *,
+                          start_cylinder: CylinderParams, start_valve: ValveParams,
+                          controller_cylinder: CylinderParams | None,
+                          controller_valve: ValveParams | None, trajectory: Any,
+                          seed: int, traces: dict[str, Any] | None = None) -> dict[str, Any]:
+    setup = _closed_loop_setup(sig, gains, start_cylinder=start_cylinder,
+                               start_valve=start_valve,
+                               controller_cylinder=controller_cylinder,
+                               controller_valve=controller_valve, trajectory=trajectory)
+    if setup is None:
+        return {"skipped": "no reference: the log has no 'yd' column"}
+    controller, traj, ctrl_cyl, ctrl_valve = setup
     duration = float(sig.t[-1] - sig.t[0])
     try:
         twin = simulate(controller, traj, cylinder=cylinder, valve=valve, friction=friction,
