@@ -206,9 +206,9 @@ def test_twin_predicts_cc_tracking(rig):
 @pytest.mark.parametrize("rig", [
     "A",
     pytest.param("B", marks=pytest.mark.xfail(strict=True, reason=(
-        "twin overpredicts the compensated RMS by ~40 % (0.108 vs 0.075 mm): with friction "
-        "compensated the residual error is set by the cylinder parameters; the mass "
-        "estimate (−3 %, inside its 2σ) alone accounts for most of it"))),
+        "twin overpredicts the compensated RMS by ~85 % (0.128 vs 0.070 mm; 0.122 with "
+        "IDIM-IV): the mass (−3.2 %, inside its 2σ) decides it — the twin with the true mass "
+        "gives +20 %; IV, even with a perfect instrument, leaves the mass error"))),
     "C",
 ])
 def test_twin_predicts_ccnn_tracking(rig, tmp_path):
@@ -335,12 +335,13 @@ def test_instrumental_variables_step():
     for name in ("mass_kg", "sigma2_N_s_per_m", "load_force_N"):
         assert iv[name] == pytest.approx(ls[name], rel=1e-6, abs=1e-6)
     # 8 s: the instruments are too weak, the IV solution lands > 3σ away and is rejected
-    short = identify(log, friction=_start("A"), validate=False)
+    short = identify(log, friction=_start("A"), validate=False, instrumental_variables=True)
     assert "rejected" in short.details["instrumental_variables"]
-    off = identify(log, friction=_start("A"), validate=False, instrumental_variables=False)
+    off = identify(log, friction=_start("A"), validate=False)  # default: least squares
     assert "instrumental_variables" not in off.details
     assert short.value("mass_kg") == off.value("mass_kg")
-    res = identify(_log("A", 15.0), friction=_start("A"), validate=False, iv_iterations=2)
+    res = identify(_log("A", 15.0), friction=_start("A"), validate=False,
+                   instrumental_variables=True, iv_iterations=2)
     hist = res.details["instrumental_variables"]["iterations"]
     assert len(hist) == 2 and "rejected" not in res.details["instrumental_variables"]
     assert res.cylinder.mass_kg == pytest.approx(hist[-1]["mass_kg"])
@@ -349,4 +350,4 @@ def test_instrumental_variables_step():
     # the second iteration's instruments come from the twin with the first IV mass
     assert hist[1]["mass_kg"] != hist[0]["mass_kg"]
     with pytest.raises(ParameterError, match="iv_iterations"):
-        identify(log, iv_iterations=-1)
+        identify(log, instrumental_variables=True, iv_iterations=-1)

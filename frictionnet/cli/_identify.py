@@ -58,6 +58,10 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--window", type=float, default=1.0, metavar="S",
                    help="open-loop replay window [s] (default 1)")
     p.add_argument("--seed", type=int, default=0, help="noise seed of the closed-loop replay")
+    p.add_argument("--iv", action="store_true",
+                   help="re-solve mass, viscous coefficient and offset by instrumental "
+                        "variables from a noise-free closed-loop simulation of the twin "
+                        "(IDIM-IV; needs yd; off by default: measured gain small, see SPEC §9)")
     return p
 
 
@@ -138,7 +142,7 @@ def run(args: argparse.Namespace) -> int:
                        free=args.free, validate=not args.no_validate,
                        controller_cylinder=start.controller_cylinder,
                        controller_valve=start.controller_valve, window_s=args.window,
-                       seed=args.seed,
+                       seed=args.seed, instrumental_variables=args.iv,
                        # the rig file's computation delay; without one, the log's metadata
                        delay_samples=start.delay_samples if args.rig else None)
     except ParameterError as exc:

@@ -784,7 +784,7 @@ def identify(
     window_s: float = 1.0,
     seed: int = 0,
     delay_samples: int | None = None,
-    instrumental_variables: bool = True,
+    instrumental_variables: bool = False,
     iv_iterations: int = 2,
 ) -> IdentificationResult:
     """Estimate an actuator's parameters from one logged run and validate the twin.
@@ -843,7 +843,8 @@ def identify(
         Stribeck levels held) by instrumental variables (IDIM-IV): the instruments are the
         same columns computed from a noise-free closed-loop simulation of the current twin
         with the logged reference and controller (needs ``yd`` or a trajectory; skipped
-        otherwise). Default True.
+        otherwise). Default False: it lowers the mean mass error only slightly
+        (docs/SPEC.md §9).
     iv_iterations : int
         Simulate → re-solve iterations of the instrumental-variable step.
 
