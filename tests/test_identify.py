@@ -285,6 +285,13 @@ def test_cli_identify_writes_a_twin_rig_file(tmp_path):
                  "--no-validate", "--column", "uc=valve_V", "--column", "pa=pA_bar",
                  "--unit", "pa=bar", "--unit", "pb=bar"]) == 2
     assert not out3.exists() and not png3.exists()
+    # --iv: the instrumental-variable step runs (kept or rejected, it is reported)
+    out4, js4 = tmp_path / "twin4.toml", tmp_path / "report4.json"
+    assert main(["identify", str(csv), "--out", str(out4), "--json", str(js4), "--iv",
+                 "--no-validate", "--column", "uc=valve_V", "--column", "pa=pA_bar",
+                 "--unit", "pa=bar", "--unit", "pb=bar"]) == 0
+    assert "instrumental_variables" in json.loads(js4.read_text())["details"]
+    assert "instrumental_variables" not in report["details"]
     # bad input: exit 2, no output
     out2 = tmp_path / "twin2.toml"
     assert main(["identify", str(csv), "--out", str(out2), "--free", "mass,colour"]) == 2
