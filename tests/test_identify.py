@@ -206,9 +206,9 @@ def test_twin_predicts_cc_tracking(rig):
 @pytest.mark.parametrize("rig", [
     "A",
     pytest.param("B", marks=pytest.mark.xfail(strict=True, reason=(
-        "twin overpredicts the compensated RMS by ~40 % (0.108 vs 0.075 mm): with friction "
-        "compensated the residual error is set by the cylinder parameters; the mass "
-        "estimate (−3 %, inside its 2σ) alone accounts for most of it"))),
+        "twin overpredicts the compensated RMS by ~85 % (0.128 vs 0.070 mm; 0.122 with "
+        "IDIM-IV): the mass (−3.2 %, inside its 2σ) decides it — the twin with the true mass "
+        "gives +20 %; IV, even with a perfect instrument, leaves the mass error"))),
     "C",
 ])
 def test_twin_predicts_ccnn_tracking(rig, tmp_path):
@@ -285,6 +285,13 @@ def test_cli_identify_writes_a_twin_rig_file(tmp_path):
                  "--no-validate", "--column", "uc=valve_V", "--column", "pa=pA_bar",
                  "--unit", "pa=bar", "--unit", "pb=bar"]) == 2
     assert not out3.exists() and not png3.exists()
+    # --iv: the instrumental-variable step runs (kept or rejected, it is reported)
+    out4, js4 = tmp_path / "twin4.toml", tmp_path / "report4.json"
+    assert main(["identify", str(csv), "--out", str(out4), "--json", str(js4), "--iv",
+                 "--no-validate", "--column", "uc=valve_V", "--column", "pa=pA_bar",
+                 "--unit", "pa=bar", "--unit", "pb=bar"]) == 0
+    assert "instrumental_variables" in json.loads(js4.read_text())["details"]
+    assert "instrumental_variables" not in report["details"]
     # bad input: exit 2, no output
     out2 = tmp_path / "twin2.toml"
     assert main(["identify", str(csv), "--out", str(out2), "--free", "mass,colour"]) == 2
@@ -315,3 +322,39 @@ def test_identify_with_a_computation_delay():
         identify(log, friction=_start("A"), delay_samples=0)
     with pytest.raises(ParameterError, match="delay_samples"):
         identify(log, delay_samples=-1)
+
+
+def test_instrumental_variables_step():
+    """IDIM-IV: with the regressors' own signal as instrument (Z = X) the IV solution is
+    the least-squares one; identify records its simulate → re-solve iterations and the twin
+    carries the last one."""
+    from frictionnet.rig import _identify as ident
+
+    cyl, valve, fric = RIGS["A"]
+    log = _log("A", 8.0)
+    sig = ident._signals(log)
+    keep = np.ones(sig.t.size, bool)
+    kw = {"free_mass": True, "free_friction": True, "n_blocks": 10, "cutoff_hz": 20.0,
+          "state_cutoff_hz": 200.0,
+          "levels": np.array([fric.coulomb_N, fric.static_N, fric.stribeck_velocity_m_per_s])}
+    ls = ident._fit_dynamic(sig, keep, cyl, fric, **kw)["values"]
+    iv = ident._fit_dynamic(sig, keep, cyl, fric, instrument_y=sig.y, **kw)["values"]
+    for name in ("mass_kg", "sigma2_N_s_per_m", "load_force_N"):
+        assert iv[name] == pytest.approx(ls[name], rel=1e-6, abs=1e-6)
+    # 8 s: the instruments are too weak, the IV solution lands > 3σ away and is rejected
+    short = identify(log, friction=_start("A"), validate=False, instrumental_variables=True)
+    assert "rejected" in short.details["instrumental_variables"]
+    off = identify(log, friction=_start("A"), validate=False)  # default: least squares
+    assert "instrumental_variables" not in off.details
+    assert short.value("mass_kg") == off.value("mass_kg")
+    res = identify(_log("A", 15.0), friction=_start("A"), validate=False,
+                   instrumental_variables=True, iv_iterations=2)
+    hist = res.details["instrumental_variables"]["iterations"]
+    assert len(hist) == 2 and "rejected" not in res.details["instrumental_variables"]
+    assert res.cylinder.mass_kg == pytest.approx(hist[-1]["mass_kg"])
+    assert res.friction.sigma2_N_s_per_m == pytest.approx(hist[-1]["sigma2_N_s_per_m"])
+    assert "IDIM-IV" in res.estimates["mass_kg"]["source"]
+    # the second iteration's instruments come from the twin with the first IV mass
+    assert hist[1]["mass_kg"] != hist[0]["mass_kg"]
+    with pytest.raises(ParameterError, match="iv_iterations"):
+        identify(log, instrumental_variables=True, iv_iterations=-1)
