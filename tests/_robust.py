@@ -17,7 +17,7 @@ from _synthlog import make_log
 
 from frictionnet._io import TMP_TAG
 from frictionnet.cli import main
-from frictionnet.estimator import TABLE1
+from frictionnet.estimators import TABLE1
 
 ROOT = Path(__file__).resolve().parents[1]
 

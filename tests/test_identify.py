@@ -205,10 +205,7 @@ def test_twin_predicts_cc_tracking(rig):
 @pytest.mark.slow
 @pytest.mark.parametrize("rig", [
     "A",
-    pytest.param("B", marks=pytest.mark.xfail(strict=True, reason=(
-        "twin overpredicts the compensated RMS by ~85 % (0.128 vs 0.070 mm; 0.122 with "
-        "IDIM-IV): the mass (−3.2 %, inside its 2σ) decides it — the twin with the true mass "
-        "gives +20 %; IV, even with a perfect instrument, leaves the mass error"))),
+    "B",
     "C",
 ])
 def test_twin_predicts_ccnn_tracking(rig, tmp_path):
@@ -219,7 +216,7 @@ def test_twin_predicts_ccnn_tracking(rig, tmp_path):
     from pathlib import Path
 
     from frictionnet.data import LogData, make_patterns
-    from frictionnet.network import train_network
+    from frictionnet.network import TrainConfig, train_network
 
     log = _log(rig, 40.0)
     res = identify(log, friction=_start(rig), validate=False)
@@ -228,9 +225,9 @@ def test_twin_predicts_ccnn_tracking(rig, tmp_path):
     pats = make_patterns(LogData(path=Path("log.csv"), frame=log.frame[["t", "y", "pa", "pb"]],
                                  sample_period_s=1e-3),
                          mass_kg=res.cylinder.mass_kg, area_m2=res.cylinder.area_m2)
-    net = train_network(pats.frame, out_dir=tmp_path / "run", max_iterations=3000,
-                        progress_bar=False, write_outputs=False, log_figures=False,
-                        seed=0).estimator
+    config = TrainConfig(max_iterations=3000, progress_bar=False, write_outputs=False,
+                         log_figures=False, seed=0)
+    net = train_network(pats.frame, config, out_dir=tmp_path / "run").estimator
     ccnn_true = _tracking_rms(RIGS[rig], believed, net)
     assert _tracking_rms(twin, believed, net) == pytest.approx(ccnn_true, rel=0.20)
 
@@ -303,7 +300,8 @@ def test_cli_identify_writes_a_twin_rig_file(tmp_path):
 
 def test_identify_with_a_computation_delay():
     """A rig with one sample of computation delay: the chamber fit and the replays apply the
-    logged command one sample late (as the rig did); ignoring the delay moves the edges."""
+    logged command one sample late (as the rig did); ignoring the delay gives a poor twin,
+    and a warning."""
     cyl, valve, fric = RIGS["A"]
     traj = excitation_trajectory(12.0, seed=1)
     log = simulate(CascadeController(traj), traj, cylinder=cyl, valve=valve, friction=fric,
@@ -317,9 +315,14 @@ def test_identify_with_a_computation_delay():
     assert abs(res.value("cd_V") - valve.cd_V) < 0.1
     assert res.validation["closed_loop"]["tracking_error_rms_ratio"] == pytest.approx(
         1.0, abs=0.15)
-    # the command paired one sample early with the pressure derivatives: no valid fit
-    with pytest.raises(InputError, match="1/β"):
-        identify(log, friction=_start("A"), delay_samples=0)
+    assert res.validation["closed_loop"]["tracking_error_fit_percent"] > 50.0
+    assert "closed-loop" not in res.validation.get("warning", "")
+    # the command paired one sample early with the pressure derivatives: the twin does not
+    # reproduce the log, and identify says so (naming the delay)
+    wrong = identify(log, friction=_start("A"), delay_samples=0)
+    assert wrong.validation["closed_loop"]["tracking_error_fit_percent"] < 50.0
+    assert "closed-loop tracking-error fit" in wrong.validation["warning"]
+    assert "computation delay" in wrong.validation["warning"]
     with pytest.raises(ParameterError, match="delay_samples"):
         identify(log, delay_samples=-1)
 
@@ -342,13 +345,15 @@ def test_instrumental_variables_step():
     for name in ("mass_kg", "sigma2_N_s_per_m", "load_force_N"):
         assert iv[name] == pytest.approx(ls[name], rel=1e-6, abs=1e-6)
     # 8 s: the instruments are too weak, the IV solution lands > 3σ away and is rejected
-    short = identify(log, friction=_start("A"), validate=False, instrumental_variables=True)
+    # (refine=False: the simulation-error refinement would replace the IV mass)
+    short = identify(log, friction=_start("A"), validate=False, instrumental_variables=True,
+                     refine=False)
     assert "rejected" in short.details["instrumental_variables"]
-    off = identify(log, friction=_start("A"), validate=False)  # default: least squares
+    off = identify(log, friction=_start("A"), validate=False, refine=False)  # least squares
     assert "instrumental_variables" not in off.details
     assert short.value("mass_kg") == off.value("mass_kg")
     res = identify(_log("A", 15.0), friction=_start("A"), validate=False,
-                   instrumental_variables=True, iv_iterations=2)
+                   instrumental_variables=True, iv_iterations=2, refine=False)
     hist = res.details["instrumental_variables"]["iterations"]
     assert len(hist) == 2 and "rejected" not in res.details["instrumental_variables"]
     assert res.cylinder.mass_kg == pytest.approx(hist[-1]["mass_kg"])
@@ -358,3 +363,126 @@ def test_instrumental_variables_step():
     assert hist[1]["mass_kg"] != hist[0]["mass_kg"]
     with pytest.raises(ParameterError, match="iv_iterations"):
         identify(log, instrumental_variables=True, iv_iterations=-1)
+
+
+def _refine_from_wrong_start(noise: bool):
+    """`refine_by_simulation_error` on a 12 s log of rig A (true friction and valve), started
+    from mass +10 % and bulk modulus −10 %."""
+    import dataclasses
+
+    from frictionnet.control import apply_valve_deadzone
+    from frictionnet.rig._identify import _lowpass
+    from frictionnet.rig._refine import refine_by_simulation_error
+
+    cyl, valve, fric = RIGS["A"]
+    traj = excitation_trajectory(12.0, seed=1)
+    sensors = SensorParams() if noise else SensorParams(position_noise_m=0.0,
+                                                        pressure_noise_Pa=0.0)
+    f = simulate(CascadeController(traj), traj, cylinder=cyl, valve=valve, friction=fric,
+                 sensors=sensors, seed=1).frame
+    y = f["y"].to_numpy()
+    start = dataclasses.replace(cyl, mass_kg=1.1 * cyl.mass_kg,
+                                bulk_modulus_Pa=0.9 * cyl.bulk_modulus_Pa)
+    out = refine_by_simulation_error(
+        y_m=y, pa_Pa=f["pa"].to_numpy(), pb_Pa=f["pb"].to_numpy(),
+        velocity_m_per_s=np.gradient(_lowpass(y, 50.0, 1e-3), 1e-3),
+        ue_V=apply_valve_deadzone(np.clip(f["uc"].to_numpy(), -10, 10), valve=valve),
+        ts_s=1e-3, keep=np.ones(y.size, bool), cylinder=start, friction=fric)
+    return cyl, out
+
+
+def test_refinement_is_exact_on_a_noise_free_log():
+    """The replay is the simulator's own plant: with the other parameters true, the output
+    error returns the true mass and bulk modulus from 10 % off, to rounding."""
+    cyl, out = _refine_from_wrong_start(noise=False)
+    assert "rejected" not in out
+    assert out["values"]["mass_kg"] == pytest.approx(cyl.mass_kg, rel=1e-4)
+    assert out["values"]["bulk_modulus_Pa"] == pytest.approx(cyl.bulk_modulus_Pa, rel=1e-4)
+    assert out["windows"] >= 20
+
+
+def test_refinement_with_noise_lands_inside_its_sigma():
+    cyl, out = _refine_from_wrong_start(noise=True)
+    for name in ("mass_kg", "bulk_modulus_Pa"):
+        est, std = out["values"][name], out["std"][name]
+        assert est == pytest.approx(getattr(cyl, name), rel=0.01), name
+        assert abs(est - getattr(cyl, name)) <= 3.0 * std, (name, est, std)
+        assert std < 0.01 * getattr(cyl, name)
+    assert out["cost_end"] < out["cost_start"]
+    # the channel weights came out as the log's noise levels
+    assert out["residual_rms"]["pa_Pa"] == pytest.approx(2e4, rel=0.1)
+    assert out["residual_rms"]["y_m"] == pytest.approx(5e-6, rel=0.2)
+
+
+def test_identify_refines_mass_unless_told_not_to():
+    cyl = RIGS["A"][0]
+    log = _log("A", 12.0)
+    ref = identify(log, friction=_start("A"), validate=False)
+    raw = identify(log, friction=_start("A"), validate=False, refine=False)
+    se = ref.details["simulation_error"]
+    assert "rejected" not in se and se["windows"] >= 20
+    assert "simulation_error" not in raw.details
+    ee = ref.estimates["mass_kg"]["equation_error"]
+    assert ee["value"] == pytest.approx(raw.value("mass_kg"))
+    assert abs(ref.value("mass_kg") - cyl.mass_kg) < abs(raw.value("mass_kg") - cyl.mass_kg)
+    assert ref.cylinder.mass_kg == ref.value("mass_kg")
+    assert "simulation error" in ref.estimates["mass_kg"]["source"]
+    with pytest.raises(ParameterError, match="refine_window_s"):
+        identify(log, refine_window_s=0.0)
+
+
+def test_replay_and_refinement_follow_spool_dynamics():
+    """A rig whose valve spool lags (second order, 1500 rad/s, ζ 0.7): the open-loop replay
+    with the valve reproduces it, without it does not; the chamber fit given the valve finds
+    β, Ks and the edges."""
+    import dataclasses
+
+    cyl, valve, fric = RIGS["A"]
+    valve = dataclasses.replace(valve, spool_order=2, spool_bandwidth_rad_per_s=1500.0,
+                                spool_damping=0.7)
+    traj = excitation_trajectory(12.0, seed=1)
+    log = simulate(CascadeController(traj), traj, cylinder=cyl, valve=valve, friction=fric,
+                   sensors=SensorParams(), seed=1)
+    f = log.frame
+    from frictionnet.control import apply_valve_deadzone
+
+    ue = apply_valve_deadzone(np.clip(f["uc"].to_numpy(), -10, 10), valve=valve)
+    starts = np.array([2000, 5000, 8000], dtype=np.int64)
+    x0 = np.column_stack([f["true_y"].to_numpy()[starts], f["true_v"].to_numpy()[starts],
+                          f["true_pa"].to_numpy()[starts], f["true_pb"].to_numpy()[starts],
+                          np.zeros(3)])
+    x0[:, 4] = (f["true_friction"].to_numpy()[starts] - fric.sigma2_N_s_per_m * x0[:, 1]) \
+        / fric.sigma0_N_per_m
+    idx = (starts[:, None] + np.arange(100)).ravel()
+    fits = {}
+    for label, v in (("with", valve), ("without", None)):
+        out = replay_open_loop(cylinder=cyl, friction=fric, x0=x0, starts=starts, ue_V=ue,
+                               n_steps=100, ts_s=1e-3, valve=v)
+        fits[label] = fit_percent((f["true_pa"] - f["true_pb"]).to_numpy()[idx],
+                                  (out[:, :, 2] - out[:, :, 3]).ravel())
+    assert fits["with"] > 95.0
+    assert fits["without"] < fits["with"] - 10.0
+    # identify given the spool: the chamber flows see its mean opening (ignoring the spool,
+    # β comes out 33 % high on this log), the replay its path
+    res = identify(log, friction=_start("A"), valve=valve, validate=False,
+                   free="bulk_modulus,valve_gain,leakage,deadzone")
+    assert res.value("valve_gain") == pytest.approx(cyl.valve_gain, rel=0.05)
+    assert res.value("bulk_modulus_Pa") == pytest.approx(cyl.bulk_modulus_Pa, rel=0.05)
+    assert abs(res.value("ce_V") - valve.ce_V) < 0.1
+    assert abs(res.value("cd_V") - valve.cd_V) < 0.1
+    assert "rejected" not in res.details["simulation_error"]
+
+
+def test_poor_validation_is_reported():
+    from frictionnet.rig._identify import _poor_validation
+
+    good = {"open_loop": {"velocity_fit_percent": 99.0, "load_pressure_fit_percent": 95.0},
+            "closed_loop": {"tracking_error_fit_percent": 97.0,
+                            "tracking_error_rms_ratio": 1.01}}
+    assert _poor_validation(good) == []
+    bad = {"open_loop": {"velocity_fit_percent": 42.0, "load_pressure_fit_percent": 95.0},
+           "closed_loop": {"tracking_error_fit_percent": 97.0,
+                           "tracking_error_rms_ratio": 1.6}}
+    assert _poor_validation(bad) == ["open-loop velocity fit 42.0 % (< 80 %)",
+                                     "tracking-error RMS twin/log 1.60"]
+    assert _poor_validation({}) == []

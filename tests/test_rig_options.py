@@ -9,7 +9,7 @@ import pytest
 
 from frictionnet.cli import main
 from frictionnet.errors import InputError
-from frictionnet.estimator import TABLE1
+from frictionnet.estimators import TABLE1
 from frictionnet.params import CylinderParams, ValveParams
 from frictionnet.rig import Provenance, RigConfig, paper_rig, save_rig
 from frictionnet.trajectory import (

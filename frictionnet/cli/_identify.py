@@ -58,6 +58,9 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--window", type=float, default=1.0, metavar="S",
                    help="open-loop replay window [s] (default 1)")
     p.add_argument("--seed", type=int, default=0, help="noise seed of the closed-loop replay")
+    p.add_argument("--no-refine", action="store_true",
+                   help="keep the equation-error mass and bulk modulus (skip their "
+                        "refinement by simulation error over short open-loop windows)")
     p.add_argument("--iv", action="store_true",
                    help="re-solve mass, viscous coefficient and offset by instrumental "
                         "variables from a noise-free closed-loop simulation of the twin "
@@ -143,6 +146,7 @@ def run(args: argparse.Namespace) -> int:
                        controller_cylinder=start.controller_cylinder,
                        controller_valve=start.controller_valve, window_s=args.window,
                        seed=args.seed, instrumental_variables=args.iv,
+                       refine=not args.no_refine,
                        # the rig file's computation delay; without one, the log's metadata
                        delay_samples=start.delay_samples if args.rig else None)
     except ParameterError as exc:
@@ -166,6 +170,12 @@ def run(args: argparse.Namespace) -> int:
         print(f"{name:28s} {e['value']:12.6g} ± {e['std']:.3g} {e['unit']}  "
               f"(start {e['start']:.6g})")
     print(f"assumed: {', '.join(sorted(res.assumed))}")
+    se = res.details.get("simulation_error")
+    if se is not None:
+        print("simulation-error refinement: " + (se["rejected"] if "rejected" in se else (
+            f"{', '.join(se['values'])} from {se['windows']} open-loop windows of "
+            f"{se['window_s']:.3g} s (replay RMS error "
+            f"{100.0 * ((se['cost_end'] / se['cost_start']) ** 0.5 - 1.0):+.1f} %)")))
     ol = res.validation.get("open_loop", {})
     cl = res.validation.get("closed_loop", {})
     if "velocity_fit_percent" in ol:

@@ -42,6 +42,13 @@ Chambers (equation error on the pressure derivatives)
        and the target go through the same zero-phase low-pass (``chamber_cutoff_hz`` = 8 Hz,
        parallel filtering).
 
+Refinement by simulation error (``refine=True``, the default)
+    The equation error pairs the *samples* of pΔ with the second difference of the sampled
+    position; under a held command the oil column rings between samples, and the mass comes
+    out 1–5 % low. The mass and the bulk modulus are then re-estimated by output error: the
+    logged command replayed on the twin over 0.1 s windows of fast sliding, each window's
+    start state estimated with them (`frictionnet.rig._refine`, which documents the method).
+
 Left out of both fits: samples within ``stroke_margin`` of the stroke ends (the usable stroke
 of the controller's guard, 0.9·v/(2A)), at saturation (|uc| ≥ u_max), during controller
 faults (a ``fault`` column), each widened by the filters' settling time.
@@ -90,6 +97,8 @@ from ..params import CylinderParams, ValveParams, positive_number
 from ..trajectory import Trajectory, reference_trajectory
 from ._friction import LuGreFriction, StribeckFriction
 from ._log import SimulationLog
+from ._plant import spool_mean_opening
+from ._refine import refine_by_simulation_error
 from ._replay import replay_open_loop
 from ._runner import simulate
 from ._sensors import SensorParams
@@ -578,6 +587,9 @@ class _Chambers:
         pam, pbm, ym = 0.5 * (pa[1:] + pa[:-1]), 0.5 * (pb[1:] + pb[:-1]), 0.5 * (y[1:] + y[:-1])
         ucs = np.clip(sig.uc_applied[:-1], -valve.u_max_V, valve.u_max_V)
         self.ucs = ucs
+        # a valve with spool dynamics: the flows see the spool's mean opening over each
+        # period, a linear filter of the held opening (applied after the dead zone)
+        self.valve, self.ts_spool = valve, ts
         va = 0.5 * c.volume_m3 + c.area_m2 * ym
         vb = 0.5 * c.volume_m3 - c.area_m2 * ym
         ps, p0 = c.supply_pressure_Pa, c.return_pressure_Pa
@@ -613,9 +625,14 @@ class _Chambers:
     def _filt(self, x: np.ndarray) -> np.ndarray:
         return _lowpass(x, self.cutoff_hz, self.ts)
 
+    def _spool(self, x: np.ndarray) -> np.ndarray:
+        if self.valve.spool_order == 0:
+            return x
+        return spool_mean_opening(x, self.valve, self.ts_spool)
+
     def _flow_cols(self, ce: float, cd: float) -> tuple[np.ndarray, np.ndarray]:
         u = self.ucs
-        ue = np.where(u > cd, u - cd, np.where(u < ce, u - ce, 0.0))
+        ue = self._spool(np.where(u > cd, u - cd, np.where(u < ce, u - ce, 0.0)))
         pos = ue >= 0
         qa = _SQRT2 * ue * np.where(pos, self.ga_pos, self.ga_neg)
         qb = _SQRT2 * ue * np.where(pos, self.gb_pos, self.gb_neg)
@@ -624,7 +641,8 @@ class _Chambers:
     def _edge_cols(self, ce: float, cd: float) -> tuple[np.ndarray, ...]:
         """∂(flow column)/∂cd and ∂/∂ce (filtered), for the edges' covariance."""
         u = self.ucs
-        above, below = (u > cd).astype(float), (u < ce).astype(float)
+        above = self._spool((u > cd).astype(float))
+        below = self._spool((u < ce).astype(float))
         out = []
         for ind, ga, gb in ((above, self.ga_pos, self.gb_pos), (below, self.ga_neg,
                                                                 self.gb_neg)):
@@ -671,6 +689,10 @@ class _Chambers:
             theta = np.linalg.solve(g, b)
         except np.linalg.LinAlgError:
             theta = np.linalg.lstsq(Xs, y, rcond=None)[0]
+        # edges whose fit needs 1/β ≤ 0 or Ks ≤ 0 are not physical: worse than no model
+        for name in ("inv_beta", "ks"):
+            if name in self.names and not theta[self.names.index(name)] > 0:
+                return 10.0 * float(y @ y)
         return max(float(y @ y - b @ theta), 0.0)
 
 
@@ -694,18 +716,25 @@ def _search_edges(ch: _Chambers, valve: ValveParams, *, free: bool, span_V: floa
         n_eval += 1
         return ch.cost(min(max(x[0], lo_ce), 0.0), min(max(x[1], 0.0), hi_cd)) / s_ref[0]
 
-    g_ce = np.linspace(lo_ce, 0.0, 9)
-    g_cd = np.linspace(0.0, hi_cd, 9)
+    g_ce = np.linspace(lo_ce, 0.0, 13)
+    g_cd = np.linspace(0.0, hi_cd, 13)
     costs = np.array([[f(np.array([a, b])) for b in g_cd] for a in g_ce])
-    i, j = np.unravel_index(int(np.argmin(costs)), costs.shape)
-    s_ref[0] = max(float(costs[i, j]), 1e-300)
+    s_ref[0] = max(float(costs.min()), 1e-300)
+    costs = costs / s_ref[0]
     step = max(g_ce[1] - g_ce[0], g_cd[1] - g_cd[0])
-    x0 = np.array([g_ce[i], g_cd[j]])
-    simplex = np.array([x0, x0 + [0.5 * step, 0.0], x0 + [0.0, 0.5 * step]])
-    res = minimize(f, x0, method="Nelder-Mead", bounds=[bounds["ce"], bounds["cd"]],
-                   options={"initial_simplex": simplex, "xatol": 5e-4, "fatol": 1e-7,
-                            "maxfev": 200})
-    ce, cd = float(res.x[0]), float(res.x[1])
+    # the residual's valley is narrow and not always convex: Nelder–Mead from the three
+    # best grid points, the best result
+    best = None
+    for flat in np.argsort(costs, axis=None)[:3]:
+        i, j = np.unravel_index(int(flat), costs.shape)
+        x0 = np.array([g_ce[i], g_cd[j]])
+        simplex = np.array([x0, x0 + [0.5 * step, 0.0], x0 + [0.0, 0.5 * step]])
+        res = minimize(f, x0, method="Nelder-Mead", bounds=[bounds["ce"], bounds["cd"]],
+                       options={"initial_simplex": simplex, "xatol": 5e-4, "fatol": 1e-7,
+                                "maxfev": 200})
+        if best is None or res.fun < best.fun:
+            best = res
+    ce, cd = float(best.x[0]), float(best.x[1])
     return ce, cd, {"evaluations": n_eval, "bounds_V": bounds}
 
 
@@ -786,6 +815,9 @@ def identify(
     delay_samples: int | None = None,
     instrumental_variables: bool = False,
     iv_iterations: int = 2,
+    refine: bool = True,
+    refine_window_s: float = 0.1,
+    refine_min_speed_m_per_s: float = 0.05,
 ) -> IdentificationResult:
     """Estimate an actuator's parameters from one logged run and validate the twin.
 
@@ -847,6 +879,17 @@ def identify(
         (docs/SPEC.md §9).
     iv_iterations : int
         Simulate → re-solve iterations of the instrumental-variable step.
+    refine : bool
+        Refine the mass and the bulk modulus (those of them that are free) by simulation
+        error: the logged command replayed on the twin over short windows of fast sliding,
+        each window's start state estimated with them (`frictionnet.rig._refine`). Kept
+        only when it lowers the replay error. Default True: it removes the 1–5 % mass bias
+        of the equation error, which decides the compensated tracking error the twin
+        predicts.
+    refine_window_s : float
+        Length of the refinement's windows [s].
+    refine_min_speed_m_per_s : float
+        The refinement's windows slide at least this fast throughout [m/s].
 
     Returns
     -------
@@ -866,7 +909,8 @@ def identify(
                                          f"StribeckFriction, got {type(friction).__name__}")
     for name, val in (("mech_cutoff_hz", mech_cutoff_hz), ("pre_cutoff_hz", pre_cutoff_hz),
                       ("chamber_cutoff_hz", chamber_cutoff_hz), ("window_s", window_s),
-                      ("edge_span_V", edge_span_V)):
+                      ("edge_span_V", edge_span_V), ("refine_window_s", refine_window_s),
+                      ("refine_min_speed_m_per_s", refine_min_speed_m_per_s)):
         positive_number(name, val)
     if not 0 < stroke_margin < 1:
         raise ParameterError("stroke_margin", f"must be in (0, 1), got {stroke_margin}")
@@ -1022,7 +1066,9 @@ def identify(
             if not inv_b > 0:
                 raise InputError("log: the chamber regression gave a non-positive 1/β; the "
                                  "pressures do not follow the valve command (check the "
-                                 "columns and their units)")
+                                 "columns and their units, the computation delay "
+                                 "delay_samples, the valve's spool dynamics, and that the "
+                                 "log moves with the valve open beyond its dead zone)")
             beta = 1.0 / inv_b
             new_cyl["bulk_modulus_Pa"] = beta
             estimates["bulk_modulus_Pa"] = _entry(beta, std["inv_beta"] * beta * beta,
@@ -1125,6 +1171,12 @@ def identify(
                     estimates[k]["source"] += ("; IDIM-IV (instruments from a noise-free "
                                                "closed-loop simulation of the twin)")
                 details["instrumental_variables"] = {"iterations": history}
+    refined = [k for k, g in (("mass_kg", "mass"), ("bulk_modulus_Pa", "bulk_modulus"))
+               if g in groups]
+    if refine and refined:
+        twin_cyl = _refine_twin(sig, keep, twin_cyl, twin_valve, twin_fric, sensors,
+                                refined, estimates, details, window_s=refine_window_s,
+                                min_speed=refine_min_speed_m_per_s)
     details["identify_s"] = time.perf_counter() - t_start
     validation: dict[str, Any] = {}
     traces: dict[str, Any] = {}
@@ -1138,10 +1190,79 @@ def identify(
             controller_cylinder=controller_cylinder, controller_valve=controller_valve,
             trajectory=trajectory, seed=seed, traces=traces)
         details["validate_s"] = time.perf_counter() - t_start - details["identify_s"]
+        poor = _poor_validation(validation)
+        if poor:
+            validation["warning"] = ("the twin does not reproduce the log: " + "; ".join(poor)
+                                     + " — check the computation delay, the valve's spool "
+                                       "dynamics and the start parameters")
+            _log.warning("identify: %s", validation["warning"])
     return IdentificationResult(cylinder=twin_cyl, valve=twin_valve, friction=twin_fric,
                                 sensors=sensors, gains=gains, estimates=estimates,
                                 assumed=assumed, validation=validation, details=details,
                                 traces=traces)
+
+
+#: Validation figures below which a twin is reported as not reproducing its log.
+_POOR = {"velocity_fit_percent": ("open_loop", 80.0, "open-loop velocity fit"),
+         "load_pressure_fit_percent": ("open_loop", 60.0, "open-loop load-pressure fit"),
+         "tracking_error_fit_percent": ("closed_loop", 50.0, "closed-loop tracking-error fit")}
+
+
+def _poor_validation(validation: dict[str, Any]) -> list[str]:
+    """The validation figures that say the twin is poor (fit % below `_POOR`'s limits, a
+    tracking-error RMS of twin and log more than 25 % apart).
+    """
+    out = []
+    for key, (part, limit, label) in _POOR.items():
+        value = validation.get(part, {}).get(key)
+        if value is not None and math.isfinite(value) and value < limit:
+            out.append(f"{label} {value:.1f} % (< {limit:g} %)")
+    ratio = validation.get("closed_loop", {}).get("tracking_error_rms_ratio")
+    if ratio is not None and math.isfinite(ratio) and not 0.8 <= ratio <= 1.25:
+        out.append(f"tracking-error RMS twin/log {ratio:.2f}")
+    return out
+
+
+def _refine_twin(sig: _Signals, keep: np.ndarray, cylinder: CylinderParams,
+                 valve: ValveParams, friction: Any, sensors: SensorParams, names: list[str],
+                 estimates: dict[str, dict[str, Any]], details: dict[str, Any], *,
+                 window_s: float, min_speed: float) -> CylinderParams:
+    """Output-error refinement of ``names`` (`refine_by_simulation_error`); updates
+    ``estimates`` and ``details["simulation_error"]``, returns the refined cylinder (the
+    given one when the refinement is skipped or rejected).
+    """
+    ue = apply_valve_deadzone(np.clip(sig.uc_applied, -valve.u_max_V, valve.u_max_V),
+                              valve=valve)
+    noise = (sensors.pressure_noise_Pa or 2e4, sensors.pressure_noise_Pa or 2e4,
+             sensors.position_noise_m or 5e-6)
+    out = refine_by_simulation_error(
+        y_m=sig.y, pa_Pa=sig.pa, pb_Pa=sig.pb,
+        velocity_m_per_s=np.gradient(_lowpass(sig.y, 50.0, sig.ts), sig.ts), ue_V=ue,
+        ts_s=sig.ts, keep=keep, cylinder=cylinder, friction=friction, valve=valve,
+        names=tuple(names),
+        window_s=window_s, min_speed_m_per_s=min_speed, noise=noise,
+        fixed_std={k: e["std"] for k, e in estimates.items() if k not in names
+                   and k not in ("ce_V", "cd_V", "leakage_m3_per_s_Pa")})
+    if "rejected" not in out:
+        far = [k for k in names if not 0.5 <= out["values"][k] / getattr(cylinder, k) <= 2.0]
+        if far:
+            out["rejected"] = "moved more than ×2 from the equation error in " + ", ".join(far)
+        elif not out["cost_end"] < out["cost_start"]:
+            out["rejected"] = "did not lower the replay error"
+    if "rejected" in out:
+        out["rejected"] += "; the equation-error estimates are kept"
+        _log.info("simulation-error refinement: %s", out["rejected"])
+        details["simulation_error"] = out
+        return cylinder
+    for k in names:
+        estimates[k]["equation_error"] = {"value": estimates[k]["value"],
+                                          "std": estimates[k]["std"]}
+        estimates[k]["value"] = out["values"][k]
+        estimates[k]["std"] = out["std"][k]
+        estimates[k]["source"] += (f"; refined by simulation error ({out['windows']} "
+                                   f"windows of {out['window_s']:g} s, open-loop replay)")
+    details["simulation_error"] = out
+    return dataclasses.replace(cylinder, **out["values"])
 
 
 # -- validation ---------------------------------------------------------------------------
@@ -1168,7 +1289,7 @@ def _validate_open_loop(sig: _Signals, keep: np.ndarray, mech: dict[str, Any],
     ue = apply_valve_deadzone(np.clip(sig.uc_applied, -valve.u_max_V, valve.u_max_V),
                               valve=valve)
     sim = replay_open_loop(cylinder=cylinder, friction=friction, x0=x0, starts=starts,
-                           ue_V=ue, n_steps=n_win, ts_s=ts)
+                           ue_V=ue, n_steps=n_win, ts_s=ts, valve=valve)
     idx = (starts[:, None] + np.arange(n_win)[None, :]).ravel()
     # both sides through the same zero-phase low-pass (the log's noise and the replay's
     # stick-slip ripple above it are not the twin's business), window by window

@@ -41,7 +41,8 @@ from scipy.linalg import expm
 
 from ..params import CylinderParams, ValveParams
 
-__all__ = ["SQRT_LINEAR_BELOW_PA", "HYDRAULICS", "STATE_SIZE", "plant_params"]
+__all__ = ["SQRT_LINEAR_BELOW_PA", "HYDRAULICS", "STATE_SIZE", "plant_params",
+           "spool_mean_opening", "spool_preroll"]
 
 #: Length of the plant state (y, ẏ, pa, pb, z, xv, ẋv).
 STATE_SIZE = 7
@@ -176,21 +177,72 @@ def _advance(x, ue, dt, n_sub, pp, fric, fp):
     x[4] = z
 
 
+@numba.njit(inline="always")
+def _spool_step(xv, xvd, ue, pp):
+    """One RK4 sub-step of the spool at command ue (exact transition): the opening at the
+    half step, then the position and velocity at its end.
+    """
+    e = xv - ue
+    oh = ue + (pp[_SPOOL + 1] * e + pp[_SPOOL + 2] * xvd)
+    return (oh, ue + (pp[_SPOOL + 5] * e + pp[_SPOOL + 6] * xvd),
+            pp[_SPOOL + 7] * e + pp[_SPOOL + 8] * xvd)
+
+
+@numba.njit
+def spool_preroll(x, ue_history, n_sub, pp):
+    """Run the spool alone (x[5], x[6]) through the commands ``ue_history``, one period
+    each (a window's start state: the spool is a linear filter of past commands).
+    """
+    if pp[_SPOOL] < 0.5:
+        return
+    xv, xvd = x[5], x[6]
+    for k in range(ue_history.size):
+        for _ in range(n_sub):
+            _oh, xv, xvd = _spool_step(xv, xvd, ue_history[k], pp)
+    x[5] = xv
+    x[6] = xvd
+
+
+@numba.njit
+def _spool_mean_opening(ue, n_sub, pp):
+    """Mean valve opening over each period [V] when the command ue[k] is held over it (the
+    spool from rest at ue[0]; Simpson's rule on each sub-step, as RK4 samples it).
+    """
+    out = np.empty(ue.size)
+    xv, xvd = ue[0], 0.0
+    for k in range(ue.size):
+        acc = 0.0
+        for _ in range(n_sub):
+            o1 = xv
+            oh, xv, xvd = _spool_step(xv, xvd, ue[k], pp)
+            acc += (o1 + 4.0 * oh + xv) / 6.0
+        out[k] = acc / n_sub
+    return out
+
+
+def spool_mean_opening(ue_V: np.ndarray, valve: ValveParams, ts_s: float,
+                       substep_s: float = 1e-4) -> np.ndarray:
+    """Mean opening per sample period [V] of a valve with spool dynamics driven by the held
+    command ``ue_V`` (``ue_V`` itself for ``spool_order`` 0): what the chamber flows see.
+    """
+    ue = np.ascontiguousarray(ue_V, dtype=np.float64)
+    if valve.spool_order == 0 or ue.size == 0:
+        return ue.copy()
+    n_sub = max(1, math.ceil(ts_s / substep_s - 1e-9))
+    pp = plant_params(CylinderParams(), "two-chamber", valve, substep_s=ts_s / n_sub)
+    return _spool_mean_opening(ue, n_sub, pp)
+
+
 @numba.njit
 def _advance_spool(x, ue, dt, n_sub, pp, fric, fp):
     """`_advance` for a valve with spool dynamics: the stages see the spool's exact path."""
     y, v, pa, pb, z = x[0], x[1], x[2], x[3], x[4]
     xv, xvd = x[5], x[6]
-    eh00, eh01 = pp[_SPOOL + 1], pp[_SPOOL + 2]
-    ef00, ef01, ef10, ef11 = pp[_SPOOL + 5], pp[_SPOOL + 6], pp[_SPOOL + 7], pp[_SPOOL + 8]
     h = 0.5 * dt
     c = dt / 6.0
     for _ in range(n_sub):
-        e = xv - ue
         o1 = xv
-        oh = ue + (eh00 * e + eh01 * xvd)
-        xv = ue + (ef00 * e + ef01 * xvd)
-        xvd = ef10 * e + ef11 * xvd
+        oh, xv, xvd = _spool_step(xv, xvd, ue, pp)
         k1y, k1v, k1a, k1b, k1z, _f = _rhs(y, v, pa, pb, z, o1, pp, fric, fp)
         k2y, k2v, k2a, k2b, k2z, _f = _rhs(y + h * k1y, v + h * k1v, pa + h * k1a,
                                            pb + h * k1b, z + h * k1z, oh, pp, fric, fp)

@@ -1,8 +1,10 @@
 """Open-loop replay of a logged valve opening on the rig's plant, over short windows.
 
-Used to validate an identified twin: each window starts from a logged state and the
-command is applied with a zero-order hold, integrated by the rig's own RK4 plant
-(`frictionnet.rig._plant`, ⌈ts/0.1 ms⌉ sub-steps per sample, two-chamber model).
+Used to validate an identified twin and to refine it by simulation error: each window
+starts from a logged state and the command is applied with a zero-order hold, integrated by
+the rig's own RK4 plant (`frictionnet.rig._plant`, ⌈ts/0.1 ms⌉ sub-steps per sample,
+two-chamber model), through the valve's spool dynamics when it has them (the spool starts
+each window where the preceding commands left it).
 """
 
 from __future__ import annotations
@@ -14,22 +16,31 @@ import numba
 import numpy as np
 
 from ..errors import ParameterError
-from ..params import CylinderParams, positive_number
-from ._plant import _advance, plant_params
+from ..params import CylinderParams, ValveParams, positive_number
+from ._plant import _advance, plant_params, spool_preroll
 
 __all__ = ["replay_open_loop"]
 
 #: RK4 sub-step bound [s], as in the closed-loop runner.
 _MAX_SUBSTEP_S = 1e-4
 
+#: Periods of command history run through the spool before each window.
+_SPOOL_PREROLL = 500
+
 
 @numba.njit
 def _replay(x0, starts, ue, n_steps, dt, n_sub, pp, fric, fp, out):
-    x = np.empty(5)
+    x = np.zeros(7)  # y, ẏ, pa, pb, z, spool position, spool velocity
     for w in range(starts.size):
         for i in range(5):
             x[i] = x0[w, i]
         s = starts[w]
+        # the spool (if any) is a linear filter of the past commands: its start state is
+        # the response to the preceding ones, from rest
+        s0 = max(0, s - _SPOOL_PREROLL)
+        x[5] = ue[s0]
+        x[6] = 0.0
+        spool_preroll(x, ue[s0:s], n_sub, pp)
         for k in range(n_steps):
             for i in range(4):
                 out[w, k, i] = x[i]
@@ -48,7 +59,8 @@ def _replay(x0, starts, ue, n_steps, dt, n_sub, pp, fric, fp, out):
 
 def replay_open_loop(*, cylinder: CylinderParams, friction: Any, x0: np.ndarray,
                      starts: np.ndarray, ue_V: np.ndarray, n_steps: int, ts_s: float,
-                     substeps: int | None = None) -> np.ndarray:
+                     substeps: int | None = None, valve: ValveParams | None = None
+                     ) -> np.ndarray:
     """Replay the valve opening ue on the plant over windows, each from its own state.
 
     Parameters
@@ -70,6 +82,9 @@ def replay_open_loop(*, cylinder: CylinderParams, friction: Any, x0: np.ndarray,
         Sample period [s].
     substeps : int, optional
         RK4 steps per sample; default ⌈ts/0.1 ms⌉.
+    valve : ValveParams, optional
+        The valve, for its spool dynamics (``spool_order`` > 0); None or ``spool_order`` 0:
+        the flow follows ue at once.
 
     Returns
     -------
@@ -85,7 +100,7 @@ def replay_open_loop(*, cylinder: CylinderParams, friction: Any, x0: np.ndarray,
         raise ParameterError("starts", "windows must lie inside the command array")
     ts_s = positive_number("ts_s", ts_s)
     n_sub = substeps or max(1, math.ceil(ts_s / _MAX_SUBSTEP_S - 1e-9))
-    pp = plant_params(cylinder, "two-chamber")
+    pp = plant_params(cylinder, "two-chamber", valve, substep_s=ts_s / n_sub)
     fp = np.ascontiguousarray(friction.params_array(), dtype=np.float64)
     out = np.full((starts.size, int(n_steps), 4), np.nan)
     _replay(x0, starts, ue, int(n_steps), ts_s / n_sub, n_sub, pp, friction.rhs, fp, out)
