@@ -397,7 +397,7 @@ def test_fit_baseline_warns_on_speed_levels_and_extrapolation(tmp_path, capsys):
     other = _write(fast, tmp_path / "O.csv")
     out = tmp_path / "fit.json"
     assert main(["fit-baseline", str(pat), "--validate", str(other), "--json", str(out)]) == 0
-    printed = capsys.readouterr().out
+    printed = capsys.readouterr()
     d = json.loads(out.read_text())
     frac = d["validate"]["extrapolation_fraction"]
     v, vo = frame["velocity"], fast["velocity"]
@@ -406,7 +406,9 @@ def test_fit_baseline_warns_on_speed_levels_and_extrapolation(tmp_path, capsys):
     assert any("too few distinct speed levels" in w for w in d["warnings"])
     assert any(f"extrapolates on {100 * frac:.1f} % of the validation" in w
                for w in d["warnings"])
-    assert "warning: the model extrapolates" in printed
+    # warnings once, on stderr; the result on stdout
+    assert printed.err.count("warning: ") == len(d["warnings"])
+    assert "the model extrapolates" in printed.err and "warning" not in printed.out
 
 
 def test_train_warns_on_one_direction_data(tmp_path, capsys):
@@ -417,7 +419,10 @@ def test_train_warns_on_one_direction_data(tmp_path, capsys):
     pat = _write(frame, tmp_path / "P.csv")
     assert main(["train", str(pat), "--out", str(tmp_path / "run"), "--optimizer", "lm",
                  "--inputs", "velocity", "--hidden", "4", "--max-iterations", "30"]) == 0
-    assert "warning: one-direction data" in capsys.readouterr().out
+    printed = capsys.readouterr()
+    assert printed.err.count("one-direction data") == 1
+    assert printed.err.startswith("warning: ")
+    assert "warning" not in printed.out
 
 
 def test_json_has_no_nan_even_when_a_score_is_not_finite():

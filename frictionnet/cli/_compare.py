@@ -128,8 +128,7 @@ def run(args: argparse.Namespace) -> int:
     print(result.leaderboard())
     print(f"\nselected: {result.selected} (lowest RMS friction error on the inner validation "
           "block; * above)")
-    for w in result.warnings:
-        print(f"warning: {w}")
+    # the warnings went to stderr once, as the library logged them
     # all outputs or none: every file goes to a temporary name first, moved into place only
     # when all of them (and the selected model) have been written
     wrote = [f"results {args.json}"]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import logging
 import math
 from typing import Any
 
@@ -118,7 +119,8 @@ def run(args: argparse.Namespace) -> int:
     d = model.to_dict()
     d["patterns"] = str(args.patterns)
     # data that cannot identify a friction curve, and extrapolation on --validate
-    warns = [*d.get("warnings", []), *data_warnings(patterns.frame)]
+    fit_warnings = list(d.get("warnings", []))  # logged by the fit itself
+    warns = [*fit_warnings, *data_warnings(patterns.frame)]
     if other is not None:
         try:
             err = model.error(other)
@@ -152,8 +154,8 @@ def run(args: argparse.Namespace) -> int:
         print(f"  validation on {args.validate}: {d['validate']['relative_error_percent']:.4f} %"
               f", extrapolation {100 * d['validate']['extrapolation_fraction']:.1f} % of the "
               "samples")
-    for w in warns:
-        print(f"warning: {w}")
+    for w in warns[len(fit_warnings):]:  # on stderr, once (the fit logged its own)
+        logging.getLogger("frictionnet.cli").warning("%s: %s", args.patterns, w)
     if args.json:
         write_json(args.json, {k: (None if isinstance(v, float) and not math.isfinite(v)
                                    else v) for k, v in d.items()})

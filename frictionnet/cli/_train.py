@@ -148,8 +148,6 @@ def run(args: argparse.Namespace) -> int:
             line += f", rms_true_friction_N {h['rms_true_friction_N']:.2f} N"
         line += f", extrapolation {100 * h['extrapolation_fraction']:.1f} % of the samples"
         print(line)
-        for w in res.warnings:
-            print(f"warning: {w}")
         world = m.get("world_size", 1)
         if world > 1:
             print(f"data-parallel: {world} processes ({args.strategy}, gloo on CPU)")
