@@ -301,3 +301,29 @@ def test_fit_baseline_names_the_friction_error(tmp_path: Path, capsys) -> None:
     ev = tmp_path / "ev.json"
     assert main(["evaluate", "--weights", str(out), "--no-second", "--json", str(ev)]) == 0
     assert "RMS error / CC RMS error" in capsys.readouterr().out and ev.is_file()
+
+
+def test_a_parameter_the_data_do_not_see_has_infinite_std(tmp_path) -> None:
+    """Only fast sliding (|v| ≥ 0.3 m/s, Stribeck velocity 0.01 m/s): the breakaway level and
+    the Stribeck velocity leave no trace in the data. The pseudo-inverse would call them
+    exact (σ = 0); they are reported as undetermined, with a warning, and saved as null."""
+    import json
+    import math
+
+    from frictionnet.estimators import StribeckBaseline
+
+    rng = np.random.default_rng(0)
+    n = 4000
+    v = np.concatenate([rng.uniform(0.3, 0.8, n // 2), -rng.uniform(0.3, 0.8, n // 2)])
+    fr = (250 + 100 * np.exp(-(v / 0.01) ** 2)) * np.sign(v) + 1000 * v \
+        + rng.normal(0, 5, n)
+    df = pd.DataFrame({"force": fr, "velocity": v, "acceleration": np.zeros(n),
+                       "friction": fr})
+    m = StribeckBaseline().fit(df)
+    assert m.std["static_N"] == math.inf
+    assert m.std["stribeck_velocity_m_per_s"] == math.inf
+    assert 0 < m.std["coulomb_N"] < 1.0 and 0 < m.std["viscous_Ns_per_m"] < 2.0
+    assert m.coulomb_N == pytest.approx(250.0, abs=2.0)
+    assert sum("not determined" in w for w in m.warnings) == 2
+    saved = json.loads(m.save(tmp_path / "m.json").read_text())
+    assert saved["static_N_std"] is None

@@ -365,7 +365,7 @@ def test_instrumental_variables_step():
         identify(log, instrumental_variables=True, iv_iterations=-1)
 
 
-def _refine_from_wrong_start(noise: bool):
+def _refine_from_wrong_start(noise: bool, **options):
     """`refine_by_simulation_error` on a 12 s log of rig A (true friction and valve), started
     from mass +10 % and bulk modulus −10 %."""
     import dataclasses
@@ -387,7 +387,7 @@ def _refine_from_wrong_start(noise: bool):
         y_m=y, pa_Pa=f["pa"].to_numpy(), pb_Pa=f["pb"].to_numpy(),
         velocity_m_per_s=np.gradient(_lowpass(y, 50.0, 1e-3), 1e-3),
         ue_V=apply_valve_deadzone(np.clip(f["uc"].to_numpy(), -10, 10), valve=valve),
-        ts_s=1e-3, keep=np.ones(y.size, bool), cylinder=start, friction=fric)
+        ts_s=1e-3, keep=np.ones(y.size, bool), cylinder=start, friction=fric, **options)
     return cyl, out
 
 
@@ -398,7 +398,11 @@ def test_refinement_is_exact_on_a_noise_free_log():
     assert "rejected" not in out
     assert out["values"]["mass_kg"] == pytest.approx(cyl.mass_kg, rel=1e-4)
     assert out["values"]["bulk_modulus_Pa"] == pytest.approx(cyl.bulk_modulus_Pa, rel=1e-4)
-    assert out["windows"] >= 20
+    assert out["windows"] >= 30
+    # a cap on the windows (long logs) keeps them evenly spread, and the answer
+    cyl, few = _refine_from_wrong_start(noise=False, max_windows=20)
+    assert few["windows"] == 20
+    assert few["values"]["mass_kg"] == pytest.approx(cyl.mass_kg, rel=1e-4)
 
 
 def test_refinement_with_noise_lands_inside_its_sigma():

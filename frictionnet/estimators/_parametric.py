@@ -17,7 +17,9 @@ read. With ``estimate_mass=True`` the inverse model τ = M·ÿ + F̂(ẏ) is fit
 the friction target FAc = e1 − M·ÿ of the patterns. Each fit gives standard deviations
 (σ²·(XᵀX)⁻¹, or σ²·(JᵀJ)⁻¹ at the solution), the relative error on its target
 (``relative_error``, a fraction, named by ``error_name``), and ``warnings`` (a parameter
-whose standard deviation exceeds its value: logged and listed).
+whose standard deviation exceeds its value, or that the data do not determine at all — a
+direction of (JᵀJ) the pseudo-inverse would call exact gets σ = inf instead: logged and
+listed).
 
 sklearn-like: ``fit(patterns)``, ``predict(patterns)`` (the target per row),
 ``error(patterns)`` (relative error — lower is better; ``score`` is a deprecated alias).
@@ -141,6 +143,23 @@ def _sign(v: float) -> float:
     return 1.0 if v > 0.0 else (-1.0 if v < 0.0 else 0.0)
 
 
+
+def _undetermined(jac: np.ndarray, rel_tol: float = 1e-8) -> np.ndarray:
+    """Parameters (columns of the residual's Jacobian) the data do not determine: a column
+    of zeros, or a share > 10 % in a direction of the column-scaled Jacobian whose singular
+    value is below ``rel_tol`` of the largest.
+    """
+    norms = np.linalg.norm(jac, axis=0)
+    out = ~(norms > 0)
+    if jac.size == 0 or out.all():
+        return out
+    scaled = jac[:, ~out] / norms[~out]
+    _, sv, vt = np.linalg.svd(scaled, full_matrices=False)
+    null = vt[sv <= rel_tol * sv.max()]
+    if null.size:
+        out[np.flatnonzero(~out)[np.abs(null).max(axis=0) > 0.1]] = True
+    return out
+
 @dataclass
 class ParametricBaseline(EstimatorBase):
     """Base class of the parametric friction baselines (module docstring).
@@ -170,7 +189,8 @@ class ParametricBaseline(EstimatorBase):
     n_samples, decimate_used : int
         Samples in the fit, decimation factor applied.
     warnings : list of str
-        Doubts about the fit (parameters whose standard deviation exceeds their value).
+        Doubts about the fit (parameters whose standard deviation exceeds their value, or
+        that the data do not determine: σ = inf).
     """
 
     estimate_mass: bool = False
@@ -289,7 +309,11 @@ class ParametricBaseline(EstimatorBase):
         out = []
         for name in self.fitted_params():
             val, s = float(getattr(self, name)), self.std.get(name, math.nan)
-            if math.isfinite(s) and s > abs(val):
+            if s == math.inf:
+                out.append(f"parameter {name} = {val:.4g} is not determined by these data "
+                           "(the fit is insensitive to it: infinite standard deviation); its "
+                           "value is the starting guess or a bound")
+            elif math.isfinite(s) and s > abs(val):
                 out.append(f"parameter {name} = {val:.4g} has a standard deviation {s:.3g} "
                            "larger than its value (not identifiable from these data)")
         return out
@@ -646,6 +670,9 @@ class _StribeckCurveBaseline(ParametricBaseline):
         try:
             cov = sigma2 * np.linalg.pinv(sol.jac.T @ sol.jac)
             std = np.sqrt(np.clip(np.diag(cov), 0.0, None))
+            # the pseudo-inverse gives 0 variance to a direction the data do not see: such
+            # parameters are undetermined (infinite σ), not exact
+            std[_undetermined(np.asarray(sol.jac))] = math.inf
         except np.linalg.LinAlgError:  # pragma: no cover
             std = np.full(sol.x.size, np.nan)
         return sol.x, std, r

@@ -70,7 +70,7 @@ def refine_by_simulation_error(*, y_m: np.ndarray, pa_Pa: np.ndarray, pb_Pa: np.
                                min_speed_m_per_s: float = 0.05, max_iterations: int = 10,
                                noise: tuple[float, float, float] = (2e4, 2e4, 5e-6),
                                fixed_std: dict[str, float] | None = None,
-                               n_blocks: int = 10) -> dict[str, Any]:
+                               max_windows: int = 400, n_blocks: int = 10) -> dict[str, Any]:
     """Output-error refinement of ``names`` (module docstring).
 
     Parameters
@@ -104,6 +104,9 @@ def refine_by_simulation_error(*, y_m: np.ndarray, pa_Pa: np.ndarray, pb_Pa: np.
         Standard deviations of parameters held fixed (fields of ``cylinder`` or
         ``friction``, e.g. the friction levels from the equation error): their effect on
         the refined ones, through the same sensitivities, enters the standard deviations.
+    max_windows : int
+        At most this many windows, evenly spread over the log (bounds the cost on long
+        logs; 400 windows of 0.1 s pin the mass to a fraction of a per cent).
     n_blocks : int
         Time blocks of the jackknife.
 
@@ -122,6 +125,8 @@ def refine_by_simulation_error(*, y_m: np.ndarray, pa_Pa: np.ndarray, pb_Pa: np.
     ok = fast & keep
     cand = np.arange(margin, n - n_win - margin, n_win)
     starts = np.array([s for s in cand if ok[s: s + n_win].all()], dtype=np.int64)
+    if starts.size > max_windows:  # a long log: evenly spread windows bound the cost
+        starts = starts[np.linspace(0, starts.size - 1, max_windows).round().astype(int)]
     info: dict[str, Any] = {"windows": int(starts.size), "window_s": n_win * ts_s,
                             "min_speed_m_per_s": min_speed_m_per_s}
     if starts.size < 2 * n_blocks:
