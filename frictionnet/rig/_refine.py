@@ -229,7 +229,8 @@ def refine_by_simulation_error(*, y_m: np.ndarray, pa_Pa: np.ndarray, pb_Pa: np.
             x_new[:, :4] += step * dx * _STATE_SCALE
             r_new = raw(lt_new, x_new)
             fin = np.all(np.isfinite(r_new), axis=(1, 2))
-            if cost(r_new, alive & fin) <= c_old:
+            both = alive & fin  # the same windows on both sides; a few may diverge
+            if both.sum() >= 0.95 * alive.sum() and cost(r_new, both) <= cost(r, both):
                 break
             step *= 0.5
         else:
@@ -267,10 +268,14 @@ def refine_by_simulation_error(*, y_m: np.ndarray, pa_Pa: np.ndarray, pb_Pa: np.
             continue
         s_b = S - sum(p[1] for p in mine)
         g_b = g - sum(p[2] for p in mine)
-        reps.append(-np.linalg.solve(s_b, g_b))
-    reps = np.array(reps)
+        try:
+            reps.append(-np.linalg.solve(s_b, g_b))
+        except np.linalg.LinAlgError:  # one block carries a parameter: no replicate
+            continue
+    reps = np.array(reps).reshape(-1, n_p)
     k = reps.shape[0]
-    jk_std = np.sqrt((k - 1) / k * np.sum((reps - reps.mean(axis=0)) ** 2, axis=0))
+    jk_std = (np.sqrt((k - 1) / k * np.sum((reps - reps.mean(axis=0)) ** 2, axis=0))
+              if k >= 2 else np.zeros(n_p))
     # the fixed parameters' uncertainty, propagated: dθ/dp = −S⁻¹·(Schur-projected
     # sensitivity of the residual to p)
     propagated = {}
