@@ -48,7 +48,10 @@ def test_library_calls_print_nothing(d: Path, capfd: pytest.CaptureFixture[str])
     import frictionnet as fn
 
     capfd.readouterr()
-    res = fn.train_network(d / "S.csv", out_dir=d / "RUN", max_iterations=30, restarts=2)
+    from frictionnet.network import TrainConfig
+
+    res = fn.train_network(d / "S.csv", TrainConfig(max_iterations=30, restarts=2),
+                           out_dir=d / "RUN")
     patterns = fn.prepare(d / "LOG.csv", d / "Q.csv")
     cap = capfd.readouterr()
     assert cap.out == "" and cap.err == ""
