@@ -292,6 +292,9 @@ def test_cli_identify_writes_a_twin_rig_file(tmp_path):
     # bad input: exit 2, no output
     out2 = tmp_path / "twin2.toml"
     assert main(["identify", str(csv), "--out", str(out2), "--free", "mass,colour"]) == 2
+    assert main(["identify", str(csv), "--out", str(out2), "--refine-min-speed", "0",
+                 "--column", "uc=valve_V", "--column", "pa=pA_bar", "--unit", "pa=bar",
+                 "--unit", "pb=bar"]) == 2
     assert main(["identify", str(csv), "--out", str(out2), "--column", "uc=nope"]) == 2
     assert main(["identify", str(csv), "--out", str(out2), "--unit", "uc=kV",
                  "--column", "uc=valve_V", "--column", "pa=pA_bar"]) == 2

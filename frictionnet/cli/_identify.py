@@ -17,7 +17,9 @@ __all__ = ["add_parser", "run"]
 #: columns read besides prepare's (t, y, pa, pb): the command and the reference
 _EXTRA = ("uc", "u", "yd", "fault")
 _VOLT = {"V": 1.0, "mV": 1e-3}
-_OPTION_OF = {"free": "--free", "window_s": "--window", "seed": "--seed"}
+_OPTION_OF = {"free": "--free", "window_s": "--window", "seed": "--seed",
+              "refine_window_s": "--refine-window",
+              "refine_min_speed_m_per_s": "--refine-min-speed"}
 
 
 def add_parser(subparsers: Any) -> argparse.ArgumentParser:
@@ -61,6 +63,11 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--no-refine", action="store_true",
                    help="keep the equation-error mass and bulk modulus (skip their "
                         "refinement by simulation error over short open-loop windows)")
+    p.add_argument("--refine-window", type=float, default=0.1, metavar="S",
+                   help="length of the refinement's open-loop windows [s] (default 0.1)")
+    p.add_argument("--refine-min-speed", type=float, default=0.05, metavar="V",
+                   help="the refinement's windows slide at least this fast throughout [m/s] "
+                        "(default 0.05; lower it for a slow rig)")
     p.add_argument("--iv", action="store_true",
                    help="re-solve mass, viscous coefficient and offset by instrumental "
                         "variables from a noise-free closed-loop simulation of the twin "
@@ -146,7 +153,8 @@ def run(args: argparse.Namespace) -> int:
                        controller_cylinder=start.controller_cylinder,
                        controller_valve=start.controller_valve, window_s=args.window,
                        seed=args.seed, instrumental_variables=args.iv,
-                       refine=not args.no_refine,
+                       refine=not args.no_refine, refine_window_s=args.refine_window,
+                       refine_min_speed_m_per_s=args.refine_min_speed,
                        # the rig file's computation delay; without one, the log's metadata
                        delay_samples=start.delay_samples if args.rig else None)
     except ParameterError as exc:
