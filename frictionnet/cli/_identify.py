@@ -183,7 +183,8 @@ def run(args: argparse.Namespace) -> int:
         print("simulation-error refinement: " + (se["rejected"] if "rejected" in se else (
             f"{', '.join(se['values'])} from {se['windows']} open-loop windows of "
             f"{se['window_s']:.3g} s (replay RMS error "
-            f"{100.0 * ((se['cost_end'] / se['cost_start']) ** 0.5 - 1.0):+.1f} %)")))
+            f"{100.0 * ((se['cost_end'] / se['cost_start']) ** 0.5 - 1.0):+.1f} % against "
+            "the equation-error values)")))
     ol = res.validation.get("open_loop", {})
     cl = res.validation.get("closed_loop", {})
     if "velocity_fit_percent" in ol:
