@@ -91,7 +91,9 @@ def refine_by_simulation_error(*, y_m: np.ndarray, pa_Pa: np.ndarray, pb_Pa: np.
     valve : ValveParams, optional
         The twin's valve, for its spool dynamics (the dead zone is already in ``ue_V``).
     names : tuple of str
-        `CylinderParams` fields to refine (positive quantities).
+        Fields to refine (positive quantities) of `CylinderParams` or of the friction
+        model; with ``coulomb_N`` and not ``static_N`` the breakaway level keeps its ratio
+        to the Coulomb level.
     window_s : float
         Window length [s].
     min_speed_m_per_s : float
