@@ -155,26 +155,32 @@ def _advance(x, ue, dt, n_sub, pp, fric, fp):
         _advance_spool(x, ue, dt, n_sub, pp, fric, fp)
         return
     y, v, pa, pb, z = x[0], x[1], x[2], x[3], x[4]
-    h = 0.5 * dt
-    c = dt / 6.0
     for _ in range(n_sub):
-        k1y, k1v, k1a, k1b, k1z, _f = _rhs(y, v, pa, pb, z, ue, pp, fric, fp)
-        k2y, k2v, k2a, k2b, k2z, _f = _rhs(y + h * k1y, v + h * k1v, pa + h * k1a,
-                                           pb + h * k1b, z + h * k1z, ue, pp, fric, fp)
-        k3y, k3v, k3a, k3b, k3z, _f = _rhs(y + h * k2y, v + h * k2v, pa + h * k2a,
-                                           pb + h * k2b, z + h * k2z, ue, pp, fric, fp)
-        k4y, k4v, k4a, k4b, k4z, _f = _rhs(y + dt * k3y, v + dt * k3v, pa + dt * k3a,
-                                           pb + dt * k3b, z + dt * k3z, ue, pp, fric, fp)
-        y += c * (k1y + 2.0 * (k2y + k3y) + k4y)
-        v += c * (k1v + 2.0 * (k2v + k3v) + k4v)
-        pa += c * (k1a + 2.0 * (k2a + k3a) + k4a)
-        pb += c * (k1b + 2.0 * (k2b + k3b) + k4b)
-        z += c * (k1z + 2.0 * (k2z + k3z) + k4z)
+        y, v, pa, pb, z = _rk4_step(y, v, pa, pb, z, ue, ue, ue, dt, pp, fric, fp)
     x[0] = y
     x[1] = v
     x[2] = pa
     x[3] = pb
     x[4] = z
+
+
+@numba.njit(inline="always")
+def _rk4_step(y, v, pa, pb, z, u1, uh, u4, dt, pp, fric, fp):
+    """One RK4 step of ``dt`` of the plant; the valve opening is u1 at the step's start, uh
+    at its middle and u4 at its end (all ue for an ideal valve, the spool's path otherwise).
+    """
+    h = 0.5 * dt
+    c = dt / 6.0
+    k1y, k1v, k1a, k1b, k1z, _f = _rhs(y, v, pa, pb, z, u1, pp, fric, fp)
+    k2y, k2v, k2a, k2b, k2z, _f = _rhs(y + h * k1y, v + h * k1v, pa + h * k1a,
+                                       pb + h * k1b, z + h * k1z, uh, pp, fric, fp)
+    k3y, k3v, k3a, k3b, k3z, _f = _rhs(y + h * k2y, v + h * k2v, pa + h * k2a,
+                                       pb + h * k2b, z + h * k2z, uh, pp, fric, fp)
+    k4y, k4v, k4a, k4b, k4z, _f = _rhs(y + dt * k3y, v + dt * k3v, pa + dt * k3a,
+                                       pb + dt * k3b, z + dt * k3z, u4, pp, fric, fp)
+    return (y + c * (k1y + 2.0 * (k2y + k3y) + k4y), v + c * (k1v + 2.0 * (k2v + k3v) + k4v),
+            pa + c * (k1a + 2.0 * (k2a + k3a) + k4a), pb + c * (k1b + 2.0 * (k2b + k3b) + k4b),
+            z + c * (k1z + 2.0 * (k2z + k3z) + k4z))
 
 
 @numba.njit(inline="always")
@@ -238,23 +244,10 @@ def _advance_spool(x, ue, dt, n_sub, pp, fric, fp):
     """`_advance` for a valve with spool dynamics: the stages see the spool's exact path."""
     y, v, pa, pb, z = x[0], x[1], x[2], x[3], x[4]
     xv, xvd = x[5], x[6]
-    h = 0.5 * dt
-    c = dt / 6.0
     for _ in range(n_sub):
         o1 = xv
         oh, xv, xvd = _spool_step(xv, xvd, ue, pp)
-        k1y, k1v, k1a, k1b, k1z, _f = _rhs(y, v, pa, pb, z, o1, pp, fric, fp)
-        k2y, k2v, k2a, k2b, k2z, _f = _rhs(y + h * k1y, v + h * k1v, pa + h * k1a,
-                                           pb + h * k1b, z + h * k1z, oh, pp, fric, fp)
-        k3y, k3v, k3a, k3b, k3z, _f = _rhs(y + h * k2y, v + h * k2v, pa + h * k2a,
-                                           pb + h * k2b, z + h * k2z, oh, pp, fric, fp)
-        k4y, k4v, k4a, k4b, k4z, _f = _rhs(y + dt * k3y, v + dt * k3v, pa + dt * k3a,
-                                           pb + dt * k3b, z + dt * k3z, xv, pp, fric, fp)
-        y += c * (k1y + 2.0 * (k2y + k3y) + k4y)
-        v += c * (k1v + 2.0 * (k2v + k3v) + k4v)
-        pa += c * (k1a + 2.0 * (k2a + k3a) + k4a)
-        pb += c * (k1b + 2.0 * (k2b + k3b) + k4b)
-        z += c * (k1z + 2.0 * (k2z + k3z) + k4z)
+        y, v, pa, pb, z = _rk4_step(y, v, pa, pb, z, o1, oh, xv, dt, pp, fric, fp)
     x[0] = y
     x[1] = v
     x[2] = pa
