@@ -80,20 +80,26 @@ def test_fit_percent_analytic():
     assert fit_percent(x, x + 0.1 * (x - x.mean())) == pytest.approx(90.0)
 
 
+def _true_replay_inputs(f, valve, fric, starts):
+    """The applied valve opening and the TRUE start states (y, ẏ, pa, pb, z) of a simulated
+    log at ``starts``, for replay tests."""
+    from frictionnet.control import apply_valve_deadzone
+
+    ue = apply_valve_deadzone(np.clip(f["uc"].to_numpy(), -10, 10), valve=valve)
+    x0 = np.column_stack([f[c].to_numpy()[starts] for c in
+                          ("true_y", "true_v", "true_pa", "true_pb")] + [np.zeros(starts.size)])
+    # the bristle state is not logged: start where friction equals the logged true friction
+    x0[:, 4] = (f["true_friction"].to_numpy()[starts] - fric.sigma2_N_s_per_m * x0[:, 1]) \
+        / fric.sigma0_N_per_m
+    return ue, x0
+
+
 def test_open_loop_replay_reproduces_the_true_rig():
     cyl, valve, fric = RIGS["A"]
     log = _log("A", 6.0)
     f = log.frame
-    from frictionnet.control import apply_valve_deadzone
-
-    ue = apply_valve_deadzone(np.clip(f["uc"].to_numpy(), -10, 10), valve=valve)
     starts = np.array([1000, 3000], dtype=np.int64)
-    x0 = np.column_stack([f["true_y"].to_numpy()[starts], f["true_v"].to_numpy()[starts],
-                          f["true_pa"].to_numpy()[starts], f["true_pb"].to_numpy()[starts],
-                          np.zeros(2)])
-    # the bristle state is not logged: start where friction equals the logged true friction
-    x0[:, 4] = (f["true_friction"].to_numpy()[starts] - fric.sigma2_N_s_per_m * x0[:, 1]) \
-        / fric.sigma0_N_per_m
+    ue, x0 = _true_replay_inputs(f, valve, fric, starts)
     out = replay_open_loop(cylinder=cyl, friction=fric, x0=x0, starts=starts, ue_V=ue,
                            n_steps=200, ts_s=1e-3)
     idx = (starts[:, None] + np.arange(200)).ravel()
@@ -451,15 +457,8 @@ def test_replay_and_refinement_follow_spool_dynamics():
     log = simulate(CascadeController(traj), traj, cylinder=cyl, valve=valve, friction=fric,
                    sensors=SensorParams(), seed=1)
     f = log.frame
-    from frictionnet.control import apply_valve_deadzone
-
-    ue = apply_valve_deadzone(np.clip(f["uc"].to_numpy(), -10, 10), valve=valve)
     starts = np.array([2000, 5000, 8000], dtype=np.int64)
-    x0 = np.column_stack([f["true_y"].to_numpy()[starts], f["true_v"].to_numpy()[starts],
-                          f["true_pa"].to_numpy()[starts], f["true_pb"].to_numpy()[starts],
-                          np.zeros(3)])
-    x0[:, 4] = (f["true_friction"].to_numpy()[starts] - fric.sigma2_N_s_per_m * x0[:, 1]) \
-        / fric.sigma0_N_per_m
+    ue, x0 = _true_replay_inputs(f, valve, fric, starts)
     idx = (starts[:, None] + np.arange(100)).ravel()
     fits = {}
     for label, v in (("with", valve), ("without", None)):

@@ -85,6 +85,7 @@ import math
 import time
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Any
 
 import numba
@@ -234,6 +235,23 @@ class _Signals:
             return self.uc
         return np.concatenate([np.zeros(min(self.delay, self.uc.size)),
                                self.uc[: max(0, self.uc.size - self.delay)]])
+
+    def valve_opening(self, valve: ValveParams) -> np.ndarray:
+        """The opening ue [V] ``valve`` saw in each period: `uc_applied` saturated to
+        ±u_max, dead zone removed (what the replays apply).
+        """
+        return apply_valve_deadzone(np.clip(self.uc_applied, -valve.u_max_V, valve.u_max_V),
+                                    valve=valve)
+
+    @cached_property
+    def smooth_y(self) -> np.ndarray:
+        """Y [m] through a zero-phase 50 Hz low-pass: the replays' start states."""
+        return _lowpass(self.y, 50.0, self.ts)
+
+    @cached_property
+    def smooth_velocity(self) -> np.ndarray:
+        """ẏ [m/s], central differences of `smooth_y` (start states, window selection)."""
+        return np.gradient(self.smooth_y, self.ts)
 
 
 def _signals(log: Any) -> _Signals:
@@ -589,7 +607,7 @@ class _Chambers:
         self.ucs = ucs
         # a valve with spool dynamics: the flows see the spool's mean opening over each
         # period, a linear filter of the held opening (applied after the dead zone)
-        self.valve, self.ts_spool = valve, ts
+        self.valve = valve
         va = 0.5 * c.volume_m3 + c.area_m2 * ym
         vb = 0.5 * c.volume_m3 - c.area_m2 * ym
         ps, p0 = c.supply_pressure_Pa, c.return_pressure_Pa
@@ -626,9 +644,7 @@ class _Chambers:
         return _lowpass(x, self.cutoff_hz, self.ts)
 
     def _spool(self, x: np.ndarray) -> np.ndarray:
-        if self.valve.spool_order == 0:
-            return x
-        return spool_mean_opening(x, self.valve, self.ts_spool)
+        return spool_mean_opening(x, self.valve, self.ts)
 
     def _flow_cols(self, ce: float, cd: float) -> tuple[np.ndarray, np.ndarray]:
         u = self.ucs
@@ -1231,13 +1247,12 @@ def _refine_twin(sig: _Signals, keep: np.ndarray, cylinder: CylinderParams,
     ``estimates`` and ``details["simulation_error"]``, returns the refined cylinder (the
     given one when the refinement is skipped or rejected).
     """
-    ue = apply_valve_deadzone(np.clip(sig.uc_applied, -valve.u_max_V, valve.u_max_V),
-                              valve=valve)
+    ue = sig.valve_opening(valve)
     noise = (sensors.pressure_noise_Pa or 2e4, sensors.pressure_noise_Pa or 2e4,
              sensors.position_noise_m or 5e-6)
     out = refine_by_simulation_error(
         y_m=sig.y, pa_Pa=sig.pa, pb_Pa=sig.pb,
-        velocity_m_per_s=np.gradient(_lowpass(sig.y, 50.0, sig.ts), sig.ts), ue_V=ue,
+        velocity_m_per_s=sig.smooth_velocity, ue_V=ue,
         ts_s=sig.ts, keep=keep, cylinder=cylinder, friction=friction, valve=valve,
         names=tuple(names),
         window_s=window_s, min_speed_m_per_s=min_speed, noise=noise,
@@ -1273,11 +1288,10 @@ def _validate_open_loop(sig: _Signals, keep: np.ndarray, mech: dict[str, Any],
                         traces: dict[str, Any] | None = None) -> dict[str, Any]:
     ts = sig.ts
     n_win = max(2, int(round(window_s / ts)))
-    vel = np.gradient(_lowpass(sig.y, 50.0, ts), ts)  # start states
+    vel, y = sig.smooth_velocity, sig.smooth_y  # start states
     v_ref = np.gradient(_lowpass(sig.y, compare_hz, ts, order=2), ts)
     pa = _lowpass(sig.pa, 50.0, ts)  # start states
     pb = _lowpass(sig.pb, 50.0, ts)
-    y = _lowpass(sig.y, 50.0, ts)
     margin = int(round(0.2 / ts))
     starts = np.arange(margin, sig.t.size - n_win - margin, n_win)
     starts = np.array([s for s in starts if keep[s: s + n_win].all()], dtype=np.int64)
@@ -1286,8 +1300,7 @@ def _validate_open_loop(sig: _Signals, keep: np.ndarray, mech: dict[str, Any],
     fric_force = mech["force"] - cylinder.mass_kg * mech["acceleration"] - cylinder.load_force_N
     x0 = np.column_stack([y[starts], vel[starts], pa[starts], pb[starts],
                           _bristle_state(friction, vel[starts], fric_force[starts])])
-    ue = apply_valve_deadzone(np.clip(sig.uc_applied, -valve.u_max_V, valve.u_max_V),
-                              valve=valve)
+    ue = sig.valve_opening(valve)
     sim = replay_open_loop(cylinder=cylinder, friction=friction, x0=x0, starts=starts,
                            ue_V=ue, n_steps=n_win, ts_s=ts, valve=valve)
     idx = (starts[:, None] + np.arange(n_win)[None, :]).ravel()

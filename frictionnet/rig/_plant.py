@@ -229,11 +229,12 @@ def _spool_mean_opening(ue, n_sub, pp):
 def spool_mean_opening(ue_V: np.ndarray, valve: ValveParams, ts_s: float,
                        substep_s: float = 1e-4) -> np.ndarray:
     """Mean opening per sample period [V] of a valve with spool dynamics driven by the held
-    command ``ue_V`` (``ue_V`` itself for ``spool_order`` 0): what the chamber flows see.
+    command ``ue_V`` (``ue_V`` itself, not a copy, for ``spool_order`` 0): what the chamber
+    flows see.
     """
     ue = np.ascontiguousarray(ue_V, dtype=np.float64)
     if valve.spool_order == 0 or ue.size == 0:
-        return ue.copy()
+        return ue
     n_sub = max(1, math.ceil(ts_s / substep_s - 1e-9))
     pp = plant_params(CylinderParams(), "two-chamber", valve, substep_s=ts_s / n_sub)
     return _spool_mean_opening(ue, n_sub, pp)
