@@ -119,8 +119,8 @@ def run(args: argparse.Namespace) -> int:
     d = model.to_dict()
     d["patterns"] = str(args.patterns)
     # data that cannot identify a friction curve, and extrapolation on --validate
-    fit_warnings = list(d.get("warnings", []))  # logged by the fit itself
-    warns = [*fit_warnings, *data_warnings(patterns.frame)]
+    # (the fit's own warnings are logged by the fit; these by this command, below)
+    extra = data_warnings(patterns.frame)
     if other is not None:
         try:
             err = model.error(other)
@@ -133,8 +133,8 @@ def run(args: argparse.Namespace) -> int:
                          "extrapolation_fraction": frac}
         text = extrapolation_warning(frac, what="validation")
         if text:
-            warns.append(text)
-    d["warnings"] = warns
+            extra.append(text)
+    d["warnings"] = [*d.get("warnings", []), *extra]
     target = "force τ" if args.estimate_mass else "friction FAc"
     q = model.decimate_used
     how = ("auto" if args.decimate == "auto" else "--decimate")
@@ -154,7 +154,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"  validation on {args.validate}: {d['validate']['relative_error_percent']:.4f} %"
               f", extrapolation {100 * d['validate']['extrapolation_fraction']:.1f} % of the "
               "samples")
-    for w in warns[len(fit_warnings):]:  # on stderr, once (the fit logged its own)
+    for w in extra:  # on stderr, once
         logging.getLogger("frictionnet.cli").warning("%s: %s", args.patterns, w)
     if args.json:
         write_json(args.json, {k: (None if isinstance(v, float) and not math.isfinite(v)

@@ -143,7 +143,6 @@ def _sign(v: float) -> float:
     return 1.0 if v > 0.0 else (-1.0 if v < 0.0 else 0.0)
 
 
-
 def _undetermined(jac: np.ndarray, rel_tol: float = 1e-8) -> np.ndarray:
     """Parameters (columns of the residual's Jacobian) the data do not determine: a column
     of zeros, or a share > 10 % in a direction of the column-scaled Jacobian whose singular
@@ -159,6 +158,7 @@ def _undetermined(jac: np.ndarray, rel_tol: float = 1e-8) -> np.ndarray:
     if null.size:
         out[np.flatnonzero(~out)[np.abs(null).max(axis=0) > 0.1]] = True
     return out
+
 
 @dataclass
 class ParametricBaseline(EstimatorBase):
