@@ -151,17 +151,24 @@ def _advance(x, ue, dt, n_sub, pp, fric, fp):
     The valve opening the flow sees is ue itself (ideal valve) or the spool position, whose
     exact path the stages read (module docstring).
     """
-    if pp[_SPOOL] > 0.5:
-        _advance_spool(x, ue, dt, n_sub, pp, fric, fp)
-        return
+    spool = pp[_SPOOL] > 0.5
     y, v, pa, pb, z = x[0], x[1], x[2], x[3], x[4]
+    xv, xvd = (x[5], x[6]) if spool else (ue, 0.0)
     for _ in range(n_sub):
-        y, v, pa, pb, z = _rk4_step(y, v, pa, pb, z, ue, ue, ue, dt, pp, fric, fp)
+        if spool:  # the stages see the spool's path: start, middle, end of the sub-step
+            o1 = xv
+            oh, xv, xvd = _spool_step(xv, xvd, ue, pp)
+            y, v, pa, pb, z = _rk4_step(y, v, pa, pb, z, o1, oh, xv, dt, pp, fric, fp)
+        else:
+            y, v, pa, pb, z = _rk4_step(y, v, pa, pb, z, ue, ue, ue, dt, pp, fric, fp)
     x[0] = y
     x[1] = v
     x[2] = pa
     x[3] = pb
     x[4] = z
+    if spool:
+        x[5] = xv
+        x[6] = xvd
 
 
 @numba.njit(inline="always")
@@ -238,24 +245,6 @@ def spool_mean_opening(ue_V: np.ndarray, valve: ValveParams, ts_s: float,
     n_sub = max(1, math.ceil(ts_s / substep_s - 1e-9))
     pp = plant_params(CylinderParams(), "two-chamber", valve, substep_s=ts_s / n_sub)
     return _spool_mean_opening(ue, n_sub, pp)
-
-
-@numba.njit
-def _advance_spool(x, ue, dt, n_sub, pp, fric, fp):
-    """`_advance` for a valve with spool dynamics: the stages see the spool's exact path."""
-    y, v, pa, pb, z = x[0], x[1], x[2], x[3], x[4]
-    xv, xvd = x[5], x[6]
-    for _ in range(n_sub):
-        o1 = xv
-        oh, xv, xvd = _spool_step(xv, xvd, ue, pp)
-        y, v, pa, pb, z = _rk4_step(y, v, pa, pb, z, o1, oh, xv, dt, pp, fric, fp)
-    x[0] = y
-    x[1] = v
-    x[2] = pa
-    x[3] = pb
-    x[4] = z
-    x[5] = xv
-    x[6] = xvd
 
 
 @numba.njit
