@@ -50,7 +50,7 @@ def run_demo(
     decimate: int = 5,
     max_iterations: int = 20000,
     target_error: float = 0.002,
-    restarts: int = 4,
+    restarts: int = 1,
     sweep: bool = True,
     overwrite: bool = False,
     progress: bool | None = None,
@@ -78,7 +78,9 @@ def run_demo(
         then about twice the oracle's); 0.3 % is reached after 1000–15000 iterations, still
         1.3 × the oracle; with 20000 iterations it comes within about 5 % of the oracle.
     restarts : int
-        Independent trainings (seeds ``seed …``); the lowest held-out error is kept.
+        Independent trainings (seeds ``seed …``); with more than one, the one with the lowest
+        error on an inner validation block of the training part is kept (the held-out block
+        takes no part). One by default: the 40 s log's network from seed 0 is the demo's.
     sweep : bool
         Also run the robustness sweep.
     overwrite : bool
@@ -164,11 +166,8 @@ def _run_stages(out: Path, *, training_duration_s: float, seed: int, decimate: i
     times["prepare_s"] = time.perf_counter() - t0
 
     t0 = stage(3, "train the 2-4-1 network (Lightning, paper stopping rule)")
-    # restarts are chosen by the held-out error, as since the first demo (the figures below
-    # are that run's); `frictionnet compare` uses an inner block so its held-out score is
-    # unbiased
     config = TrainConfig(seed=seed, max_iterations=max_iterations, target_error=target_error,
-                         restarts=restarts, selection="holdout", progress_bar=progress)
+                         restarts=restarts, progress_bar=progress)
     result = train_network(patterns.frame, config, out_dir=out / "run",
                            patterns_metadata=patterns.metadata)
     times["train_s"] = time.perf_counter() - t0

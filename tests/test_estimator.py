@@ -1,5 +1,5 @@
-"""NumPy network estimator: Eq. 12 with Table 1, any NetSpec, weights files v1/v2, validation
-of tampered files, the estimator protocol's call forms, deprecated import paths.
+"""NumPy network estimator: Eq. 12 with Table 1, any NetSpec, the weights file, validation
+of tampered files, the estimator protocol's call forms.
 """
 
 from __future__ import annotations
@@ -41,8 +41,8 @@ _RANGES = {"force": 6000.0, "velocity": 0.6, "position": 0.35}
 def _random_estimator(seed: int = 1, spec: NetSpec | None = None) -> NetworkEstimator:
     spec = NetSpec() if spec is None else spec
     rng = np.random.default_rng(seed)
-    if spec.is_paper:  # the version-1 constructor form still works
-        return NetworkEstimator(hidden=rng.normal(size=(4, 3)), output=rng.normal(size=5),
+    if spec.is_paper:
+        return NetworkEstimator(layers=[rng.normal(size=(4, 3)), rng.normal(size=(1, 5))],
                                 input_offset=np.array([120.0, 0.01]),
                                 input_scale=np.array([3000.0, 0.5]),
                                 output_offset=5.0, output_scale=420.0,
@@ -102,11 +102,11 @@ def test_table1_custom_scales():
         100.0 / 400.0 * TABLE1.estimate(x1 * 7657.6, x2 * 0.7), rel=1e-12)
 
 
-def test_paper_flat_layout_is_version1_layout():
+def test_paper_flat_layout_is_the_23_float_layout():
     est = _random_estimator()
     w = est.flat_weights
     assert isinstance(w, tuple) and len(w) == 23 and all(type(v) is float for v in w)
-    assert w[:12] == tuple(est.hidden.ravel()) and w[12:17] == tuple(est.output)
+    assert w[:12] == tuple(est.layers[0].ravel()) and w[12:17] == tuple(est.layers[1][0])
     assert w[17:] == (120.0, 0.01, 3000.0, 0.5, 5.0, 420.0)
     assert est.arch == (0, 0, 2, 4, 1) and est.input_codes == (0, 1)
     assert [lay.shape for lay in est.layers] == [(4, 3), (1, 5)]
@@ -159,7 +159,7 @@ def test_estimate_array_refuses_missing_inputs():
 
 @pytest.mark.parametrize("name", ["paper", "8-8", "velocity-6"])
 @pytest.mark.parametrize("suffix", [".npz", ".json"])
-def test_v2_roundtrip(tmp_path, name, suffix):
+def test_weights_file_roundtrip(tmp_path, name, suffix):
     est = _random_estimator(spec=SPECS[name])
     path = est.save(tmp_path / f"w{suffix}")
     back = NetworkEstimator.load(path)
@@ -170,7 +170,7 @@ def test_v2_roundtrip(tmp_path, name, suffix):
     assert [p.name for p in tmp_path.iterdir()] == [f"w{suffix}"]   # no temp files left
 
 
-def test_npz_v2_layout(tmp_path):
+def test_npz_layout(tmp_path):
     est = _random_estimator(spec=SPECS["8-8"])
     path = est.save(tmp_path / "w.npz")
     with np.load(path, allow_pickle=False) as npz:
@@ -191,39 +191,23 @@ def test_npz_v2_layout(tmp_path):
         assert json.loads(str(npz["metadata"]))["iterations"] == 17
 
 
-def _v1_arrays() -> dict:
-    est = _random_estimator()
-    return {"hidden": est.hidden, "output": est.output, "input_offset": est.input_offset,
-            "input_scale": est.input_scale, "output_offset": np.array(5.0),
-            "output_scale": np.array(420.0), "format_version": np.array(1),
-            "metadata": np.array(json.dumps({"a": 1}))}
-
-
 def _write_npz(path: Path, arrays: dict) -> Path:
     with open(path, "wb") as fh:
         np.savez(fh, **arrays)
     return path
 
 
-def test_version1_files_still_load(tmp_path):
-    ref = _random_estimator()
-    npz = NetworkEstimator.load(_write_npz(tmp_path / "v1.npz", _v1_arrays()))
-    assert npz.flat_weights == ref.flat_weights and npz.spec == NetSpec()
-    d = {"format": "frictionnet-weights", "format_version": 1,
-         "hidden": ref.hidden.tolist(), "output": ref.output.tolist(),
-         "input_offset": ref.input_offset.tolist(), "input_scale": ref.input_scale.tolist(),
-         "output_offset": 5.0, "output_scale": 420.0, "metadata": {"a": 1}}
-    (tmp_path / "v1.json").write_text(json.dumps(d))
-    js = load_estimator(tmp_path / "v1.json")
-    assert js.flat_weights == ref.flat_weights and js.metadata == {"a": 1}
-    # and a v1 file re-saved is a v2 file with the same numbers
-    again = NetworkEstimator.load(npz.save(tmp_path / "v2.npz"))
-    assert again.flat_weights == ref.flat_weights
-    with np.load(tmp_path / "v2.npz") as z:
-        assert int(z["format_version"]) == 2
+def test_only_the_current_format_version_loads(tmp_path):
+    est = _random_estimator()
+    for version in (1, 3):
+        d = est.to_dict()
+        d["format_version"] = version
+        (tmp_path / "w.json").write_text(json.dumps(d))
+        with pytest.raises(InputError, match=f"unsupported version {version}"):
+            load_estimator(tmp_path / "w.json")
 
 
-def _v2_arrays(spec: NetSpec | None = None) -> dict:
+def _arrays(spec: NetSpec | None = None) -> dict:
     est = _random_estimator(spec=spec or SPECS["8-8"])
     d = {k: np.asarray(v, dtype=float) for k, v in est._arrays().items()}
     d.update(format_version=np.array(2), spec=np.array(json.dumps(est.spec.to_dict())),
@@ -233,18 +217,18 @@ def _v2_arrays(spec: NetSpec | None = None) -> dict:
 
 def _tampered(kind: str, tmp_path: Path) -> tuple[Path, str]:
     """A bad weights file and a fragment its error message must contain."""
-    a = _v1_arrays()
-    b = _v2_arrays()
+    a = _arrays(NetSpec())          # the paper's 2-4-1: layer0 (4, 3), layer1 (1, 5)
+    b = _arrays()
     p = tmp_path / "bad.npz"
     if kind == "shape":
-        a["hidden"] = np.zeros((3, 4))
-        return _write_npz(p, a), "'hidden': expected shape (4, 3)"
+        a["layer0_weight"] = np.zeros((3, 4))
+        return _write_npz(p, a), "'layer0_weight': expected shape (4, 3)"
     if kind == "v2-shape":
         b["layer1_weight"] = np.zeros((8, 8))
         return _write_npz(p, b), "'layer1_weight': expected shape (8, 9)"
     if kind == "nan":
-        a["output"] = np.array([1.0, np.nan, 0.0, 0.0, 0.0])
-        return _write_npz(p, a), "'output': contains NaN"
+        a["layer1_weight"] = np.array([[1.0, np.nan, 0.0, 0.0, 0.0]])
+        return _write_npz(p, a), "'layer1_weight': contains NaN"
     if kind == "inf":
         a["input_offset"] = np.array([np.inf, 0.0])
         return _write_npz(p, a), "'input_offset': contains NaN"
@@ -252,10 +236,10 @@ def _tampered(kind: str, tmp_path: Path) -> tuple[Path, str]:
         b["layer0_weight"] = b["layer0_weight"] * 0 + 1e300
         return _write_npz(p, b), "'layer0_weight': value 1e+300 exceeds"
     if kind == "object":
-        a["hidden"] = np.array([[1, "x", None]] * 4, dtype=object)
+        a["layer0_weight"] = np.array([[1, "x", None]] * 4, dtype=object)
         with open(p, "wb") as fh:
             np.savez(fh, **a)      # numpy pickles the object array
-        return p, "'hidden': object array refused"
+        return p, "'layer0_weight': object array refused"
     if kind == "missing":
         del a["input_scale"]
         return _write_npz(p, a), "missing key 'input_scale'"
@@ -275,8 +259,8 @@ def _tampered(kind: str, tmp_path: Path) -> tuple[Path, str]:
         a["metadata"] = np.array("{not json")
         return _write_npz(p, a), "'metadata': invalid JSON"
     if kind == "string-array":
-        a["output"] = np.array(["1", "2", "3", "4", "5"])
-        return _write_npz(p, a), "'output': expected a numeric array"
+        a["layer1_weight"] = np.array([["1", "2", "3", "4", "5"]])
+        return _write_npz(p, a), "'layer1_weight': expected a numeric array"
     if kind == "complex":
         b["input_scale"] = b["input_scale"].astype(complex)
         return _write_npz(p, b), "'input_scale': expected a numeric array, got dtype complex"
@@ -362,7 +346,7 @@ def _npy_header(descr: str, shape: tuple[int, ...]) -> bytes:
 def _hostile(kind: str, tmp_path: Path) -> tuple[Path, str | None]:
     """A hostile .npz and the message fragment (None: it must load, ignoring the junk)."""
     p = tmp_path / f"{kind}.npz"
-    good = _v2_arrays()
+    good = _arrays()
     _write_npz(p, good)
     if kind == "huge-header":      # input_offset claims 10^12 float64 (8 TB)
         arrays = {k: v for k, v in good.items() if k != "input_offset"}
@@ -477,7 +461,7 @@ def test_json_too_large_refused(tmp_path):
         NetworkEstimator.load(p)
 
 
-# -- protocol, oracle, deprecated paths ---------------------------------------------------
+# -- protocol, oracle ---------------------------------------------------------------
 
 def test_oracle_lives_in_estimators_and_control_reexports_it():
     import frictionnet
@@ -490,31 +474,3 @@ def test_oracle_lives_in_estimators_and_control_reexports_it():
     assert est.inputs == () and est.estimate(1.0, 2.0) == 12.5
     assert est.estimate_inputs(velocity=3.0) == 12.5 and est.estimate_vector(()) == 12.5
     assert isinstance(est, FrictionEstimator)
-
-
-@pytest.mark.parametrize("module,name,new", [
-    ("frictionnet.estimator", "NetworkEstimator", "NetworkEstimator"),
-    ("frictionnet.estimator", "TABLE1", "TABLE1"),
-    ("frictionnet.baselines", "StribeckBaseline", "StribeckBaseline"),
-    ("frictionnet.baselines", "CoulombViscousBaseline", "CoulombViscousBaseline"),
-    ("frictionnet.export", "to_c_header", "to_c_header"),
-    ("frictionnet.export", "export_weights", "export_weights"),
-])
-def test_old_import_paths_warn(module, name, new):
-    import importlib
-
-    import frictionnet.estimators as estimators
-
-    mod = importlib.import_module(module)
-    with pytest.warns(DeprecationWarning, match=f"frictionnet.estimators.{new}"):
-        value = getattr(mod, name)
-    assert value is getattr(estimators, new)
-
-
-def test_old_network_math_warns_and_matches():
-    import frictionnet._network_math as old
-
-    with pytest.warns(DeprecationWarning):
-        fwd = old.network_forward
-    x = (1500.0, 0.12)
-    assert fwd(*x, TABLE1.flat_weights) == pytest.approx(TABLE1.estimate(*x), abs=1e-12)

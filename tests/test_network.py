@@ -27,15 +27,6 @@ def _train(patterns, *, out_dir, **options):
     return train_network(patterns, TrainConfig(**options), out_dir=out_dir)
 
 
-def test_keyword_call_is_deprecated(tmp_path):
-    with pytest.warns(DeprecationWarning, match="TrainConfig"):
-        res = train_network(_synthetic_patterns(300), out_dir=tmp_path, max_iterations=3,
-                            progress_bar=False, write_outputs=False, log_figures=False)
-    assert res.iterations == 3 and res.config == TrainConfig(
-        max_iterations=3, progress_bar=False, write_outputs=False, log_figures=False,
-        selection="holdout")
-
-
 def _net64(seed: int = 3) -> FrictionNet:
     torch.manual_seed(seed)
     net = FrictionNet(Normaliser((100.0, 0.02), (4000.0, 0.6), -3.0, 450.0),
@@ -191,8 +182,8 @@ def test_chunked_lightning_matches_plain_loop(tmp_path):
         opt.zero_grad()
         torch.nn.functional.mse_loss(net.normalised_forward(xa[:2].T), y).backward()
         opt.step()
-    np.testing.assert_allclose(res.estimator.hidden, net.hidden.detach().numpy(), atol=1e-12)
-    np.testing.assert_allclose(res.estimator.output, net.output.detach().numpy(), atol=1e-12)
+    np.testing.assert_allclose(res.estimator.layers[0], net.hidden.detach().numpy(), atol=1e-12)
+    np.testing.assert_allclose(res.estimator.layers[1][0], net.output.detach().numpy(), atol=1e-12)
 
 
 def test_outputs_written(tmp_path):

@@ -91,8 +91,7 @@ def test_ddp_two_cpu_processes_match_single_process(tmp_path, patterns_csv):
                                                      progress_bar=False, write_outputs=False,
                                                      log_figures=False),
                            out_dir=tmp_path / "one").estimator
-    np.testing.assert_allclose(ddp.hidden, single.hidden, atol=1e-4)
-    np.testing.assert_allclose(ddp.output, single.output, atol=1e-4)
+    np.testing.assert_allclose(ddp.flat_weights, single.flat_weights, atol=1e-4)
     assert ddp.metadata["final_train_error"] == pytest.approx(
         single.metadata["final_train_error"], rel=1e-3)
     assert ddp.metadata["final_train_error"] < 0.1       # a trained network, not noise

@@ -36,8 +36,8 @@ def bench_optimizers(*, seed: int = 0, reference: bool = False) -> dict[str, flo
     seed : int
         Seed of the simulated log and of the weight initialisation.
     reference : bool
-        Also train with the demo's SGD settings (target 0.002, 20000 iterations, 4 restarts;
-        tens of seconds) and report its held-out error and time.
+        Also train with the demo's SGD settings (target 0.002, 20000 iterations; tens of
+        seconds) and report its held-out error and time.
 
     Returns
     -------
@@ -57,7 +57,7 @@ def bench_optimizers(*, seed: int = 0, reference: bool = False) -> dict[str, flo
             ("lbfgs", TrainConfig(optimizer="lbfgs", **base))]
     if reference:
         runs.append(("sgd_demo", TrainConfig(max_iterations=20000, target_error=0.002,
-                                             restarts=4, selection="holdout", **base)))
+                                             **base)))
     with tempfile.TemporaryDirectory(prefix="frictionnet-bench-") as tmp:
         for name, cfg in runs:
             t0 = time.perf_counter()

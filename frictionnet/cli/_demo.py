@@ -25,8 +25,9 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
                    help="iteration limit of the stopping rule (20000)")
     p.add_argument("--target-error", type=c.nonnegative_float, default=0.002,
                    help="target total output error of the stopping rule (0.002)")
-    p.add_argument("--restarts", type=c.positive_int, default=4,
-                   help="independent trainings, the best held-out one is kept (4)")
+    p.add_argument("--restarts", type=c.positive_int, default=1,
+                   help="independent trainings from seeds SEED, SEED+1, ...; the one with the "
+                        "lowest error on an inner validation block is kept (1)")
     p.add_argument("--no-sweep", action="store_true", help="skip the robustness sweep")
     add_rig_option(p, "the training log and the evaluation")
     return p

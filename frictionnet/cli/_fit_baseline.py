@@ -46,8 +46,6 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--estimate-mass", action="store_true",
                    help="fit τ = M·ÿ + F(ẏ) to the force (M estimated) instead of F(ẏ) to the "
                         "friction target")
-    p.add_argument("--asymmetric", action="store_true",
-                   help="same as --model asymmetric (separate Coulomb levels for ẏ > 0, ẏ < 0)")
     p.add_argument("--decimate", type=_decimate, default="auto", metavar="N|auto",
                    help="IDIM-LS parallel decimation of regressors and target. Default auto: "
                         "floor(sample rate / the patterns' filter cutoff) from PATTERNS.json "
@@ -88,9 +86,7 @@ def run(args: argparse.Namespace) -> int:
     from ..errors import InputError, ParameterError
     from ..estimators import BASELINE_FAMILIES
 
-    family = "asymmetric" if args.asymmetric else args.model
-    if args.asymmetric and args.model not in ("coulomb-viscous", "asymmetric"):
-        raise InputError("--asymmetric applies to --model coulomb-viscous only")
+    family = args.model
     if args.json and not str(args.json).lower().endswith(".json"):
         raise InputError(f"{args.json}: --json output must end in .json")
     if args.json:

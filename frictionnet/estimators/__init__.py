@@ -6,7 +6,7 @@
   estimator — ``inputs``, ``estimate(force_N, velocity_m_per_s)``, ``estimate_inputs``,
   ``estimate_vector``, ``estimate_array``.
 - `OracleEstimator`: the simulator's true friction (upper bound of compensation).
-- `NetworkEstimator`, `TABLE1`: a trained network as NumPy arrays; weights files v1/v2.
+- `NetworkEstimator`, `TABLE1`: a trained network as NumPy arrays; its weights file.
 - `CoulombViscousBaseline`, `AsymmetricCoulombBaseline`, `StribeckBaseline`,
   `LuGreStaticBaseline` (one base class, `ParametricBaseline`): the parametric baselines,
   fitted by least squares; `ParametricBaseline.save` writes a parametric estimator file.
@@ -24,7 +24,7 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
-from ._base import PAPER_INPUTS, EstimatorBase, FrictionEstimator, estimator_inputs
+from ._base import PAPER_INPUTS, EstimatorBase, FrictionEstimator
 from ._netspec import (
     ACTIVATIONS,
     INPUT_NAMES,
@@ -57,7 +57,7 @@ _LAZY = {
 
 __all__ = ["NetSpec", "INPUT_NAMES", "INPUT_UNITS", "ACTIVATIONS", "PAPER_INPUTS",
            "network_forward", "scalar_forward", "FrictionEstimator", "EstimatorBase",
-           "estimator_inputs", "OracleEstimator", *_LAZY]
+           "OracleEstimator", *_LAZY]
 
 
 def __getattr__(name: str) -> Any:

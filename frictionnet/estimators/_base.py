@@ -35,7 +35,7 @@ import numpy as np
 from ..errors import InputError
 from ._netspec import INPUT_NAMES
 
-__all__ = ["FrictionEstimator", "EstimatorBase", "PAPER_INPUTS", "estimator_inputs"]
+__all__ = ["FrictionEstimator", "EstimatorBase", "PAPER_INPUTS"]
 
 #: The inputs of the paper's network (Eq. 12): applied force [N], velocity [m/s].
 PAPER_INPUTS: tuple[str, ...] = ("force", "velocity")
@@ -48,8 +48,7 @@ class FrictionEstimator(Protocol):
     Any object with these members will do (structural typing). `NetworkEstimator`,
     `OracleEstimator` and the parametric baselines are the built-in ones. An estimator may
     also offer ``metadata() -> dict`` (written into log metadata) and ``reset()`` (called by
-    ``CascadeController.reset``). An object without ``inputs`` is taken to read
-    (force, velocity), the paper's inputs (see `estimator_inputs`).
+    ``CascadeController.reset``).
     """
 
     #: Names (from `INPUT_NAMES`) of the inputs the estimate depends on, in order.
@@ -66,12 +65,6 @@ class FrictionEstimator(Protocol):
     def estimate_array(self, *args: Any, **named: Any) -> np.ndarray:
         """Vectorised estimate [N] (see the module docstring for the accepted forms)."""
         ...
-
-
-def estimator_inputs(estimator: Any) -> tuple[str, ...]:
-    """The input names an estimator reads (its ``inputs``; the paper's for older objects)."""
-    inputs = getattr(estimator, "inputs", PAPER_INPUTS)
-    return tuple(inputs)
 
 
 def _as_columns(inputs: tuple[str, ...], args: tuple[Any, ...], named: Mapping[str, Any],

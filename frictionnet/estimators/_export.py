@@ -172,9 +172,9 @@ def to_table(estimator: NetworkEstimator, *, digits: int = 4) -> str:
     io, sc = estimator.input_offset, estimator.input_scale
     if spec.is_paper:
         lines = ["Table 1 layout (hidden rows: weight on e1n, weight on e2n, bias)"]
-        for j, row in enumerate(estimator.hidden, start=1):
+        for j, row in enumerate(estimator.layers[0], start=1):
             lines.append(f"wh_{j} = [" + " ".join(_fmt(v, digits) for v in row) + " ]")
-        lines.append("wo   = [" + " ".join(_fmt(v, digits) for v in estimator.output) + " ]")
+        lines.append("wo   = [" + " ".join(_fmt(v, digits) for v in estimator.layers[1][0]) + " ]")
         lines.append(f"e1n = (force_N {_minus(io[0])}) / {sc[0]:.6g};  "
                      f"e2n = (velocity_m_per_s {_minus(io[1])}) / {sc[1]:.6g}")
         lines.append("out_n = tanh(sum_j wo_j * tanh(wh_j1*e1n + wh_j2*e2n + wh_j3) + wo_5)")

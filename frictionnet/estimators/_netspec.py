@@ -16,9 +16,8 @@ the C export) uses one flat float64 vector whose layout comes from the spec:
 2. ``input_offset`` (n_in), ``input_scale`` (n_in) [units of each input];
 3. ``output_offset`` [N], ``output_scale`` [N].
 
-For the paper's 2-4-1 net that is the 23-float layout of weights-file version 1: hidden rows
-(weight on force, weight on velocity, bias) ×4, output (4 weights, bias), offsets, scales,
-output offset, output scale.
+For the paper's 2-4-1 net that is 23 floats: hidden rows (weight on force, weight on
+velocity, bias) ×4, output (4 weights, bias), offsets, scales, output offset, output scale.
 
 `network_forward` is written once, in plain Python over flat sequences, so that numba can
 compile it inside the rig's kernel and the C export can mirror it loop for loop.

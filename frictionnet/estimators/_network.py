@@ -5,8 +5,8 @@ load and evaluate exported weights inside a real-time loop. The network, its nor
 and its flat weight layout are described in `frictionnet.estimators.NetSpec`
 (docs/SPEC.md §6, Eq. 12 for the paper's 2-4-1 net).
 
-Weights file format, version 2 (written by `NetworkEstimator.save`)
---------------------------------------------------------------------
+Weights file format, version 2 (written by `NetworkEstimator.save`, the only one read)
+-------------------------------------------------------------------------------------
 ``.npz`` (read with the bounded reader of ``_files``; never unpickled). With
 ``L = len(spec.hidden)`` hidden layers, layer ``k`` (0 … L; layer L is the output neuron)
 maps ``n_prev`` values to ``n_cur``:
@@ -37,10 +37,6 @@ Normalisation: ``x_n = (x − input_offset) / input_scale``; hidden layers apply
 ``.json``: one object with the same keys (arrays as nested lists, ``spec`` and ``metadata``
 as objects) plus ``"format": "frictionnet-weights"`` and ``"software_version"``.
 
-Version 1 (read, not written): the paper's 2-4-1 net only, keys ``hidden`` (4, 3) and
-``output`` (5,) instead of ``spec`` and ``layer{k}_weight`` (``hidden`` is ``layer0_weight``;
-``output`` is ``layer1_weight`` flattened), the normalisation keys as above.
-
 Every value must be finite and at most `MAX_ABS_VALUE` in magnitude, scales > 0; a file
 that is not a weights file, or has been tampered with, is refused with one line naming the
 file and the key.
@@ -64,16 +60,14 @@ from ._base import PAPER_INPUTS, EstimatorBase
 from ._files import NpzReader, read_json_capped
 from ._netspec import NetSpec, network_forward, scalar_forward
 
-__all__ = ["NetworkEstimator", "TABLE1", "FORMAT_VERSION", "SUPPORTED_FORMAT_VERSIONS",
-           "WEIGHTS_FORMAT", "MAX_ABS_VALUE"]
+__all__ = ["NetworkEstimator", "TABLE1", "FORMAT_VERSION", "WEIGHTS_FORMAT", "MAX_ABS_VALUE"]
 
+#: Version of the weights file format (`NetworkEstimator.save` writes it, `load` reads only it).
 FORMAT_VERSION = 2
-SUPPORTED_FORMAT_VERSIONS = (1, 2)
 #: Value of the ``format`` key of a JSON weights file.
 WEIGHTS_FORMAT = "frictionnet-weights"
 
 _NORM_KEYS = ("input_offset", "input_scale", "output_offset", "output_scale")
-_V1_SHAPES: dict[str, tuple[int, ...]] = {"hidden": (4, 3), "output": (5,)}
 #: Largest magnitude accepted for a weight, bias or normalisation value. Trained weights are
 #: O(1–100) and scales O(1e-3–1e4); values beyond this are a corrupt file, and they could
 #: overflow to inf − inf = NaN inside the network.
@@ -163,10 +157,9 @@ def _version_from(value: Any, source: str) -> int:
         if value.shape != () or value.dtype.kind not in "iu":
             raise InputError(f"{source}: key 'format_version': expected an integer scalar")
         value = int(value)
-    if isinstance(value, bool) or not isinstance(value, int) \
-            or value not in SUPPORTED_FORMAT_VERSIONS:
+    if isinstance(value, bool) or not isinstance(value, int) or value != FORMAT_VERSION:
         raise InputError(f"{source}: key 'format_version': unsupported version {value!r} "
-                         f"(this frictionnet reads {list(SUPPORTED_FORMAT_VERSIONS)})")
+                         f"(this frictionnet reads [{FORMAT_VERSION}])")
     return value
 
 
@@ -189,9 +182,6 @@ class NetworkEstimator(EstimatorBase):
         Output scale [N]; must be > 0 (with a tanh output the estimate spans offset ± scale).
     spec : NetSpec
         Architecture; default the paper's 2-4-1 (force, velocity) tanh network.
-    hidden, output : array, optional
-        Instead of ``layers`` for a one-hidden-layer net: the hidden layer (h, n_in + 1) and
-        the output neuron's h weights then bias (h + 1,) — the version-1 names.
     metadata : dict
         Free JSON-serialisable information (training data, stopping reason, ...).
     source : str
@@ -215,30 +205,10 @@ class NetworkEstimator(EstimatorBase):
     metadata: dict[str, Any]
     source: str
 
-    #: Weights-file format version that `save` writes, and the versions `load` reads.
-    FORMAT_VERSION = FORMAT_VERSION
-    SUPPORTED_FORMAT_VERSIONS = SUPPORTED_FORMAT_VERSIONS
-
-    def __init__(self, *, layers: Sequence[Any] | None = None,
-                 input_offset: Any, input_scale: Any, output_offset: Any, output_scale: Any,
-                 spec: NetSpec | None = None, hidden: Any = None, output: Any = None,
+    def __init__(self, *, layers: Sequence[Any], input_offset: Any, input_scale: Any,
+                 output_offset: Any, output_scale: Any, spec: NetSpec | None = None,
                  metadata: dict[str, Any] | None = None, source: str = "<memory>") -> None:
         src = str(source)
-        if layers is None:
-            if hidden is None or output is None:
-                raise InputError(f"{src}: give the network's layers (or hidden and output)")
-            h = np.asarray(hidden)
-            if spec is None:  # a (force, velocity) net of the hidden layer's width
-                if h.ndim != 2 or h.shape[1] != 3 or not 1 <= h.shape[0] <= 256:
-                    raise InputError(f"{src}: key 'hidden': expected shape (h, 3) for a "
-                                     f"(force, velocity) network, got {h.shape} (or give spec)")
-                spec = NetSpec(hidden=(int(h.shape[0]),))
-            if len(spec.hidden) != 1:
-                raise InputError(f"{src}: hidden/output describe one hidden layer; "
-                                 f"spec {spec.name} has {len(spec.hidden)} (give layers)")
-            _as_float_array("hidden", h, (spec.hidden[0], spec.n_inputs + 1), src)
-            _as_float_array("output", output, (spec.hidden[0] + 1,), src)
-            layers = [h, np.asarray(output).reshape(1, -1)]
         spec = NetSpec() if spec is None else spec
         if not isinstance(spec, NetSpec):
             raise InputError(f"{src}: spec must be a NetSpec, got {type(spec).__name__}")
@@ -299,22 +269,6 @@ class NetworkEstimator(EstimatorBase):
     def inputs(self) -> tuple[str, ...]:  # type: ignore[override]
         """Input names, in the order the network reads them (``spec.inputs``)."""
         return self.spec.inputs
-
-    @property
-    def hidden(self) -> np.ndarray:
-        """The hidden layer (h, n_in + 1) of a one-hidden-layer net (version-1 name)."""
-        if len(self.layers) != 2:
-            raise AttributeError(f"{self.spec.name} has {len(self.layers) - 1} hidden "
-                                 "layers; use .layers")
-        return self.layers[0]
-
-    @property
-    def output(self) -> np.ndarray:
-        """The output neuron's weights then bias (h + 1,) of a one-hidden-layer net."""
-        if len(self.layers) != 2:
-            raise AttributeError(f"{self.spec.name} has {len(self.layers) - 1} hidden "
-                                 "layers; use .layers")
-        return self.layers[1][0]
 
     @property
     def flat_weights(self) -> tuple[float, ...]:
@@ -462,7 +416,7 @@ class NetworkEstimator(EstimatorBase):
 
     @classmethod
     def load(cls, path: str | os.PathLike[str]) -> NetworkEstimator:
-        """Read a weights file (``.npz`` or ``.json``, format version 1 or 2), validating
+        """Read a weights file (``.npz`` or ``.json``, format version 2), validating
         every key; memory and time stay bounded whatever the file holds.
 
         Raises
@@ -485,7 +439,7 @@ class NetworkEstimator(EstimatorBase):
 
     @classmethod
     def from_dict(cls, raw: Any, *, source: str = "<memory>") -> NetworkEstimator:
-        """From the JSON form (`to_dict`, version 1 or 2), validating every key."""
+        """From the JSON form (`to_dict`), validating every key."""
         src = source
         if not isinstance(raw, dict):
             raise InputError(f"{src}: expected a JSON object at top level")
@@ -494,16 +448,11 @@ class NetworkEstimator(EstimatorBase):
                              f"got {raw.get('format')!r}")
         if "format_version" not in raw:
             raise InputError(f"{src}: missing key 'format_version'")
-        version = _version_from(raw["format_version"], src)
-        if version == 1:
-            spec = NetSpec()
-            shapes = {**_V1_SHAPES, **{k: v for k, v in _expected_shapes(spec).items()
-                                       if k in _NORM_KEYS}}
-        else:
-            if "spec" not in raw:
-                raise InputError(f"{src}: missing key 'spec'")
-            spec = _spec_from(raw["spec"], src)
-            shapes = _expected_shapes(spec)
+        _version_from(raw["format_version"], src)
+        if "spec" not in raw:
+            raise InputError(f"{src}: missing key 'spec'")
+        spec = _spec_from(raw["spec"], src)
+        shapes = _expected_shapes(spec)
         arrays: dict[str, np.ndarray] = {}
         for key, shape in shapes.items():
             if key not in raw:
@@ -518,17 +467,14 @@ class NetworkEstimator(EstimatorBase):
                                  f"{shape}") from None
         if "metadata" not in raw:
             raise InputError(f"{src}: missing key 'metadata'")
-        return cls._build(spec, version, arrays, raw["metadata"], src)
+        return cls._build(spec, arrays, raw["metadata"], src)
 
     @classmethod
-    def _build(cls, spec: NetSpec, version: int, arrays: dict[str, np.ndarray],
-               metadata: Any, src: str) -> NetworkEstimator:
+    def _build(cls, spec: NetSpec, arrays: dict[str, np.ndarray], metadata: Any, src: str
+               ) -> NetworkEstimator:
         if not isinstance(metadata, dict):
             raise InputError(f"{src}: key 'metadata': expected a JSON object")
         norm = {k: arrays[k] for k in _NORM_KEYS}
-        if version == 1:
-            return cls(spec=spec, hidden=arrays["hidden"], output=arrays["output"], **norm,
-                       metadata=metadata, source=src)
         layers = [arrays[_layer_key(k)] for k in range(len(spec.hidden) + 1)]
         return cls(spec=spec, layers=layers, **norm, metadata=metadata, source=src)
 
@@ -536,18 +482,13 @@ class NetworkEstimator(EstimatorBase):
     def _load_npz(cls, p: Path) -> NetworkEstimator:
         src = str(p)
         with NpzReader(p) as npz:
-            version = _version_from(npz.read("format_version", kinds="iu", shape=()), src)
-            if version == 1:
-                spec = NetSpec()
-                shapes = {**_V1_SHAPES, **{k: v for k, v in _expected_shapes(spec).items()
-                                           if k in _NORM_KEYS}}
-            else:
-                spec = _spec_from(npz.read_json("spec"), src)
-                shapes = _expected_shapes(spec)
+            _version_from(npz.read("format_version", kinds="iu", shape=()), src)
+            spec = _spec_from(npz.read_json("spec"), src)
+            shapes = _expected_shapes(spec)
             arrays = {key: npz.read(key, kinds="fiu", shape=shape)
                       for key, shape in shapes.items()}
             metadata = npz.read_json("metadata")
-        return cls._build(spec, version, arrays, metadata, src)
+        return cls._build(spec, arrays, metadata, src)
 
     def __repr__(self) -> str:
         return (f"NetworkEstimator(spec={self.spec.name!r}, source={self.source!r}, "

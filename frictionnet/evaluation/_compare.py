@@ -508,7 +508,6 @@ def _save_model(m: ModelResult, folder: Path, settings: Mapping[str, Any]) -> Pa
         meta = {**est.metadata, **note,
                 "validation": "inner validation block of compare (last "
                               f"{settings['inner_fraction']:.0%} of the training part)"}
-        meta.pop("holdout_score_biased", None)
         meta["holdout"] = note["compare_holdout"]
         out = NetworkEstimator.from_flat(est.spec, est.flat_weights, metadata=meta)
         return out.save(folder / "weights.npz")

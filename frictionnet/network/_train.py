@@ -42,7 +42,6 @@ __all__ = ["TrainConfig", "TrainResult", "train_network", "OPTIMIZERS", "honest_
 OPTIMIZERS = ("sgd", "lbfgs", "lm")
 _log = logging.getLogger(__name__)
 _clock = time.monotonic         # of the restart progress messages
-_SELECTIONS = ("inner", "holdout")
 #: Iteration limit of each optimizer when `TrainConfig.max_iterations` is None.
 DEFAULT_ITERATIONS = {"sgd": 10000, "lbfgs": 500, "lm": 150}
 
@@ -79,16 +78,12 @@ class TrainConfig:
     validation_fraction : float
         Held-out fraction, the last block in time.
     restarts : int
-        Independent trainings from seeds ``seed, seed + 1, …``. With ``selection="inner"``
-        each is trained on the training part minus its last ``inner_validation_fraction``
-        block and the one with the lowest RMS friction error on that inner block is kept: the
-        held-out block never takes part in the choice, so its score stays unbiased.
+        Independent trainings from seeds ``seed, seed + 1, …``. With more than one, each is
+        trained on the training part minus its last ``inner_validation_fraction`` block and
+        the one with the lowest RMS friction error on that inner block is kept: the held-out
+        block never takes part in the choice, so its score stays unbiased.
     inner_validation_fraction : float
         Size of the inner validation block, as a fraction of the training part.
-    selection : {"inner", "holdout"}
-        ``"holdout"`` reproduces the project's first behaviour (every restart trained on the
-        whole training part and chosen by its held-out error); the held-out score is then
-        optimistic, and the metadata says so (``holdout_score_biased``).
     gradient : {"auto", "closed_form", "autograd"}
         SGD/L-BFGS gradient path; ``"auto"`` = closed form for one-hidden-layer tanh nets.
     lm_method : {"lm", "trf"}
@@ -127,7 +122,6 @@ class TrainConfig:
     validation_fraction: float = 0.2
     restarts: int = 1
     inner_validation_fraction: float = 0.2
-    selection: str = "inner"
     gradient: str = "auto"
     lm_method: str = "lm"
     devices: int = 1
@@ -168,8 +162,6 @@ class TrainConfig:
         if not 0.0 < self.inner_validation_fraction < 1.0:
             bad("inner_validation_fraction",
                 f"must be in (0, 1), got {self.inner_validation_fraction}")
-        if self.selection not in _SELECTIONS:
-            bad("selection", f"expected inner or holdout, got {self.selection!r}")
         if self.gradient not in ("auto", "closed_form", "autograd"):
             bad("gradient", f"expected auto, closed_form or autograd, got {self.gradient!r}")
         if self.lm_method not in ("lm", "trf"):
@@ -519,8 +511,8 @@ def _load(patterns: Any, patterns_metadata: dict[str, Any] | None, spec: NetSpec
 
 def train_network(patterns: pd.DataFrame | str | os.PathLike[str],
                   config: TrainConfig | None = None, *, out_dir: str | os.PathLike[str],
-                  patterns_metadata: dict[str, Any] | None = None, overwrite: bool = False,
-                  **options: Any) -> TrainResult:
+                  patterns_metadata: dict[str, Any] | None = None, overwrite: bool = False
+                  ) -> TrainResult:
     """Train a friction network and write ``out_dir/weights.npz``.
 
     Parameters
@@ -544,25 +536,11 @@ def train_network(patterns: pd.DataFrame | str | os.PathLike[str],
         ``out_dir`` and renamed into place at the end (`frictionnet._io.staged_folder`): a
         failed, interrupted (KeyboardInterrupt, exit 130 in the CLI) or killed run leaves
         ``out_dir`` as it was, and a second run on the same ``out_dir`` is refused.
-    **options
-        Deprecated: the `TrainConfig` fields as keywords (the first API). They emit a
-        DeprecationWarning; restarts keep that API's selection by the held-out error
-        (``selection="holdout"``) unless ``selection`` is given.
 
     Returns
     -------
     TrainResult
     """
-    if options:
-        names = {f.name for f in dataclasses.fields(TrainConfig)}
-        unknown = sorted(set(options) - names)
-        if unknown:
-            raise TypeError(f"train_network() got unexpected keyword argument(s) {unknown}")
-        warnings.warn("train_network(patterns, out_dir=..., **options) is deprecated; pass "
-                      "train_network(patterns, TrainConfig(...), out_dir=...)",
-                      DeprecationWarning, stacklevel=2)
-        options.setdefault("selection", "holdout")
-        config = dataclasses.replace(config or TrainConfig(), **options)
     cfg = TrainConfig() if config is None else config
     run_dir = Path(out_dir)
     if run_dir.exists() and not run_dir.is_dir():
@@ -590,7 +568,7 @@ def _train_network(patterns: Any, cfg: TrainConfig, *, run_dir: Path,
 
     spec = cfg.spec
     frame, meta, source = _load(patterns, patterns_metadata, spec)
-    inner = cfg.restarts > 1 and cfg.selection == "inner"
+    inner = cfg.restarts > 1
     n_rows = len(frame)
     train_part, held = holdout_split(frame, fraction=cfg.validation_fraction)
     fit_frame = train_part if inner else frame
@@ -634,13 +612,8 @@ def _train_network(patterns: Any, cfg: TrainConfig, *, run_dir: Path,
             fits.append(_fit_sgd(datamodule(), cfg, seed=cfg.seed + r, run_dir=sub))
         else:
             fits.append(_fit_direct(datamodule(), cfg, seed=cfg.seed + r))
-    # selection: the inner validation block (never the held-out one) unless asked otherwise
-    scores = []
-    for f in fits:
-        if inner:
-            scores.append(_errors(f.net, f.dm, f.dm.val_frame)[1])     # RMS [N], inner block
-        else:
-            scores.append(_errors(f.net, f.dm, held)[0])
+    # selection: the inner validation block, never the held-out one
+    scores = [_errors(f.net, f.dm, f.dm.val_frame)[1] for f in fits]   # RMS [N], inner block
     best_k = int(np.argmin(scores))
     best = fits[best_k]
     net, dm = best.net, best.dm
@@ -716,8 +689,7 @@ def _train_network(patterns: Any, cfg: TrainConfig, *, run_dir: Path,
         metadata["selection"] = (
             f"lowest RMS friction error [N] on the inner validation block (last "
             f"{cfg.inner_validation_fraction:.0%} of the training part); the held-out block "
-            "took no part" if inner else "lowest held-out total output error")
-        metadata["holdout_score_biased"] = not inner
+            "took no part")
     estimator = make_estimator(*net.export(metadata))
     weights_path = curve_png = friction_png = None
     if cfg.write_outputs and best.is_global_zero:
