@@ -5,6 +5,8 @@ Data flows one way, one subpackage per stage::
     log ──► data (patterns) ──► network (training) ──► estimator (weights) ──►
         control (cascade controller) ──► rig (simulated plant) ──► evaluation (report)
 
+with `selection` (which friction model to trust on data it never saw) beside training.
+
 The public names below are imported lazily: ``import frictionnet`` is cheap, and importing
 the controller (`frictionnet.control`) or the estimators (`frictionnet.estimators`)
 never imports torch, numba or pandas — they can run inside a NumPy-only real-time loop.
@@ -67,7 +69,9 @@ _EXPORTS = {
     "ExperimentSettings": ".evaluation",
     "evaluate": ".evaluation",
     "run_comparison": ".evaluation",
-    "compare_models": ".evaluation",
+    # model comparison and selection
+    "compare_models": ".selection",
+    "score_prediction": ".selection",
     "run_demo": ".pipeline",
 }
 

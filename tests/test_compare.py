@@ -52,7 +52,7 @@ def _rms(a, b) -> float:
 # ------------------------------------------------------------------------- registry
 def test_list_names_every_family_and_says_which_cannot_stick(capsys):
     from frictionnet.cli import main
-    from frictionnet.evaluation import DEFAULT_MODELS, MODEL_FAMILIES
+    from frictionnet.selection import DEFAULT_MODELS, MODEL_FAMILIES
 
     assert main(["compare", "--list"]) == 0
     out = capsys.readouterr().out.splitlines()
@@ -132,7 +132,7 @@ def test_relative_error_is_the_friction_norm_ratio_of_the_saved_model(cv_run):
 def test_no_validation_without_validate_and_tau_error_only_without_force_input(tmp_path):
     """τ-based error ‖τ − (M·ÿ + F̂)‖/‖τ‖ only for models that do not read τ."""
     from frictionnet.estimators import load_estimator
-    from frictionnet.evaluation import compare_models
+    from frictionnet.selection import compare_models
 
     pat = _write(_synthetic(3000), tmp_path / "P.csv")
     res = compare_models(pat, models=["coulomb-viscous", "paper-net-lm"], restarts=1)
@@ -158,7 +158,7 @@ def test_selection_never_looks_at_validate_nor_the_holdout_block():
     """On Stribeck-shaped patterns the Stribeck fit wins the inner block; the validation set
     follows the fitted Coulomb–viscous model exactly, so CV wins it by far. Selection must
     stay with the inner block's choice — it would flip if it looked at --validate."""
-    from frictionnet.evaluation import compare_models
+    from frictionnet.selection import compare_models
 
     pat = _synthetic(5000, law="stribeck", noise_N=1.0)
     models = ["coulomb-viscous", "stribeck"]
@@ -184,7 +184,7 @@ def test_selection_never_looks_at_validate_nor_the_holdout_block():
 
 
 def test_networks_keep_the_seed_chosen_on_the_inner_block():
-    from frictionnet.evaluation import compare_models
+    from frictionnet.selection import compare_models
 
     res = compare_models(_synthetic(3000), models=["velocity-net"], restarts=3, seed=5)
     m = res.model("velocity-net")
@@ -200,7 +200,7 @@ def test_networks_keep_the_seed_chosen_on_the_inner_block():
 
 
 def test_blocked_folds_score_every_fold():
-    from frictionnet.evaluation import compare_models
+    from frictionnet.selection import compare_models
 
     res = compare_models(_synthetic(4000), models=["coulomb-viscous", "stribeck"], folds=4)
     for m in res.models:
@@ -221,7 +221,7 @@ def test_blocked_folds_score_every_fold():
 
 # ------------------------------------------------------------------------- warnings
 def test_one_direction_data_warn_and_an_unfittable_model_is_reported_not_fatal():
-    from frictionnet.evaluation import compare_models
+    from frictionnet.selection import compare_models
 
     frame = _synthetic(3000)
     frame["velocity"] = np.abs(frame["velocity"]) + 0.01          # one direction only
@@ -234,7 +234,7 @@ def test_one_direction_data_warn_and_an_unfittable_model_is_reported_not_fatal()
 
 
 def test_stick_only_and_few_speed_levels_warn():
-    from frictionnet.evaluation import compare_models
+    from frictionnet.selection import compare_models
 
     frame = _synthetic(3000)
     frame["velocity"] = np.where(frame["velocity"] > 0, 0.2, -0.2)    # two speeds, ±
@@ -249,7 +249,7 @@ def test_parameter_doubt_is_a_warning():
     """Odd friction on mirrored motion (every sample followed by its mirror image): the
     least-squares offset is 0 and its standard deviation (from the model misfit) exceeds it.
     """
-    from frictionnet.evaluation import compare_models
+    from frictionnet.selection import compare_models
 
     half = _synthetic(2000, law="stribeck", noise_N=0.0)
     mirror = half.copy()
@@ -284,7 +284,7 @@ def _validation_extrapolation_warnings(res) -> list[str]:
 
 def test_extrapolation_warning_fires_on_a_force_range_split(sim_patterns):
     from frictionnet.data import Patterns
-    from frictionnet.evaluation import compare_models
+    from frictionnet.selection import compare_models
 
     frame, meta = sim_patterns
     limit = float(frame["force"].quantile(0.75))
@@ -299,7 +299,7 @@ def test_extrapolation_warning_fires_on_a_force_range_split(sim_patterns):
 
 def test_extrapolation_warning_silent_on_a_random_in_time_split(sim_patterns):
     from frictionnet.data import Patterns
-    from frictionnet.evaluation import compare_models
+    from frictionnet.selection import compare_models
 
     frame, meta = sim_patterns
     rng = np.random.default_rng(0)
@@ -426,7 +426,7 @@ def test_train_warns_on_one_direction_data(tmp_path, capsys):
 
 
 def test_json_has_no_nan_even_when_a_score_is_not_finite():
-    from frictionnet.evaluation import ModelResult
+    from frictionnet.selection import ModelResult
 
     m = ModelResult(name="x", kind="baseline", inputs=("velocity",), description="",
                     selection_rms_N=math.nan, holdout={"rms_friction_N": math.inf},

@@ -44,7 +44,7 @@ def _check_emps(res, capsys, label: str) -> None:
 
 def test_emps_fast_variant(emps_patterns, capsys):
     from frictionnet.data import Patterns
-    from frictionnet.evaluation import compare_models
+    from frictionnet.selection import compare_models
 
     half = Patterns(frame=emps_patterns.frame.iloc[::2].reset_index(drop=True),
                     metadata=dict(emps_patterns.metadata, sample_period_s=2e-3))
@@ -55,7 +55,7 @@ def test_emps_fast_variant(emps_patterns, capsys):
 
 @pytest.mark.slow
 def test_emps_default_models(emps_patterns, capsys):
-    from frictionnet.evaluation import DEFAULT_MODELS, compare_models
+    from frictionnet.selection import DEFAULT_MODELS, compare_models
 
     res = compare_models(emps_patterns)
     assert [m.name for m in res.models] == list(DEFAULT_MODELS)
@@ -66,8 +66,8 @@ def test_emps_default_models(emps_patterns, capsys):
 def test_simulated_rig_best_network_beats_best_baseline_vs_truth(capsys):
     from frictionnet.control import CascadeController
     from frictionnet.data import prepare
-    from frictionnet.evaluation import compare_models
     from frictionnet.rig import simulate
+    from frictionnet.selection import compare_models
     from frictionnet.trajectory import excitation_trajectory
 
     traj = excitation_trajectory()                       # the default 40 s excitation

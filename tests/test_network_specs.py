@@ -9,13 +9,7 @@ import pytest
 
 torch = pytest.importorskip("torch")
 
-from frictionnet.data import (  # noqa: E402
-    blocked_folds,
-    data_warnings,
-    extrapolation_fraction,
-    extrapolation_warning,
-    holdout_split,
-)
+from frictionnet.data import data_warnings  # noqa: E402
 from frictionnet.estimators import NetSpec, network_forward  # noqa: E402
 from frictionnet.network import (  # noqa: E402
     FrictionDataModule,
@@ -26,6 +20,12 @@ from frictionnet.network import (  # noqa: E402
 )
 from frictionnet.network._model import _augment, _loss_and_grad  # noqa: E402
 from frictionnet.network._optimizers import _closed_form_jacobian  # noqa: E402
+from frictionnet.selection import (  # noqa: E402
+    blocked_folds,
+    extrapolation_fraction,
+    extrapolation_warning,
+    holdout_split,
+)
 
 SPECS = [NetSpec(), NetSpec(hidden=(8,)), NetSpec(hidden=(8, 8)),
          NetSpec(inputs=("velocity",), hidden=(6,)),
@@ -150,7 +150,6 @@ def test_train_config_validates_and_names_the_field():
 
     for kw, name in [({"optimizer": "adam"}, "optimizer"), ({"restarts": 0}, "restarts"),
                      ({"lr": float("inf")}, "lr"), ({"max_iterations": 0}, "max_iterations"),
-                     ({"selection": "x"}, "selection"),
                      ({"optimizer": "lm", "batch_size": 10}, "optimizer")]:
         with pytest.raises(ParameterError) as err:
             TrainConfig(**kw)
@@ -222,7 +221,7 @@ def test_train_reports_extrapolation_on_force_ordered_patterns(sim_patterns, tmp
     f = held["friction"].to_numpy()
     assert h["relative_error"] == pytest.approx(h["rms_friction_N"] * np.sqrt(len(f))
                                                 / np.linalg.norm(f), rel=1e-9)
-    assert set(h) == {"rms_friction_N", "relative_error", "extrapolation_fraction",
+    assert set(h) == {"rms_friction_N", "relative_error", "r2", "extrapolation_fraction",
                       "rms_true_friction_N"}
 
 
@@ -260,7 +259,7 @@ def test_restarts_choose_by_inner_validation_never_the_holdout(sim_patterns, tmp
     on_holdout = [r["holdout_rms_friction_N"] for r in table]
     assert m["selected_restart"] == int(np.argmin(inner))
     assert int(np.argmin(on_holdout)) != m["selected_restart"]        # the test has teeth
-    assert "inner validation" in m["selection"] and m["holdout_score_biased"] is False
+    assert "inner validation" in m["selection"] and "holdout_score_biased" not in m
     # the model was fitted on the training part minus the inner block
     assert m["n_train_patterns"] == len(train_part) - round(0.2 * len(train_part))
     # and the inner block is the end of the training part: same rows, same scores

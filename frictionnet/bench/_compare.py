@@ -40,7 +40,7 @@ def bench_compare(n_patterns: int = N_PATTERNS) -> dict[str, float]:
     """
     import torch
 
-    from ..evaluation import compare_models
+    from ..selection import compare_models
 
     patterns = _patterns(n_patterns)
     old = torch.get_num_threads()

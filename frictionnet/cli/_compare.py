@@ -52,7 +52,7 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
 
 
 def _list() -> str:
-    from ..evaluation import MODEL_FAMILIES
+    from ..selection import MODEL_FAMILIES
 
     width = max(len(n) for n in MODEL_FAMILIES)
     lines = []
@@ -94,7 +94,7 @@ def _progress(line: str) -> None:
 def run(args: argparse.Namespace) -> int:
     """Execute ``compare``."""
     from .._io import atomic_path
-    from ..evaluation import compare_models
+    from ..selection import compare_models
 
     if args.list:
         print(_list())

@@ -82,9 +82,10 @@ def _sidecar(path: str) -> str:
 def run(args: argparse.Namespace) -> int:
     """Execute ``fit-baseline``."""
     from .._io import check_input_file, check_output_file, write_json
-    from ..data import data_warnings, extrapolation_fraction, extrapolation_warning, read_patterns
+    from ..data import data_warnings, read_patterns
     from ..errors import InputError, ParameterError
     from ..estimators import BASELINE_FAMILIES
+    from ..selection import extrapolation_fraction, extrapolation_warning
 
     family = args.model
     if args.json and not str(args.json).lower().endswith(".json"):

@@ -27,6 +27,7 @@ from collections.abc import Mapping
 from typing import Any
 
 from ..errors import InputError
+from ._coverage import data_warnings
 from ._diff import (
     Differentiator,
     differentiator_names,
@@ -45,31 +46,18 @@ from ._patterns import (
     make_patterns,
     read_patterns,
 )
-from ._split import (
-    EXTRAPOLATION_WARNING_FRACTION,
-    blocked_folds,
-    data_warnings,
-    extrapolation_fraction,
-    extrapolation_warning,
-    holdout_split,
-)
 
 __all__ = [
     "CANONICAL_COLUMNS",
     "DEFAULT_METHOD",
-    "EXTRAPOLATION_WARNING_FRACTION",
     "PATTERN_COLUMNS",
     "Differentiator",
     "LogData",
     "Patterns",
-    "blocked_folds",
     "check_output_path",
     "data_warnings",
     "differentiator_names",
-    "extrapolation_fraction",
-    "extrapolation_warning",
     "get_differentiator",
-    "holdout_split",
     "make_patterns",
     "noise_floor_cutoff_hz",
     "prepare",

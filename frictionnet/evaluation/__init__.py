@@ -1,16 +1,7 @@
 """Closed-loop evaluation on the simulated rig: the paper's experiments (Figs. 13–20), metrics,
-robustness sweep and a Markdown report; and the off-line comparison of friction models on
-held-out data (`compare_models`, `MODEL_FAMILIES`).
+robustness sweep and a Markdown report.
 """
 
-from ._compare import (
-    DEFAULT_MODELS,
-    MODEL_FAMILIES,
-    ComparisonResult,
-    ModelFamily,
-    ModelResult,
-    compare_models,
-)
 from ._evaluate import EvaluationResult, evaluate, second_experiment
 from ._experiment import CONTROLLERS, Comparison, ExperimentSettings, run_comparison, run_one
 from ._metrics import tracking_metrics
@@ -21,12 +12,6 @@ from ._sweep import run_sweep, sweep_cases
 __all__ = [
     "CONTROLLERS",
     "Comparison",
-    "ComparisonResult",
-    "DEFAULT_MODELS",
-    "MODEL_FAMILIES",
-    "ModelFamily",
-    "ModelResult",
-    "compare_models",
     "EvaluationResult",
     "ExperimentSettings",
     "evaluate",

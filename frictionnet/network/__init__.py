@@ -5,8 +5,9 @@ in and out, `to_flat` / `from_flat` in the spec's flat layout), `Normaliser`,
 `FrictionDataModule` (held-out time block, normalisation fitted on training data, full batch
 by default), `FrictionLightningModule` (SGD + momentum, chunked manual optimisation),
 `PaperStoppingRule` (target error or iteration limit), `TrainConfig` (every setting of a
-run) and `train_network` returning a `TrainResult`; `honest_metrics` scores a network on a
-held-out block. Optimizers: the paper's SGD (Lightning), L-BFGS and Levenberg–Marquardt.
+run) and `train_network` returning a `TrainResult` (held-out scores by
+`frictionnet.selection.score_prediction`). Optimizers: the paper's SGD (Lightning), L-BFGS
+and Levenberg–Marquardt.
 Importing this package imports torch and Lightning; the exported estimator does not.
 """
 
@@ -14,8 +15,8 @@ from __future__ import annotations
 
 from ._lightning import FrictionDataModule, FrictionLightningModule, PaperStoppingRule
 from ._model import FrictionNet, Normaliser, closed_form_supported
-from ._train import OPTIMIZERS, TrainConfig, TrainResult, honest_metrics, train_network
+from ._train import OPTIMIZERS, TrainConfig, TrainResult, train_network
 
 __all__ = ["FrictionNet", "Normaliser", "FrictionDataModule", "FrictionLightningModule",
            "PaperStoppingRule", "TrainConfig", "TrainResult", "train_network", "OPTIMIZERS",
-           "honest_metrics", "closed_form_supported"]
+           "closed_form_supported"]

@@ -96,7 +96,7 @@ class FrictionDataModule(L.LightningDataModule):
     validation_fraction : float
         Fraction of the rows, taken as the LAST block in file order — the end of the log in
         time, not at random: neighbouring samples are strongly correlated — held out for
-        validation; 0 < f < 1 (`frictionnet.data.holdout_split`). Rows are not re-sorted by
+        validation; 0 < f < 1 (`frictionnet.selection.holdout_split`). Rows are not re-sorted by
         ``t``: patterns of several logs joined one after another (each starting at t = 0)
         keep their order, and the held-out block is the end of the last log.
     batch_size : int or None
@@ -122,7 +122,7 @@ class FrictionDataModule(L.LightningDataModule):
                  steps_per_epoch: int = 10, output_margin: float = 1.25,
                  dtype: str = "float32") -> None:
         super().__init__()
-        from ..data import holdout_split
+        from ..selection import holdout_split
 
         self.spec = NetSpec() if spec is None else spec
         if not 0.0 < validation_fraction < 1.0:

@@ -1,6 +1,6 @@
 """`train_network`: from patterns (a frame or a file) and a `TrainConfig` to ``weights.npz``.
 
-One training run: the patterns are split in time (`frictionnet.data.holdout_split`, the last
+One training run: the patterns are split in time (`frictionnet.selection.holdout_split`, the last
 ``validation_fraction`` held out and never used to choose anything when ``restarts > 1``),
 the network of ``config.spec`` is fitted with the chosen optimizer — ``"sgd"`` (the paper's
 SGD + momentum with its stopping rule, through the Lightning Trainer), ``"lbfgs"``
@@ -35,8 +35,7 @@ from .._version import __version__
 from ..errors import InputError, ParameterError
 from ..estimators import WEIGHTS_FORMAT, NetSpec
 
-__all__ = ["TrainConfig", "TrainResult", "train_network", "OPTIMIZERS", "honest_metrics",
-           "DEFAULT_ITERATIONS"]
+__all__ = ["TrainConfig", "TrainResult", "train_network", "OPTIMIZERS", "DEFAULT_ITERATIONS"]
 
 #: Optimizers `TrainConfig.optimizer` accepts.
 OPTIMIZERS = ("sgd", "lbfgs", "lm")
@@ -344,44 +343,21 @@ def _errors(net: Any, dm: Any, frame: pd.DataFrame) -> tuple[float, float, float
             rms_true)
 
 
-def _estimate(net: Any, frame: pd.DataFrame) -> np.ndarray:
-    """Friction estimate [N] of ``frame`` in float64 (the exported estimator's numbers)."""
-    import torch
-
-    from ._model import FrictionNet
-
-    net64 = FrictionNet.from_flat(net.spec, net.to_flat())
-    x = torch.from_numpy(frame[list(net.spec.inputs)].to_numpy(float, copy=True))
-    with torch.no_grad():
-        return net64(x).numpy()
-
-
-def honest_metrics(net: Any, train_frame: pd.DataFrame, test_frame: pd.DataFrame
-                   ) -> tuple[dict[str, float], np.ndarray]:
-    """Scores of a trained network on a test block, and its estimate there.
-
-    Returns ``rms_friction_N`` and ``relative_error`` = ‖F − F̂‖/‖F‖ against the friction
-    target F, ``rms_true_friction_N`` where the block has ``true_friction``, and
-    ``extrapolation_fraction``: the fraction of test samples with any network input outside
-    its training min–max range.
+def _holdout_scores(estimator: Any, train_frame: pd.DataFrame, test_frame: pd.DataFrame
+                    ) -> tuple[dict[str, float], np.ndarray]:
+    """`frictionnet.selection.score_prediction` of a trained network on a test block, and its
+    estimate there [N] (the exported float64 estimator's numbers).
     """
-    from ..data import extrapolation_fraction
+    from ..selection import score_prediction
 
-    inputs = list(net.spec.inputs)
-    est = _estimate(net, test_frame)
-    f = test_frame["friction"].to_numpy(float)
-    err = f - est
-    norm_f = float(np.linalg.norm(f))
-    out: dict[str, float] = {
-        "rms_friction_N": float(np.sqrt(np.mean(err ** 2))),
-        "relative_error": float(np.linalg.norm(err) / norm_f) if norm_f > 0 else float("nan"),
-        "extrapolation_fraction": extrapolation_fraction(train_frame[inputs],
-                                                         test_frame[inputs]),
-    }
-    if "true_friction" in test_frame.columns:
-        out["rms_true_friction_N"] = float(np.sqrt(np.mean(
-            (test_frame["true_friction"].to_numpy(float) - est) ** 2)))
-    return out, est
+    inputs = list(estimator.inputs)
+    est = np.asarray(estimator.estimate_array(test_frame), dtype=float)
+    true = test_frame["true_friction"].to_numpy(float) if "true_friction" in test_frame \
+        else None
+    scores = score_prediction(test_frame["friction"].to_numpy(float), est,
+                              train_inputs=train_frame[inputs], test_inputs=test_frame[inputs],
+                              true_friction_N=true)
+    return scores, est
 
 
 @dataclass
@@ -562,7 +538,8 @@ def _train_network(patterns: Any, cfg: TrainConfig, *, run_dir: Path,
     """`train_network` inside its (stage) folder ``run_dir``; ``shown`` maps a path in it to
     where it ends up (for the summary).
     """
-    from ..data import data_warnings, extrapolation_warning, holdout_split
+    from ..data import data_warnings
+    from ..selection import extrapolation_warning, holdout_split
     from ._convert import make_estimator
     from ._lightning import FrictionDataModule, FrictionLightningModule
 
@@ -619,7 +596,7 @@ def _train_network(patterns: Any, cfg: TrainConfig, *, run_dir: Path,
     net, dm = best.net, best.dm
     train_err, _, _ = _errors(net, dm, dm.train_frame)
     val_err, val_rms, val_rms_true = _errors(net, dm, held)
-    holdout, est_held = honest_metrics(net, dm.train_frame, held)
+    holdout, est_held = _holdout_scores(net.to_estimator(), dm.train_frame, held)
     warns = data_warnings(dm.train_frame)
     ext = extrapolation_warning(holdout["extrapolation_fraction"])
     if ext:

@@ -1,11 +1,10 @@
-"""Honest evaluation splits of time-ordered patterns, and data-coverage warnings.
+"""Time-block splits of time-ordered patterns and the extrapolation rule.
 
 Neighbouring samples of a log are strongly correlated, so a random split leaks the test
-samples' neighbours into training and flatters the model. These helpers split in time
-blocks: `holdout_split` takes the last block (the score a user can trust), `blocked_folds`
-gives K contiguous folds for inner validation, `extrapolation_fraction` measures how much of a
-test block lies outside the training input range (where a learned model extrapolates), and
-`data_warnings` flags training data that cannot identify a friction model.
+samples' neighbours into training and flatters the model: `holdout_split` takes the last
+block, `blocked_folds` gives K contiguous folds, `extrapolation_fraction` measures how much of
+a test block lies outside the training input range, and `extrapolation_warning` says so above
+5 %.
 """
 
 from __future__ import annotations
@@ -18,7 +17,6 @@ import pandas as pd
 from ..errors import ParameterError
 
 __all__ = ["holdout_split", "blocked_folds", "extrapolation_fraction", "extrapolation_warning",
-           "data_warnings",
            "EXTRAPOLATION_WARNING_FRACTION"]
 
 #: Above this extrapolation fraction `extrapolation_warning` returns a warning (5 %).
@@ -103,43 +101,3 @@ def extrapolation_warning(fraction: float, *, what: str = "held-out") -> str | N
         return (f"the model extrapolates on {100 * fraction:.1f} % of the {what} samples "
                 "(inputs outside the training range)")
     return None
-
-
-def data_warnings(frame: pd.DataFrame, *, stick_speed_m_per_s: float = 1e-3,
-                  min_speed_levels: int = 3) -> list[str]:
-    """Warnings about training data that cannot identify a friction model.
-
-    - one-direction data: the velocity never changes sign (friction of the other direction is
-      extrapolated);
-    - too few distinct speed levels: fewer than ``min_speed_levels`` distinct moving speeds
-      (|v| binned on a log scale, 4 bins per decade, a bin counting if it holds ≥ 1 % of the
-      moving samples) — a Stribeck or viscous curve is not identifiable from one or two;
-    - stick-only data: every |v| is below ``stick_speed_m_per_s`` (nothing but stick).
-
-    Parameters
-    ----------
-    frame : DataFrame
-        Patterns with a ``velocity`` column [m/s].
-    stick_speed_m_per_s : float
-        Speed below which a sample counts as stuck [m/s].
-    min_speed_levels : int
-        Minimum number of distinct speed levels.
-    """
-    if "velocity" not in frame.columns or len(frame) == 0:
-        return []
-    v = frame["velocity"].to_numpy(float)
-    moving = np.abs(v) >= stick_speed_m_per_s
-    out = []
-    if not np.any(moving):
-        return [f"stick-only data: every |velocity| is below {stick_speed_m_per_s:g} m/s"]
-    vm = v[moving]
-    if np.all(vm > 0) or np.all(vm < 0):
-        out.append("one-direction data: the velocity never changes sign, so friction in the "
-                   "other direction is extrapolated")
-    bins = np.floor(4.0 * np.log10(np.abs(vm))).astype(int)
-    _, counts = np.unique(bins, return_counts=True)
-    levels = int(np.sum(counts >= 0.01 * len(vm)))
-    if levels < min_speed_levels:
-        out.append(f"too few distinct speed levels: {levels} (fewer than {min_speed_levels}); "
-                   "the friction–velocity curve is not identifiable")
-    return out

@@ -1,0 +1,198 @@
+"""The results of a comparison: `ModelResult` per model, `ComparisonResult` for the whole
+run (JSON contract, leaderboard, report, figure, the selected model's file).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from .._io import atomic_path, write_json
+from .._version import __version__
+from ._report import report_markdown, table
+
+__all__ = ["ModelResult", "ComparisonResult"]
+
+
+@dataclass(frozen=True)
+class ModelResult:
+    """One model's fit and scores in a comparison.
+
+    Attributes
+    ----------
+    name, kind, inputs, description
+        From its `ModelFamily` (``kind`` is the JSON ``family``: baseline or network).
+    selection_rms_N : float
+        RMS friction error [N] on the inner validation block (mean over folds), the
+        selection score.
+    holdout : dict
+        Scores on the held-out block (`score_prediction`).
+    validation : dict or None
+        The same on the ``validate`` patterns.
+    estimator : object
+        The final fitted model (a `NetworkEstimator` or a parametric baseline).
+    n_fit_rows : int
+        Rows the final model was fitted on.
+    fit_seconds : float
+        Wall time of all its fits (restarts, folds and final) [s].
+    details : dict
+        Parameters (baselines) or spec, optimizer and chosen seed (networks).
+    warnings : tuple of str
+        This model's warnings (extrapolation, unidentifiable parameters).
+    fit_range : dict
+        Input name -> (min, max) over the rows the final model was fitted on.
+    """
+
+    name: str
+    kind: str
+    inputs: tuple[str, ...]
+    description: str
+    selection_rms_N: float
+    holdout: dict[str, float]
+    validation: dict[str, float] | None
+    estimator: Any
+    n_fit_rows: int
+    fit_seconds: float
+    details: dict[str, Any] = field(default_factory=dict)
+    warnings: tuple[str, ...] = ()
+    fit_range: dict[str, tuple[float, float]] = field(default_factory=dict)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The model's entry of the JSON contract (plus a few descriptive keys)."""
+        d: dict[str, Any] = {
+            "name": self.name, "family": self.kind, "inputs": list(self.inputs),
+            "description": self.description,
+            "represents_stick": "force" in self.inputs,
+            "selection": {"rms_friction_N": _finite(self.selection_rms_N)},
+            "holdout": {k: _finite(v) for k, v in self.holdout.items()},
+        }
+        if self.validation is not None:
+            d["validation"] = {k: _finite(v) for k, v in self.validation.items()}
+        d.update({"n_fit_rows": self.n_fit_rows, "fit_seconds": round(self.fit_seconds, 3),
+                  "details": _finite(self.details), "warnings": list(self.warnings)})
+        return d
+
+
+def _finite(v: Any) -> Any:
+    """``v`` with every non-finite float (NaN, ±inf) replaced by None, recursively (JSON)."""
+    if isinstance(v, float) and not math.isfinite(v):
+        return None
+    if isinstance(v, dict):
+        return {k: _finite(x) for k, x in v.items()}
+    if isinstance(v, list | tuple):
+        return [_finite(x) for x in v]
+    return v
+
+
+@dataclass(frozen=True)
+class ComparisonResult:
+    """What `compare_models` found.
+
+    Attributes
+    ----------
+    selected : str
+        Name of the model with the lowest inner-validation RMS friction error.
+    models : tuple of ModelResult
+        Every fitted model, in registry order.
+    warnings : tuple of str
+        Data, extrapolation and identifiability warnings.
+    settings : dict
+        Split sizes and options.
+    holdout_frame : DataFrame
+        The held-out block (for the plot).
+    train_frame : DataFrame
+        The training part (for the plot).
+    """
+
+    selected: str
+    models: tuple[ModelResult, ...]
+    warnings: tuple[str, ...]
+    settings: dict[str, Any]
+    holdout_frame: pd.DataFrame
+    train_frame: pd.DataFrame
+
+    def model(self, name: str) -> ModelResult:
+        """The result of the model called ``name``."""
+        for m in self.models:
+            if m.name == name:
+                return m
+        raise KeyError(name)
+
+    @property
+    def selected_model(self) -> ModelResult:
+        """The selected model's result."""
+        return self.model(self.selected)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The JSON contract: ``{"selected", "warnings", "models": [...], "settings"}``."""
+        return {"selected": self.selected, "warnings": list(self.warnings),
+                "models": [m.to_dict() for m in self.models],
+                "settings": _finite(self.settings), "software_version": __version__}
+
+    def write_json(self, path: str | os.PathLike[str]) -> Path:
+        """Write `to_dict` as JSON, atomically."""
+        write_json(path, self.to_dict())
+        return Path(path)
+
+    def leaderboard(self) -> str:
+        """A plain-text table, best held-out RMS friction error first; ``*`` = selected."""
+        return table(self, markdown=False)
+
+    def markdown_table(self) -> str:
+        """The leaderboard as a Markdown table."""
+        return table(self, markdown=True)
+
+    def save_selected(self, folder: str | os.PathLike[str]) -> Path:
+        """Write the selected model where ``evaluate --weights`` and ``simulate --weights``
+        read it: ``FOLDER/weights.npz`` for a network, ``FOLDER/estimator.json`` (a
+        parametric estimator file, with its ``family``) for a baseline.
+
+        Returns
+        -------
+        Path
+            The written file.
+        """
+        return _save_model(self.selected_model, Path(folder), self.settings)
+
+    def plot(self, path: str | os.PathLike[str]) -> Path:
+        """Figure: every model's friction vs velocity over the data (top) and its error over
+        time on the held-out block (bottom); PNG, written atomically.
+        """
+        from ._figure import plot_comparison_models
+
+        return plot_comparison_models(self, Path(path))
+
+    def write_report(self, path: str | os.PathLike[str], *, plot: str | os.PathLike[str] |
+                     None = None) -> Path:
+        """A Markdown report: data and protocol, leaderboard, selection, warnings, models."""
+        text = report_markdown(self, plot=Path(plot) if plot else None, report=Path(path))
+        with atomic_path(path) as tmp:
+            tmp.write_text(text)
+        return Path(path)
+
+
+def _save_model(m: ModelResult, folder: Path, settings: Mapping[str, Any]) -> Path:
+    from .._io import check_output_dir
+
+    check_output_dir(folder, option="--save-selected")
+    note = {"selected_by": "frictionnet compare: lowest RMS friction error on the inner "
+                           "validation block", "compare_name": m.name,
+            "compare_holdout": {k: _finite(v) for k, v in m.holdout.items()},
+            "compare_settings": dict(settings)}
+    if m.kind == "network":
+        from ..estimators import NetworkEstimator
+
+        est = m.estimator
+        meta = {**est.metadata, **note,
+                "validation": "inner validation block of compare (last "
+                              f"{settings['inner_fraction']:.0%} of the training part)"}
+        meta["holdout"] = note["compare_holdout"]
+        out = NetworkEstimator.from_flat(est.spec, est.flat_weights, metadata=meta)
+        return out.save(folder / "weights.npz")
+    return m.estimator.save(folder / "estimator.json")
