@@ -1,12 +1,13 @@
 """Error types shared by every stage.
 
 `InputError` is what a user can fix (bad file, bad column, bad parameter); the CLI turns it
-into a one-line message and exit status 2. Anything else is an internal failure (exit 1).
+into a one-line message and exit status 2. `NotFittedError`: an estimator used before
+``fit``. Anything else is an internal failure (exit 1).
 """
 
 from __future__ import annotations
 
-__all__ = ["InputError", "ParameterError"]
+__all__ = ["InputError", "ParameterError", "NotFittedError"]
 
 
 class InputError(ValueError):
@@ -30,3 +31,7 @@ class ParameterError(InputError):
     def __init__(self, name: str, message: str) -> None:
         self.name = name
         super().__init__(f"{name}: {message}")
+
+
+class NotFittedError(InputError, AttributeError):
+    """An estimator asked to predict (or for a fitted value) before ``fit`` was called."""

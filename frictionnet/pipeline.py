@@ -141,7 +141,14 @@ def _run_stages(out: Path, *, training_duration_s: float, seed: int, decimate: i
     from .control import stability_report
     from .estimators import StribeckBaseline, export_weights
     from .evaluation import ExperimentSettings, evaluate
-    from .network import FrictionDataModule, TrainConfig, train_network
+    from .network import (
+        FrictionDataModule,
+        LoggingConfig,
+        StoppingConfig,
+        TrainConfig,
+        ValidationConfig,
+        train_network,
+    )
     from .rig import simulate
     from .trajectory import excitation_trajectory
 
@@ -166,12 +173,16 @@ def _run_stages(out: Path, *, training_duration_s: float, seed: int, decimate: i
     times["prepare_s"] = time.perf_counter() - t0
 
     t0 = stage(3, "train the 2-4-1 network (Lightning, paper stopping rule)")
-    config = TrainConfig(seed=seed, max_iterations=max_iterations, target_error=target_error,
-                         restarts=restarts, progress_bar=progress)
+    config = TrainConfig(seed=seed,
+                         stopping=StoppingConfig(max_iterations=max_iterations,
+                                                 target_error=target_error),
+                         validation=ValidationConfig(restarts=restarts),
+                         logging=LoggingConfig(progress_bar=progress))
     result = train_network(patterns.frame, config, out_dir=out / "run",
                            patterns_metadata=patterns.metadata)
     times["train_s"] = time.perf_counter() - t0
     estimator = result.estimator
+    network_rms_true = result.holdout.get("rms_true_friction_N")
 
     # the Stribeck baseline on the network's training block, scored on its held-out block
     split = FrictionDataModule(patterns.frame)
@@ -198,9 +209,9 @@ def _run_stages(out: Path, *, training_duration_s: float, seed: int, decimate: i
         f"{len(patterns)} patterns.",
         f"Network: best of {restarts} restart(s), stopped by `{result.stop_reason}` after "
         f"{result.iterations} iterations (target {target_error:g}); "
-        f"held-out error vs true friction {result.validation_rms_true_N:.1f} N RMS "
+        f"held-out error vs true friction {network_rms_true:.1f} N RMS "
         f"(Stribeck baseline: {baseline_rms_true:.1f} N RMS)."
-        if result.validation_rms_true_N is not None and baseline_rms_true is not None else "",
+        if network_rms_true is not None and baseline_rms_true is not None else "",
     )
     ev = evaluate(estimator, settings, plots_dir=out / "figures", report_path=out / "report.md",
                   json_path=out / "metrics.json", sweep=sweep, progress=progress,
@@ -215,7 +226,7 @@ def _run_stages(out: Path, *, training_duration_s: float, seed: int, decimate: i
         "ccnn_over_oracle": ev.primary.ratio("ccnn", "oracle"),
         "stop_reason": result.stop_reason,
         "iterations": result.iterations,
-        "network_heldout_rms_true_N": result.validation_rms_true_N,
+        "network_heldout_rms_true_N": network_rms_true,
         "baseline_heldout_rms_true_N": baseline_rms_true,
         "n_patterns": len(patterns),
         **{k: round(v, 2) for k, v in times.items()},

@@ -222,7 +222,7 @@ def test_twin_predicts_ccnn_tracking(rig, tmp_path):
     from pathlib import Path
 
     from frictionnet.data import LogData, make_patterns
-    from frictionnet.network import TrainConfig, train_network
+    from frictionnet.network import LoggingConfig, StoppingConfig, TrainConfig, train_network
 
     log = _log(rig, 40.0)
     res = identify(log, friction=_start(rig), validate=False)
@@ -231,8 +231,8 @@ def test_twin_predicts_ccnn_tracking(rig, tmp_path):
     pats = make_patterns(LogData(path=Path("log.csv"), frame=log.frame[["t", "y", "pa", "pb"]],
                                  sample_period_s=1e-3),
                          mass_kg=res.cylinder.mass_kg, area_m2=res.cylinder.area_m2)
-    config = TrainConfig(max_iterations=3000, progress_bar=False, write_outputs=False,
-                         log_figures=False, seed=0)
+    config = TrainConfig(stopping=StoppingConfig(max_iterations=3000),
+                         logging=LoggingConfig(progress_bar=False, log_figures=False), seed=0)
     net = train_network(pats.frame, config, out_dir=tmp_path / "run").estimator
     ccnn_true = _tracking_rms(RIGS[rig], believed, net)
     assert _tracking_rms(twin, believed, net) == pytest.approx(ccnn_true, rel=0.20)

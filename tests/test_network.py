@@ -11,20 +11,27 @@ import pytest
 torch = pytest.importorskip("torch")
 
 from frictionnet.bench._training import _synthetic_patterns  # noqa: E402
-from frictionnet.estimators import NetworkEstimator  # noqa: E402
+from frictionnet.estimators import NetSpec, NetworkEstimator  # noqa: E402
 from frictionnet.network import (  # noqa: E402
+    ComputeConfig,
     FrictionDataModule,
     FrictionNet,
+    LoggingConfig,
+    NetworkRegressor,
     Normaliser,
+    OptimizerConfig,
     PaperStoppingRule,
+    StoppingConfig,
     TrainConfig,
     train_network,
 )
 from frictionnet.network._model import _augment, _loss_and_grad  # noqa: E402
 
+QUIET = LoggingConfig(progress_bar=False, log_figures=False)
 
-def _train(patterns, *, out_dir, **options):
-    return train_network(patterns, TrainConfig(**options), out_dir=out_dir)
+
+def _train(patterns, *, out_dir, **groups):
+    return train_network(patterns, TrainConfig(**groups), out_dir=out_dir)
 
 
 def _net64(seed: int = 3) -> FrictionNet:
@@ -122,8 +129,10 @@ def test_stopping_rule_record():
 
 def test_stops_by_target_on_easy_problem(tmp_path):
     df = _synthetic_patterns(2000)
-    res = _train(df, out_dir=tmp_path, max_iterations=3000, target_error=0.05,
-                        progress_bar=False, iterations_per_step=50)
+    res = _train(df, out_dir=tmp_path,
+                 stopping=StoppingConfig(max_iterations=3000, target_error=0.05),
+                 logging=LoggingConfig(progress_bar=False),
+                 compute=ComputeConfig(iterations_per_step=50))
     assert res.stop_reason == "target_error"
     assert 1 < res.iterations < 3000
     assert res.final_train_error < 0.06
@@ -141,8 +150,10 @@ def test_stops_by_iteration_limit_on_hard_problem(tmp_path):
     rng = np.random.default_rng(0)
     df = pd.DataFrame({"t": np.arange(1000) * 1e-3, "force": rng.normal(size=1000),
                        "velocity": rng.normal(size=1000), "friction": rng.normal(size=1000)})
-    res = _train(df, out_dir=tmp_path, max_iterations=137, target_error=1e-4,
-                        progress_bar=False, iterations_per_step=50)
+    res = _train(df, out_dir=tmp_path,
+                 stopping=StoppingConfig(max_iterations=137, target_error=1e-4),
+                 logging=LoggingConfig(progress_bar=False),
+                 compute=ComputeConfig(iterations_per_step=50))
     assert res.stop_reason == "max_iterations" and res.iterations == 137
     meta = NetworkEstimator.load(res.weights_path).metadata
     assert meta["stop_reason"] == "max_iterations" and meta["iterations"] == 137
@@ -151,26 +162,25 @@ def test_stops_by_iteration_limit_on_hard_problem(tmp_path):
 
 def test_training_reduces_error_and_is_deterministic(tmp_path):
     df = _synthetic_patterns(2000)
-    kw = dict(max_iterations=300, target_error=0.0, progress_bar=False, write_outputs=False,
-              log_figures=False)
+    kw = dict(stopping=StoppingConfig(max_iterations=300, target_error=0.0), logging=QUIET)
     a = _train(df, out_dir=tmp_path / "a", **kw)
     b = _train(df, out_dir=tmp_path / "b", **kw)
     assert a.estimator.flat_weights == b.estimator.flat_weights      # seeded + deterministic
     untrained = np.mean(np.abs(df["friction"] - df["friction"].mean())) / \
         a.estimator.output_scale
     assert a.final_train_error < 0.3 * untrained
-    mini = _train(df, out_dir=tmp_path / "m", batch_size=256, max_iterations=40,
-                         target_error=0.0, progress_bar=False, write_outputs=False,
-                         log_figures=False)
+    mini = _train(df, out_dir=tmp_path / "m", optimizer=OptimizerConfig(batch_size=256),
+                  stopping=StoppingConfig(max_iterations=40, target_error=0.0), logging=QUIET)
     assert mini.iterations == 40 and mini.final_train_error < 0.5 * untrained
 
 
 def test_chunked_lightning_matches_plain_loop(tmp_path):
     """One Lightning step = K iterations; the weights equal K separate SGD updates."""
     df = _synthetic_patterns(1000)
-    res = _train(df, out_dir=tmp_path, max_iterations=25, target_error=0.0, lr=0.3,
-                        momentum=0.8, iterations_per_step=10, dtype="float64",
-                        progress_bar=False, write_outputs=False, log_figures=False)
+    res = _train(df, out_dir=tmp_path,
+                 optimizer=OptimizerConfig(lr=0.3, momentum=0.8, dtype="float64"),
+                 stopping=StoppingConfig(max_iterations=25, target_error=0.0),
+                 compute=ComputeConfig(iterations_per_step=10), logging=QUIET)
     import lightning as L
 
     dm = FrictionDataModule(df, dtype="float64")
@@ -188,8 +198,9 @@ def test_chunked_lightning_matches_plain_loop(tmp_path):
 
 def test_outputs_written(tmp_path):
     df = _synthetic_patterns(1500)
-    res = _train(df, out_dir=tmp_path, max_iterations=200, target_error=0.0,
-                        progress_bar=False, validate_every_iterations=100)
+    res = _train(df, out_dir=tmp_path,
+                 stopping=StoppingConfig(max_iterations=200, target_error=0.0),
+                 logging=LoggingConfig(progress_bar=False, validate_every_iterations=100))
     assert res.weights_path == tmp_path / "weights.npz" and res.weights_path.is_file()
     assert res.curve_png.stat().st_size > 1000 and res.friction_png.stat().st_size > 1000
     assert res.checkpoint_path is not None and res.checkpoint_path.is_file()
@@ -212,3 +223,57 @@ def test_outputs_written(tmp_path):
     assert steps == [100, 200]               # the step axis counts paper iterations
     summary = json.loads((tmp_path / "train_summary.json").read_text())
     assert summary["iterations"] == 200 and summary["stop_reason"] == "max_iterations"
+
+
+# -- NetworkRegressor: the in-memory fit --------------------------------------------------
+@pytest.mark.parametrize("optimizer,iterations", [("sgd", 150), ("lm", 20)])
+def test_regressor_fit_equals_train_network_on_the_training_part(tmp_path, monkeypatch,
+                                                                 optimizer, iterations):
+    """fit(X, y) on the training part gives the network train_network gives (same weights,
+    bit for bit), and writes nothing anywhere."""
+    from frictionnet.selection import holdout_split
+
+    df = _synthetic_patterns(1200)
+    cfg = TrainConfig(optimizer=OptimizerConfig(name=optimizer),
+                      stopping=StoppingConfig(max_iterations=iterations, target_error=0.0),
+                      logging=QUIET)
+    res = train_network(df, cfg, out_dir=tmp_path / "run")
+    train, held = holdout_split(df, cfg.validation.fraction)
+    work = tmp_path / "cwd"
+    work.mkdir()
+    monkeypatch.chdir(work)
+    reg = NetworkRegressor(config=cfg)
+    assert reg.fit(train[["force", "velocity"]].to_numpy(), train["friction"]) is reg
+    assert list(work.iterdir()) == []                        # nothing written
+    assert reg.estimator_.flat_weights == res.estimator.flat_weights
+    assert reg.n_iter_ == res.iterations and reg.n_train_ == len(train)
+    assert reg.train_error_ == pytest.approx(res.final_train_error, rel=1e-12)
+    # the scikit-learn calls agree with the held-out scores of train_network
+    assert reg.rms_error(held, held["friction"]) == pytest.approx(
+        res.holdout["rms_friction_N"], rel=1e-12)
+    assert reg.score(held, held["friction"]) == pytest.approx(res.holdout["r2"], rel=1e-12)
+    np.testing.assert_array_equal(reg.predict(held), res.estimator.estimate_array(held))
+
+
+def test_regressor_restarts_refuses_bad_input_and_is_not_fitted_before_fit():
+    from frictionnet.errors import InputError, NotFittedError
+    from frictionnet.network import ValidationConfig
+
+    df = _synthetic_patterns(800)
+    reg = NetworkRegressor(NetSpec(inputs=("velocity",), hidden=(3,)),
+                           TrainConfig(optimizer=OptimizerConfig(name="lm"),
+                                       stopping=StoppingConfig(max_iterations=8),
+                                       validation=ValidationConfig(restarts=3)))
+    with pytest.raises(NotFittedError, match="not fitted yet"):
+        reg.predict(df)
+    assert not hasattr(reg, "estimator_")
+    reg.fit(df[["velocity"]], df["friction"])
+    scores = [r["selection_score"] for r in reg.restarts_]
+    assert reg.seed_ == int(np.argmin(scores)) and len(scores) == 3
+    assert reg.n_train_ == 800 - round(0.2 * 800)           # the inner block is held out
+    bad = df[["velocity"]].copy()
+    bad.iloc[5, 0] = np.nan
+    with pytest.raises(InputError, match="row 5 of 'velocity' is not finite"):
+        NetworkRegressor(NetSpec(inputs=("velocity",))).fit(bad, df["friction"])
+    with pytest.raises(InputError, match="X has no column 'force'"):
+        NetworkRegressor().fit(df[["velocity"]], df["friction"])

@@ -15,7 +15,12 @@ pytest.importorskip("lightning")
 from frictionnet.bench._training import _synthetic_patterns  # noqa: E402
 from frictionnet.cli import main  # noqa: E402
 from frictionnet.estimators import NetworkEstimator  # noqa: E402
-from frictionnet.network import TrainConfig, train_network  # noqa: E402
+from frictionnet.network import (  # noqa: E402
+    LoggingConfig,
+    StoppingConfig,
+    TrainConfig,
+    train_network,
+)
 
 
 @pytest.fixture()
@@ -87,10 +92,10 @@ def test_ddp_two_cpu_processes_match_single_process(tmp_path, patterns_csv):
     assert ddp.metadata["devices"] == 2 and ddp.metadata["strategy"] == "ddp"
     assert ddp.metadata["world_size"] == 2
     assert ddp.metadata["iterations"] == 200 and ddp.metadata["stop_reason"] == "max_iterations"
-    single = train_network(patterns_csv, TrainConfig(max_iterations=200, target_error=0.0,
-                                                     progress_bar=False, write_outputs=False,
-                                                     log_figures=False),
-                           out_dir=tmp_path / "one").estimator
+    single = train_network(patterns_csv, TrainConfig(
+        stopping=StoppingConfig(max_iterations=200, target_error=0.0),
+        logging=LoggingConfig(progress_bar=False, log_figures=False)),
+        out_dir=tmp_path / "one").estimator
     np.testing.assert_allclose(ddp.flat_weights, single.flat_weights, atol=1e-4)
     assert ddp.metadata["final_train_error"] == pytest.approx(
         single.metadata["final_train_error"], rel=1e-3)

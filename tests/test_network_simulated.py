@@ -12,7 +12,7 @@ pytest.importorskip("lightning")
 def trained(tmp_path_factory):
     from frictionnet.control import CascadeController
     from frictionnet.data import prepare
-    from frictionnet.network import TrainConfig, train_network
+    from frictionnet.network import LoggingConfig, TrainConfig, train_network
     from frictionnet.rig import simulate
     from frictionnet.trajectory import excitation_trajectory
 
@@ -20,7 +20,8 @@ def trained(tmp_path_factory):
     traj = excitation_trajectory()                      # the default 40 s training excitation
     simulate(CascadeController(traj), traj, seed=0).write(tmp / "log.csv")
     prepare(tmp / "log.csv", tmp / "patterns.csv")
-    res = train_network(tmp / "patterns.csv", TrainConfig(progress_bar=False),
+    res = train_network(tmp / "patterns.csv",
+                        TrainConfig(logging=LoggingConfig(progress_bar=False)),
                         out_dir=tmp / "run")
     return tmp, res
 
@@ -44,7 +45,7 @@ def test_network_vs_stribeck_on_held_out_block(trained, capsys):
     rms_stribeck = _rms(baseline.predict(held), held["true_friction"])
     est = res.estimator
     rms_nn = _rms(est.estimate_array(held["force"], held["velocity"]), held["true_friction"])
-    assert rms_nn == pytest.approx(res.validation_rms_true_N, rel=1e-4)
+    assert rms_nn == pytest.approx(res.holdout["rms_true_friction_N"], rel=1e-12)
     friction_range = float(frame["true_friction"].max() - frame["true_friction"].min())
     with capsys.disabled():
         print(f"\n[held-out last 20 %] stop={res.stop_reason} after {res.iterations} it, "
@@ -57,4 +58,4 @@ def test_network_vs_stribeck_on_held_out_block(trained, capsys):
     m = est.metadata
     assert m["rig"] == {"mass_kg": meta["mass_kg"], "area_m2": meta["area_m2"]}
     assert m["rig"]["mass_kg"] == pytest.approx(20.66)
-    assert m["validation_rms_true_N"] == pytest.approx(rms_nn, rel=1e-4)
+    assert m["holdout"]["rms_true_friction_N"] == pytest.approx(rms_nn, rel=1e-12)

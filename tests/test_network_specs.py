@@ -14,8 +14,12 @@ from frictionnet.estimators import NetSpec, network_forward  # noqa: E402
 from frictionnet.network import (  # noqa: E402
     FrictionDataModule,
     FrictionNet,
+    LoggingConfig,
     Normaliser,
+    OptimizerConfig,
+    StoppingConfig,
     TrainConfig,
+    ValidationConfig,
     train_network,
 )
 from frictionnet.network._model import _augment, _loss_and_grad  # noqa: E402
@@ -26,6 +30,8 @@ from frictionnet.selection import (  # noqa: E402
     extrapolation_warning,
     holdout_split,
 )
+
+QUIET = LoggingConfig(progress_bar=False, log_figures=False)
 
 SPECS = [NetSpec(), NetSpec(hidden=(8,)), NetSpec(hidden=(8, 8)),
          NetSpec(inputs=("velocity",), hidden=(6,)),
@@ -117,13 +123,14 @@ def test_sgd_closed_form_and_autograd_paths_train_identically():
     """The Lightning SGD path with the closed form = the autograd path (float64)."""
     df = _frame()
     spec = NetSpec(hidden=(5,), output_activation="linear")
-    kw = dict(spec=spec, max_iterations=30, target_error=0.0, dtype="float64",
-              progress_bar=False, write_outputs=False, log_figures=False, lr=0.2)
+    kw = dict(stopping=StoppingConfig(max_iterations=30, target_error=0.0), logging=QUIET)
     import tempfile
 
     with tempfile.TemporaryDirectory() as tmp:
-        a = train_network(df, TrainConfig(**kw), out_dir=f"{tmp}/a")
-        b = train_network(df, TrainConfig(gradient="autograd", **kw), out_dir=f"{tmp}/b")
+        a = train_network(df, TrainConfig(optimizer=OptimizerConfig(dtype="float64", lr=0.2),
+                                          **kw), spec=spec, out_dir=f"{tmp}/a")
+        b = train_network(df, TrainConfig(optimizer=OptimizerConfig(
+            dtype="float64", lr=0.2, gradient="autograd"), **kw), spec=spec, out_dir=f"{tmp}/b")
     assert a.estimator.metadata["gradient"] == "closed_form"
     assert b.estimator.metadata["gradient"] == "autograd"
     np.testing.assert_allclose(np.asarray(a.estimator.flat_weights),
@@ -132,10 +139,10 @@ def test_sgd_closed_form_and_autograd_paths_train_identically():
 
 def test_two_hidden_layers_train_by_autograd(tmp_path):
     df = _frame()
-    res = train_network(df, TrainConfig(spec=NetSpec(inputs=("velocity", "position"),
-                                                     hidden=(6, 6)),
-                                        max_iterations=300, target_error=0.0,
-                                        progress_bar=False, log_figures=False),
+    res = train_network(df, TrainConfig(stopping=StoppingConfig(max_iterations=300,
+                                                                target_error=0.0),
+                                        logging=QUIET),
+                        spec=NetSpec(inputs=("velocity", "position"), hidden=(6, 6)),
                         out_dir=tmp_path)
     m = res.estimator.metadata
     assert m["gradient"] == "autograd" and m["spec"]["hidden"] == [6, 6]
@@ -148,13 +155,23 @@ def test_two_hidden_layers_train_by_autograd(tmp_path):
 def test_train_config_validates_and_names_the_field():
     from frictionnet.errors import ParameterError
 
-    for kw, name in [({"optimizer": "adam"}, "optimizer"), ({"restarts": 0}, "restarts"),
-                     ({"lr": float("inf")}, "lr"), ({"max_iterations": 0}, "max_iterations"),
-                     ({"optimizer": "lm", "batch_size": 10}, "optimizer")]:
+    for make, name in [(lambda: OptimizerConfig(name="adam"), "optimizer"),
+                       (lambda: ValidationConfig(restarts=0), "restarts"),
+                       (lambda: OptimizerConfig(lr=float("inf")), "lr"),
+                       (lambda: StoppingConfig(max_iterations=0), "max_iterations"),
+                       (lambda: OptimizerConfig(name="lm", batch_size=10), "optimizer"),
+                       (lambda: TrainConfig(optimizer="lm"), "optimizer"),
+                       (lambda: TrainConfig(seed=-1), "seed")]:
         with pytest.raises(ParameterError) as err:
-            TrainConfig(**kw)
+            make()
         assert err.value.name == name
-    assert TrainConfig().iterations == 10000 and TrainConfig(optimizer="lm").iterations == 150
+    lm = TrainConfig(optimizer=OptimizerConfig(name="lm"))
+    assert TrainConfig().iterations == 10000 and lm.iterations == 150
+    # groups are frozen; replace() edits a group by its fields
+    assert lm.replace(stopping={"max_iterations": 7}, seed=3).iterations == 7
+    assert lm.replace(seed=3).optimizer is lm.optimizer and lm.replace(seed=3).seed == 3
+    d = lm.to_dict()
+    assert d["optimizer"]["name"] == "lm" and d["stopping"]["max_iterations"] == 150
 
 
 # ------------------------------------------------------------------ splits and warnings
@@ -209,7 +226,8 @@ def test_extrapolation_warning_force_split_vs_random_split(sim_patterns):
 
 def test_train_reports_extrapolation_on_force_ordered_patterns(sim_patterns, tmp_path):
     ordered = sim_patterns.sort_values("force", kind="stable").reset_index(drop=True)
-    cfg = TrainConfig(optimizer="lm", max_iterations=10, write_outputs=False)
+    cfg = TrainConfig(optimizer=OptimizerConfig(name="lm"),
+                      stopping=StoppingConfig(max_iterations=10))
     res = train_network(ordered, cfg, out_dir=tmp_path)
     assert res.holdout["extrapolation_fraction"] > 0.95
     assert any("extrapolates on" in w for w in res.warnings)
@@ -228,17 +246,18 @@ def test_train_reports_extrapolation_on_force_ordered_patterns(sim_patterns, tmp
 def test_lm_and_lbfgs_beat_sgd_at_the_same_time(sim_patterns, tmp_path):
     """On the held-out block (vs the true friction), LM and L-BFGS reach a lower error than
     the paper's SGD given the same training time."""
-    base = dict(write_outputs=False, log_figures=False, progress_bar=False)
-    lm = train_network(sim_patterns, TrainConfig(optimizer="lm", **base), out_dir=tmp_path / "l")
-    lb = train_network(sim_patterns, TrainConfig(optimizer="lbfgs", **base),
-                       out_dir=tmp_path / "b")
-    probe = train_network(sim_patterns, TrainConfig(max_iterations=300, target_error=0.0,
-                                                    **base), out_dir=tmp_path / "p")
+    lm = train_network(sim_patterns, TrainConfig(optimizer=OptimizerConfig(name="lm"),
+                                                 logging=QUIET), out_dir=tmp_path / "l")
+    lb = train_network(sim_patterns, TrainConfig(optimizer=OptimizerConfig(name="lbfgs"),
+                                                 logging=QUIET), out_dir=tmp_path / "b")
+    probe = train_network(sim_patterns, TrainConfig(
+        stopping=StoppingConfig(max_iterations=300, target_error=0.0), logging=QUIET),
+        out_dir=tmp_path / "p")
     per_iteration_s = probe.train_time_s / 300
     budget = max(lm.train_time_s, lb.train_time_s)
-    sgd = train_network(sim_patterns, TrainConfig(max_iterations=max(1, int(budget /
-                                                                            per_iteration_s)),
-                                                  **base), out_dir=tmp_path / "s")
+    sgd = train_network(sim_patterns, TrainConfig(
+        stopping=StoppingConfig(max_iterations=max(1, int(budget / per_iteration_s))),
+        logging=QUIET), out_dir=tmp_path / "s")
     err = {name: r.holdout["rms_true_friction_N"] for name, r in
            (("lm", lm), ("lbfgs", lb), ("sgd", sgd))}
     assert err["lm"] < err["sgd"] and err["lbfgs"] < err["sgd"], err
@@ -251,7 +270,9 @@ def test_restarts_choose_by_inner_validation_never_the_holdout(sim_patterns, tmp
     train_part, held = holdout_split(sim_patterns)
     poisoned = pd.concat([train_part, held.assign(friction=-held["friction"])],
                          ignore_index=True)
-    cfg = TrainConfig(optimizer="lm", max_iterations=12, restarts=4, write_outputs=False)
+    cfg = TrainConfig(optimizer=OptimizerConfig(name="lm"),
+                      stopping=StoppingConfig(max_iterations=12),
+                      validation=ValidationConfig(restarts=4))
     res = train_network(poisoned, cfg, out_dir=tmp_path)
     m = res.estimator.metadata
     table = m["restarts"]
@@ -270,8 +291,9 @@ def test_restarts_choose_by_inner_validation_never_the_holdout(sim_patterns, tmp
 def test_lm_trains_a_two_layer_net_with_the_jacfwd_jacobian(tmp_path):
     df = _frame()
     spec = NetSpec(inputs=("velocity", "position"), hidden=(3, 3))
-    res = train_network(df, TrainConfig(spec=spec, optimizer="lm", max_iterations=40,
-                                        write_outputs=False), out_dir=tmp_path)
+    res = train_network(df, TrainConfig(optimizer=OptimizerConfig(name="lm"),
+                                        stopping=StoppingConfig(max_iterations=40)),
+                        spec=spec, out_dir=tmp_path)
     assert res.estimator.metadata["gradient"] == "jacobian"
     assert res.iterations > 5
     untrained = float(np.std(df["friction"]))

@@ -48,9 +48,10 @@ def test_library_calls_print_nothing(d: Path, capfd: pytest.CaptureFixture[str])
     import frictionnet as fn
 
     capfd.readouterr()
-    from frictionnet.network import TrainConfig
+    from frictionnet.network import StoppingConfig, TrainConfig, ValidationConfig
 
-    res = fn.train_network(d / "S.csv", TrainConfig(max_iterations=30, restarts=2),
+    res = fn.train_network(d / "S.csv", TrainConfig(stopping=StoppingConfig(max_iterations=30),
+                                                    validation=ValidationConfig(restarts=2)),
                            out_dir=d / "RUN")
     patterns = fn.prepare(d / "LOG.csv", d / "Q.csv")
     cap = capfd.readouterr()

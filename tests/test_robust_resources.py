@@ -88,7 +88,7 @@ def test_long_simulation_announces_its_estimate(d: Path, capsys: pytest.CaptureF
 def test_restarts_show_progress_with_an_estimate(d: Path, capsys: pytest.CaptureFixture[str],
                                                  monkeypatch: pytest.MonkeyPatch) -> None:
     """``--restarts N`` says which restart runs and how long the rest will take."""
-    import frictionnet.network._train as tr
+    import frictionnet.network._fit as tr
 
     clock = iter(range(0, 10_000, 10))              # every restart "takes" 10 s
     monkeypatch.setattr(tr, "_clock", lambda: float(next(clock)))

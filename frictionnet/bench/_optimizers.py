@@ -43,30 +43,42 @@ def bench_optimizers(*, seed: int = 0, reference: bool = False) -> dict[str, flo
     -------
     dict
         ``train_lm_s`` (wall time of the LM fit [s]), ``train_lm_total_s`` (the whole
-        `train_network` call, no files written), ``lm_holdout_rms_true_N`` (held-out RMS error
+        `NetworkRegressor.fit` call, in memory), ``lm_holdout_rms_true_N`` (held-out RMS error
         against the true friction [N]), ``lm_iterations``; the same for L-BFGS
         (``train_lbfgs_s``, ``lbfgs_holdout_rms_true_N``); with ``reference`` also
         ``sgd_demo_s`` and ``sgd_demo_holdout_rms_true_N``.
     """
-    from ..network import TrainConfig, train_network
+    from ..network import (
+        LoggingConfig,
+        NetworkRegressor,
+        OptimizerConfig,
+        StoppingConfig,
+        TrainConfig,
+    )
+    from ..selection import holdout_split, score_prediction
 
     patterns = _demo_patterns(seed)
+    train, held = holdout_split(patterns)
+    inputs = ["force", "velocity"]
     out: dict[str, float] = {}
-    base = dict(seed=seed, write_outputs=False, log_figures=False, progress_bar=False)
-    runs = [("lm", TrainConfig(optimizer="lm", **base)),
-            ("lbfgs", TrainConfig(optimizer="lbfgs", **base))]
+    quiet = LoggingConfig(log_figures=False, progress_bar=False)
+    runs = [("lm", TrainConfig(optimizer=OptimizerConfig(name="lm"), seed=seed, logging=quiet)),
+            ("lbfgs", TrainConfig(optimizer=OptimizerConfig(name="lbfgs"), seed=seed,
+                                  logging=quiet))]
     if reference:
-        runs.append(("sgd_demo", TrainConfig(max_iterations=20000, target_error=0.002,
-                                             **base)))
-    with tempfile.TemporaryDirectory(prefix="frictionnet-bench-") as tmp:
-        for name, cfg in runs:
-            t0 = time.perf_counter()
-            res = train_network(patterns, cfg, out_dir=f"{tmp}/{name}")
-            total = time.perf_counter() - t0
-            key = f"train_{name}_s" if name != "sgd_demo" else "sgd_demo_s"
-            out[key] = res.train_time_s
-            if name == "lm":
-                out["train_lm_total_s"] = total
-            out[f"{name}_holdout_rms_true_N"] = float(res.holdout["rms_true_friction_N"])
-            out[f"{name}_iterations"] = float(res.iterations)
+        runs.append(("sgd_demo", TrainConfig(
+            stopping=StoppingConfig(max_iterations=20000, target_error=0.002), seed=seed,
+            logging=quiet)))
+    for name, cfg in runs:
+        t0 = time.perf_counter()
+        reg = NetworkRegressor(config=cfg).fit(train[inputs], train["friction"])
+        total = time.perf_counter() - t0
+        key = f"train_{name}_s" if name != "sgd_demo" else "sgd_demo_s"
+        out[key] = reg.fit_time_s_
+        if name == "lm":
+            out["train_lm_total_s"] = total
+        h = score_prediction(held["friction"], reg.predict(held), train_inputs=train[inputs],
+                             test_inputs=held[inputs], true_friction_N=held["true_friction"])
+        out[f"{name}_holdout_rms_true_N"] = float(h["rms_true_friction_N"])
+        out[f"{name}_iterations"] = float(reg.n_iter_)
     return out

@@ -76,7 +76,14 @@ def bench_training(n_patterns: int = 8000, iterations: int = 10000, *,
     """
     import logging
 
-    from ..network import TrainConfig, train_network
+    from ..network import (
+        ComputeConfig,
+        LoggingConfig,
+        OptimizerConfig,
+        StoppingConfig,
+        TrainConfig,
+        train_network,
+    )
 
     n_total = int(round(n_patterns / 0.8))              # n_patterns in the training block
     patterns = _synthetic_patterns(n_total)
@@ -88,9 +95,11 @@ def bench_training(n_patterns: int = 8000, iterations: int = 10000, *,
     try:
         with tempfile.TemporaryDirectory(prefix="frictionnet-bench-") as tmp:
             t0 = time.perf_counter()
-            config = TrainConfig(max_iterations=iterations, target_error=0.0, lr=0.5,
-                                 momentum=0.9, threads=threads, dtype=dtype,
-                                 progress_bar=False)
+            config = TrainConfig(
+                optimizer=OptimizerConfig(lr=0.5, momentum=0.9, dtype=dtype),
+                stopping=StoppingConfig(max_iterations=iterations, target_error=0.0),
+                compute=ComputeConfig(threads=threads),
+                logging=LoggingConfig(progress_bar=False))
             res = train_network(patterns, config, out_dir=tmp)
             lightning_s = time.perf_counter() - t0
     finally:

@@ -85,21 +85,32 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     return p
 
 
-def _config(args: argparse.Namespace) -> object:
+def _config(args: argparse.Namespace) -> tuple[object, object]:
+    """(NetSpec, TrainConfig) of the options, each group from its options."""
     from ..estimators import NetSpec
-    from ..network import TrainConfig
+    from ..network import (
+        ComputeConfig,
+        LoggingConfig,
+        OptimizerConfig,
+        StoppingConfig,
+        TrainConfig,
+        ValidationConfig,
+    )
 
     base = NetSpec.parse(inputs=args.inputs, hidden=args.hidden)
     spec = NetSpec(inputs=base.inputs, hidden=base.hidden,
                    output_activation=args.output_activation)
-    return TrainConfig(spec=spec, optimizer=args.optimizer,
-                       max_iterations=args.max_iterations, target_error=args.target_error,
-                       lr=args.lr, momentum=args.momentum, batch_size=args.batch_size,
-                       seed=args.seed, validation_fraction=args.validation_fraction,
-                       restarts=args.restarts,
-                       inner_validation_fraction=args.inner_validation_fraction,
-                       devices=args.devices, strategy=args.strategy,
-                       progress_bar=c.progress_enabled(args))
+    config = TrainConfig(
+        optimizer=OptimizerConfig(name=args.optimizer, lr=args.lr, momentum=args.momentum,
+                                  batch_size=args.batch_size),
+        stopping=StoppingConfig(max_iterations=args.max_iterations,
+                                target_error=args.target_error),
+        validation=ValidationConfig(fraction=args.validation_fraction, restarts=args.restarts,
+                                    inner_fraction=args.inner_validation_fraction),
+        logging=LoggingConfig(progress_bar=c.progress_enabled(args)),
+        compute=ComputeConfig(devices=args.devices, strategy=args.strategy),
+        seed=args.seed)
+    return spec, config
 
 
 def run(args: argparse.Namespace) -> int:
@@ -108,7 +119,7 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"--strategy: expected one of {', '.join(_STRATEGIES)}, "
                          f"got {args.strategy!r}")
     try:
-        config = _config(args)
+        spec, config = _config(args)
     except ParameterError as exc:
         option = _OPTION_OF.get(exc.name, f"--{exc.name.replace('_', '-')}")
         raise InputError(f"{option}: {str(exc).split(': ', 1)[-1]}") from None
@@ -124,7 +135,8 @@ def run(args: argparse.Namespace) -> int:
     from ..network import train_network
 
     try:
-        res = train_network(args.patterns, config, out_dir=args.out, overwrite=args.overwrite)
+        res = train_network(args.patterns, config, spec=spec, out_dir=args.out,
+                            overwrite=args.overwrite)
     except ParameterError as exc:
         option = _OPTION_OF.get(exc.name)
         if option is None:
@@ -132,18 +144,15 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"{option}: {str(exc).split(': ', 1)[-1]}") from None
     if res.weights_path is not None:       # rank 0 only under DDP
         m = res.estimator.metadata
-        true = ("" if res.validation_rms_true_N is None
-                else f", RMS vs true friction {res.validation_rms_true_N:.2f} N")
-        print(f"network {config.spec.name}, optimizer {config.optimizer}, "
+        print(f"network {spec.name}, optimizer {config.optimizer.name}, "
               f"training {res.train_time_s:.2f} s")
         print(f"stopped: {res.stop_reason} after {res.iterations} iterations; "
               f"total output error train {res.final_train_error:.4f}, "
-              f"held-out {res.final_validation_error:.4f} "
-              f"(RMS {res.validation_rms_N:.2f} N{true})")
+              f"held-out {res.final_validation_error:.4f}")
         h = res.holdout
-        line = (f"held-out last {config.validation_fraction:.0%}: RMS friction error "
+        line = (f"held-out last {config.validation.fraction:.0%}: RMS friction error "
                 f"{h['rms_friction_N']:.2f} N, relative error ‖F − F̂‖/‖F‖ "
-                f"{100 * h['relative_error']:.2f} %")
+                f"{100 * h['relative_error']:.2f} %, R² {h['r2']:.4f}")
         if "rms_true_friction_N" in h:
             line += f", rms_true_friction_N {h['rms_true_friction_N']:.2f} N"
         line += f", extrapolation {100 * h['extrapolation_fraction']:.1f} % of the samples"
@@ -151,10 +160,10 @@ def run(args: argparse.Namespace) -> int:
         world = m.get("world_size", 1)
         if world > 1:
             print(f"data-parallel: {world} processes ({args.strategy}, gloo on CPU)")
-        if config.restarts > 1:
-            print(f"kept restart {m['selected_restart']} of {config.restarts} "
+        if config.validation.restarts > 1:
+            print(f"kept restart {m['selected_restart']} of {config.validation.restarts} "
                   f"({m['selection']})")
-        _print_outputs(res, restarts=config.restarts)
+        _print_outputs(res, restarts=config.validation.restarts)
     return 0
 
 

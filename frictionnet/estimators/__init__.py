@@ -34,6 +34,7 @@ from ._netspec import (
     scalar_forward,
 )
 from ._oracle import OracleEstimator
+from ._sklearn import RegressorMixin, input_columns, r2_score, root_mean_square
 
 # public name -> private module defining it (imported on first access)
 _LAZY = {
@@ -57,7 +58,8 @@ _LAZY = {
 
 __all__ = ["NetSpec", "INPUT_NAMES", "INPUT_UNITS", "ACTIVATIONS", "PAPER_INPUTS",
            "network_forward", "scalar_forward", "FrictionEstimator", "EstimatorBase",
-           "OracleEstimator", *_LAZY]
+           "OracleEstimator", "RegressorMixin", "input_columns", "r2_score",
+           "root_mean_square", *_LAZY]
 
 
 def __getattr__(name: str) -> Any:

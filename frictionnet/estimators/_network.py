@@ -59,6 +59,7 @@ from ..errors import InputError, ParameterError
 from ._base import PAPER_INPUTS, EstimatorBase
 from ._files import NpzReader, read_json_capped
 from ._netspec import NetSpec, network_forward, scalar_forward
+from ._sklearn import PredictorMixin, input_columns
 
 __all__ = ["NetworkEstimator", "TABLE1", "FORMAT_VERSION", "WEIGHTS_FORMAT", "MAX_ABS_VALUE"]
 
@@ -164,7 +165,7 @@ def _version_from(value: Any, source: str) -> int:
 
 
 @dataclass(frozen=True, eq=False, init=False, repr=False)
-class NetworkEstimator(EstimatorBase):
+class NetworkEstimator(EstimatorBase, PredictorMixin):
     """A friction network (`NetSpec`) with its normalisation, NumPy only.
 
     Parameters
@@ -192,8 +193,10 @@ class NetworkEstimator(EstimatorBase):
     `estimate` (the paper's call) and `estimate_vector` / `estimate_inputs` are the scalar
     paths for control loops: pure Python floats through `scalar_forward`, bit-identical to
     `network_forward` on `flat_weights`. `estimate_array` is vectorised NumPy (agrees to
-    ~1e-13 relative). `flat_weights`, `arch` and `input_codes` are what a compiled kernel
-    needs. Instances are immutable (read-only arrays; ``dataclasses.replace`` works).
+    ~1e-13 relative); `predict`, `score` (R²) and `rms_error` [N] are its scikit-learn forms
+    (``X`` an (n, n_in) array in ``spec.inputs`` order, or a table with those columns).
+    `flat_weights`, `arch` and `input_codes` are what a compiled kernel needs. Instances are
+    immutable (read-only arrays; ``dataclasses.replace`` works).
     """
 
     spec: NetSpec
@@ -306,6 +309,13 @@ class NetworkEstimator(EstimatorBase):
             raise InputError(f"NetworkEstimator: expected {self.spec.n_inputs} inputs "
                              f"({', '.join(self.inputs)}), got {len(x)}")
         return self._f(*x)
+
+    def predict(self, X: Any) -> np.ndarray:
+        """Friction estimate F̂A [N] for every row of ``X`` (an (n, n_in) array whose columns
+        are ``spec.inputs`` in order, or a table with those columns).
+        """
+        return self._columns(list(np.broadcast_arrays(
+            *input_columns(X, self.inputs, who="NetworkEstimator"))))
 
     def _columns(self, cols: list[np.ndarray]) -> np.ndarray:
         shape = cols[0].shape

@@ -96,9 +96,12 @@ class FrictionDataModule(L.LightningDataModule):
     validation_fraction : float
         Fraction of the rows, taken as the LAST block in file order — the end of the log in
         time, not at random: neighbouring samples are strongly correlated — held out for
-        validation; 0 < f < 1 (`frictionnet.selection.holdout_split`). Rows are not re-sorted by
-        ``t``: patterns of several logs joined one after another (each starting at t = 0)
+        validation; 0 < f < 1 (`frictionnet.selection.holdout_split`). Rows are not re-sorted
+        by ``t``: patterns of several logs joined one after another (each starting at t = 0)
         keep their order, and the held-out block is the end of the last log.
+    validation : DataFrame, optional
+        The validation block itself (same columns): every row of ``patterns`` is then
+        trained on and ``validation_fraction`` is not used.
     batch_size : int or None
         None (default) = full batch, the paper's rule; otherwise mini-batches of this size,
         reshuffled each pass (one paper iteration is still one pass over all patterns).
@@ -118,7 +121,8 @@ class FrictionDataModule(L.LightningDataModule):
     """
 
     def __init__(self, patterns: pd.DataFrame, *, spec: NetSpec | None = None,
-                 validation_fraction: float = 0.2, batch_size: int | None = None,
+                 validation_fraction: float = 0.2, validation: pd.DataFrame | None = None,
+                 batch_size: int | None = None,
                  steps_per_epoch: int = 10, output_margin: float = 1.25,
                  dtype: str = "float32") -> None:
         super().__init__()
@@ -132,16 +136,21 @@ class FrictionDataModule(L.LightningDataModule):
             raise ParameterError("batch_size", f"must be ≥ 1 or None, got {batch_size}")
         if steps_per_epoch < 1:
             raise ParameterError("steps_per_epoch", f"must be ≥ 1, got {steps_per_epoch}")
-        for col in (*self.spec.inputs, "friction"):
-            if col not in patterns.columns:
-                raise InputError(f"patterns: missing column '{col}'"
-                                 + (f" (the network's inputs are {','.join(self.spec.inputs)})"
-                                    if col != "friction" else ""))
-        train, val = holdout_split(patterns, fraction=validation_fraction)
+        for frame in (patterns, validation):
+            for col in (*self.spec.inputs, "friction"):
+                if frame is not None and col not in frame.columns:
+                    raise InputError(f"patterns: missing column '{col}'"
+                                     + (f" (the network's inputs are "
+                                        f"{','.join(self.spec.inputs)})"
+                                        if col != "friction" else ""))
+        if validation is None:
+            train, val = holdout_split(patterns, fraction=validation_fraction)
+        else:
+            train, val = patterns.reset_index(drop=True), validation
         if len(train) < 8 or len(val) < 2:
             raise InputError(f"patterns: {len(patterns)} rows are too few to train and "
                              "validate")
-        self.validation_fraction = float(validation_fraction)
+        self.validation_fraction = float(len(val) / (len(train) + len(val)))
         self.batch_size = batch_size
         self.steps_per_epoch = int(steps_per_epoch)
         self.dtype = _dtype(dtype)

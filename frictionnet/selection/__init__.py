@@ -19,7 +19,7 @@ from __future__ import annotations
 from ._compare import compare_models
 from ._families import DEFAULT_MODELS, MODEL_FAMILIES, ModelFamily
 from ._results import ComparisonResult, ModelResult
-from ._scoring import r2_score, score_prediction
+from ._scoring import score_prediction
 from ._splits import (
     EXTRAPOLATION_WARNING_FRACTION,
     blocked_folds,
@@ -40,6 +40,5 @@ __all__ = [
     "extrapolation_fraction",
     "extrapolation_warning",
     "holdout_split",
-    "r2_score",
     "score_prediction",
 ]

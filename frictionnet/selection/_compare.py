@@ -12,10 +12,8 @@ from __future__ import annotations
 
 import dataclasses
 import logging
-import tempfile
 import time
 from collections.abc import Callable, Sequence
-from pathlib import Path
 from typing import Any
 
 import pandas as pd
@@ -179,46 +177,45 @@ def compare_models(patterns: Any, *, models: Sequence[str] | None = None,
     warns += [f"training data: {w}" for w in data_warnings(train)]
     results: list[ModelResult] = []
     failed: list[dict[str, str]] = []
-    with tempfile.TemporaryDirectory(prefix="frictionnet-compare-") as tmp:
-        for fam in fams:
-            if progress:
-                progress(f"compare: fitting {fam.name} ...")
-            t0 = time.perf_counter()
-            try:
-                est, sel, fitted_on, details = fit_family(
-                    fam, train, splits, inner_fraction=inner_fraction,
-                    folds=None if folds is None else int(folds), seed=int(seed),
-                    metadata=meta, work=Path(tmp))
-            except InputError as exc:  # e.g. singular regressors on one-direction data
-                reason = str(exc).removeprefix("patterns: ")
-                warns.append(f"{fam.name}: not fitted ({reason})")
-                failed.append({"name": fam.name, "reason": reason})
+    for fam in fams:
+        if progress:
+            progress(f"compare: fitting {fam.name} ...")
+        t0 = time.perf_counter()
+        try:
+            est, sel, fitted_on, details = fit_family(
+                fam, train, splits, inner_fraction=inner_fraction,
+                folds=None if folds is None else int(folds), seed=int(seed),
+                metadata=meta)
+        except InputError as exc:  # e.g. singular regressors on one-direction data
+            reason = str(exc).removeprefix("patterns: ")
+            warns.append(f"{fam.name}: not fitted ({reason})")
+            failed.append({"name": fam.name, "reason": reason})
+            continue
+        dt = time.perf_counter() - t0
+        rng = {k: (float(fitted_on[k].min()), float(fitted_on[k].max()))
+               for k in fam.inputs}
+        hold = _scores(est, held, fitted_on, fam.inputs, mass)
+        val = None
+        if other is not None:
+            om = other_meta.get("mass_kg") if other_meta else None
+            om = float(om) if isinstance(om, int | float) and not isinstance(om, bool) \
+                else mass
+            val = _scores(est, other, fitted_on, fam.inputs, om)
+        mw = []
+        for label, sc in (("held-out", hold), ("validation", val)):
+            if sc is None:
                 continue
-            dt = time.perf_counter() - t0
-            rng = {k: (float(fitted_on[k].min()), float(fitted_on[k].max()))
-                   for k in fam.inputs}
-            hold = _scores(est, held, fitted_on, fam.inputs, mass)
-            val = None
-            if other is not None:
-                om = other_meta.get("mass_kg") if other_meta else None
-                om = float(om) if isinstance(om, int | float) and not isinstance(om, bool) \
-                    else mass
-                val = _scores(est, other, fitted_on, fam.inputs, om)
-            mw = []
-            for label, sc in (("held-out", hold), ("validation", val)):
-                if sc is None:
-                    continue
-                text = extrapolation_warning(sc["extrapolation_fraction"], what=label)
-                if text:
-                    mw.append(f"{fam.name}: {text}")
-            mw += [f"{fam.name}: {w}" for w in getattr(est, "warnings", []) or []
-                   if isinstance(w, str)]
-            results.append(ModelResult(
-                name=fam.name, kind=fam.kind, inputs=fam.inputs, description=fam.description,
-                selection_rms_N=sel, holdout=hold, validation=val, estimator=est,
-                n_fit_rows=len(fitted_on), fit_seconds=dt, details=details,
-                warnings=tuple(mw), fit_range=rng))
-            warns += mw
+            text = extrapolation_warning(sc["extrapolation_fraction"], what=label)
+            if text:
+                mw.append(f"{fam.name}: {text}")
+        mw += [f"{fam.name}: {w}" for w in getattr(est, "warnings", []) or []
+               if isinstance(w, str)]
+        results.append(ModelResult(
+            name=fam.name, kind=fam.kind, inputs=fam.inputs, description=fam.description,
+            selection_rms_N=sel, holdout=hold, validation=val, estimator=est,
+            n_fit_rows=len(fitted_on), fit_seconds=dt, details=details,
+            warnings=tuple(mw), fit_range=rng))
+        warns += mw
     selected = select({m.name: m.selection_rms_N for m in results},
                       [m.name for m in results])
     if selected is None:

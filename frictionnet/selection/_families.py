@@ -6,6 +6,7 @@ what it cannot represent.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 from ..estimators import NetSpec
 
@@ -34,7 +35,7 @@ class ModelFamily:
     spec : NetSpec, optional
         Network architecture (networks).
     optimizer : {"sgd", "lbfgs", "lm"}, optional
-        Training optimizer (networks; `frictionnet.network.TrainConfig`).
+        Training optimizer (networks; `frictionnet.network.OptimizerConfig`).
     restarts : int
         Networks: seeds tried, the best one on the inner validation block is kept.
     max_iterations : int
@@ -61,6 +62,31 @@ class ModelFamily:
     def represents_stick(self) -> bool:
         """True if the model reads the applied force (at rest friction balances it)."""
         return "force" in self.inputs
+
+    def make(self, *, seed: int = 0) -> Any:
+        """A new, unfitted estimator of this family (scikit-learn style, ``fit(X, y)``): the
+        baseline's class with its defaults, or a `frictionnet.network.NetworkRegressor` of
+        ``spec`` trained by ``optimizer`` to the family's stopping rule from ``seed`` (one
+        restart: the protocol runs the restarts). Networks import torch.
+        """
+        if self.kind == "baseline":
+            from ..estimators import BASELINE_FAMILIES
+
+            return BASELINE_FAMILIES[self.baseline]()      # type: ignore[index]
+        from ..network import (
+            LoggingConfig,
+            NetworkRegressor,
+            OptimizerConfig,
+            StoppingConfig,
+            TrainConfig,
+        )
+
+        config = TrainConfig(optimizer=OptimizerConfig(name=self.optimizer),  # type: ignore
+                             stopping=StoppingConfig(max_iterations=self.max_iterations,
+                                                     target_error=self.target_error),
+                             logging=LoggingConfig(progress_bar=False, log_figures=False),
+                             seed=int(seed))
+        return NetworkRegressor(self.spec, config)
 
 
 def _baseline_family(name: str) -> ModelFamily:

@@ -11,17 +11,15 @@ from __future__ import annotations
 import contextlib
 import logging
 import math
-import tempfile
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pandas as pd
 
+from ..estimators import root_mean_square
 from ._families import ModelFamily
-from ._scoring import rms
 from ._splits import blocked_folds, holdout_split
 
 __all__ = ["inner_splits", "fit_family", "select", "SELECTION_RULE"]
@@ -70,29 +68,21 @@ def _as_patterns(frame: pd.DataFrame, metadata: Mapping[str, Any]) -> Any:
 
 
 def _fit_baseline(fam: ModelFamily, frame: pd.DataFrame, metadata: Mapping[str, Any]) -> Any:
-    from ..estimators import BASELINE_FAMILIES
-
-    model = BASELINE_FAMILIES[fam.baseline]()      # type: ignore[index]
+    model = fam.make()
     with quiet("frictionnet.estimators"):
         return model.fit(_as_patterns(frame, metadata))
 
 
-def _train_network(fam: ModelFamily, fit: pd.DataFrame, val: pd.DataFrame, *, seed: int,
-                   metadata: Mapping[str, Any], work: Path) -> Any:
-    """Train one network (one seed) on ``fit``; ``val`` is only the block the training run
-    monitors (SGD checkpoints); returns the NumPy estimator.
+def _train_network(fam: ModelFamily, fit: pd.DataFrame, val: pd.DataFrame, *,
+                   seed: int) -> Any:
+    """Train one network (one seed) on ``fit`` in memory; ``val`` is only the block an SGD run
+    evaluates as it goes. Returns the NumPy estimator.
     """
-    from ..network import TrainConfig, train_network
-
-    frame = pd.concat([fit, val], ignore_index=True)
-    cfg = TrainConfig(spec=fam.spec, optimizer=fam.optimizer, seed=int(seed),  # type: ignore
-                      max_iterations=fam.max_iterations, target_error=fam.target_error,
-                      validation_fraction=len(val) / len(frame), restarts=1,
-                      progress_bar=False, write_outputs=False, log_figures=False)
-    run = Path(tempfile.mkdtemp(prefix=f"{fam.name}-s{seed}-", dir=work))
+    inputs = list(fam.inputs)
+    reg = fam.make(seed=seed)
     with quiet("frictionnet.network", "lightning", "lightning.pytorch", "lightning.fabric"):
-        res = train_network(frame, cfg, out_dir=run, patterns_metadata=dict(metadata))
-    return res.estimator
+        reg.fit(fit[inputs], fit["friction"], validation_data=(val[inputs], val["friction"]))
+    return reg.estimator_
 
 
 @dataclass
@@ -102,13 +92,13 @@ class _Candidate:
     score: float
 
 
-def _best_network(fam: ModelFamily, fit: pd.DataFrame, val: pd.DataFrame, *, seed: int,
-                  metadata: Mapping[str, Any], work: Path) -> tuple[_Candidate, list[float]]:
+def _best_network(fam: ModelFamily, fit: pd.DataFrame, val: pd.DataFrame, *, seed: int
+                  ) -> tuple[_Candidate, list[float]]:
     """Every restart of a network family on (fit, val); the best one on ``val``."""
     cands = []
     for k in range(fam.restarts):
-        est = _train_network(fam, fit, val, seed=seed + k, metadata=metadata, work=work)
-        score = rms(val["friction"].to_numpy(float) - predict(est, val))
+        est = _train_network(fam, fit, val, seed=seed + k)
+        score = root_mean_square(val["friction"].to_numpy(float) - predict(est, val))
         if not math.isfinite(score):
             score = math.inf
         cands.append(_Candidate(est, seed + k, score))
@@ -118,8 +108,7 @@ def _best_network(fam: ModelFamily, fit: pd.DataFrame, val: pd.DataFrame, *, see
 
 def fit_family(fam: ModelFamily, train: pd.DataFrame, splits: list[Split], *,
                inner_fraction: float, folds: int | None, seed: int,
-               metadata: Mapping[str, Any], work: Path
-               ) -> tuple[Any, float, pd.DataFrame, dict[str, Any]]:
+               metadata: Mapping[str, Any]) -> tuple[Any, float, pd.DataFrame, dict[str, Any]]:
     """One family through the protocol: (final model, selection score [N], the rows it was
     fitted on, details).
 
@@ -133,7 +122,8 @@ def fit_family(fam: ModelFamily, train: pd.DataFrame, splits: list[Split], *,
         fold_scores = []
         for fit, val in splits:
             model = _fit_baseline(fam, fit, metadata)
-            fold_scores.append(rms(val["friction"].to_numpy(float) - predict(model, val)))
+            fold_scores.append(root_mean_square(val["friction"].to_numpy(float)
+                                                - predict(model, val)))
         final = _fit_baseline(fam, train, metadata)
         details = {k: v for k, v in final.to_dict().items()
                    if k not in ("format", "format_version", "description", "software_version",
@@ -145,15 +135,14 @@ def fit_family(fam: ModelFamily, train: pd.DataFrame, splits: list[Split], *,
     chosen: _Candidate | None = None
     seeds_scores: list[float] = []
     for fit, val in splits:
-        best, scores = _best_network(fam, fit, val, seed=seed, metadata=metadata, work=work)
+        best, scores = _best_network(fam, fit, val, seed=seed)
         fold_scores.append(best.score)
         if folds is None:
             chosen, seeds_scores = best, scores
     inner_fit, inner_val = (splits[0] if folds is None
                             else inner_splits(train, inner_fraction, None)[0])
     if chosen is None:  # K-fold scored the family; the final model uses the inner block
-        chosen, seeds_scores = _best_network(fam, inner_fit, inner_val, seed=seed,
-                                             metadata=metadata, work=work)
+        chosen, seeds_scores = _best_network(fam, inner_fit, inner_val, seed=seed)
     details: dict[str, Any] = {
         "spec": fam.spec.to_dict() if fam.spec is not None else None,
         "optimizer": fam.optimizer, "max_iterations": fam.max_iterations,

@@ -183,6 +183,7 @@ def _save_model(m: ModelResult, folder: Path, settings: Mapping[str, Any]) -> Pa
     check_output_dir(folder, option="--save-selected")
     note = {"selected_by": "frictionnet compare: lowest RMS friction error on the inner "
                            "validation block", "compare_name": m.name,
+            "training_data": settings.get("patterns"), "warnings": list(m.warnings),
             "compare_holdout": {k: _finite(v) for k, v in m.holdout.items()},
             "compare_settings": dict(settings)}
     if m.kind == "network":

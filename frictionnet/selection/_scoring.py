@@ -11,27 +11,10 @@ from typing import Any
 
 import numpy as np
 
+from ..estimators import r2_score, root_mean_square
 from ._splits import extrapolation_fraction
 
-__all__ = ["score_prediction", "r2_score", "rms"]
-
-
-def rms(error: Any) -> float:
-    """Root mean square of ``error`` (NaN when empty)."""
-    err = np.asarray(error, dtype=float)
-    return float(np.sqrt(np.mean(err ** 2))) if err.size else math.nan
-
-
-def r2_score(target: Any, estimate: Any) -> float:
-    """Coefficient of determination 1 − Σ(y − ŷ)² / Σ(y − ȳ)² (1 is perfect, 0 is the mean;
-    NaN for an empty or constant target).
-    """
-    y = np.asarray(target, dtype=float)
-    err = y - np.asarray(estimate, dtype=float)
-    if y.size == 0:
-        return math.nan
-    ss_tot = float(np.sum((y - y.mean()) ** 2))
-    return 1.0 - float(np.sum(err ** 2)) / ss_tot if ss_tot > 0 else math.nan
+__all__ = ["score_prediction"]
 
 
 def score_prediction(friction_N: Any, estimate_N: Any, *, train_inputs: Any, test_inputs: Any,
@@ -73,12 +56,13 @@ def score_prediction(friction_N: Any, estimate_N: Any, *, train_inputs: Any, tes
     est = np.asarray(estimate_N, dtype=float)
     err = f - est
     norm = float(np.linalg.norm(f))
-    out = {"rms_friction_N": rms(err),
+    out = {"rms_friction_N": root_mean_square(err),
            "relative_error": float(np.linalg.norm(err) / norm) if norm > 0 else math.nan,
            "r2": r2_score(f, est),
            "extrapolation_fraction": extrapolation_fraction(train_inputs, test_inputs)}
     if true_friction_N is not None:
-        out["rms_true_friction_N"] = rms(np.asarray(true_friction_N, dtype=float) - est)
+        true = np.asarray(true_friction_N, dtype=float)
+        out["rms_true_friction_N"] = root_mean_square(true - est)
     if force_N is not None and acceleration_m_per_s2 is not None and mass_kg is not None:
         tau = np.asarray(force_N, dtype=float)
         tau_hat = float(mass_kg) * np.asarray(acceleration_m_per_s2, dtype=float) + est
