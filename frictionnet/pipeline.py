@@ -186,7 +186,7 @@ def _run_stages(out: Path, *, training_duration_s: float, seed: int, decimate: i
 
     # the Stribeck baseline on the network's training block, scored on its held-out block
     split = FrictionDataModule(patterns.frame)
-    baseline = StribeckBaseline().fit(split.train_frame)
+    baseline = StribeckBaseline().fit(split.train_frame, split.train_frame["friction"])
     held = split.val_frame
     baseline_rms_true = None
     if "true_friction" in held:

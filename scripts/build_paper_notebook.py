@@ -53,7 +53,7 @@ and brackets in places).
 
 **Settings** come from environment variables read in the next cell (defaults in brackets):
 `FRICTIONNET_NB_DURATION_S` (40 s training log), `FRICTIONNET_NB_ITERATIONS` (20000),
-`FRICTIONNET_NB_RESTARTS` (4), `FRICTIONNET_NB_SEED` (0) and `FRICTIONNET_NB_OUT` (a new
+`FRICTIONNET_NB_RESTARTS` (1), `FRICTIONNET_NB_SEED` (0) and `FRICTIONNET_NB_OUT` (a new
 temporary folder for the files the notebook writes). At the defaults the whole notebook runs in
 about half a minute on a laptop CPU.
 """)
@@ -66,7 +66,7 @@ from pathlib import Path
 
 DURATION_S = float(os.environ.get("FRICTIONNET_NB_DURATION_S", "40"))   # training log [s]
 MAX_ITERATIONS = int(os.environ.get("FRICTIONNET_NB_ITERATIONS", "20000"))
-RESTARTS = int(os.environ.get("FRICTIONNET_NB_RESTARTS", "4"))
+RESTARTS = int(os.environ.get("FRICTIONNET_NB_RESTARTS", "1"))
 SEED = int(os.environ.get("FRICTIONNET_NB_SEED", "0"))
 OUT = Path(os.environ.get("FRICTIONNET_NB_OUT") or tempfile.mkdtemp(prefix="frictionnet-nb-"))
 DECIMATE = 5           # keep one pattern in 5 (as run_demo): 40 s at 1 kHz -> ~8000 patterns
@@ -318,7 +318,8 @@ too.
 
 code(r"""
 n_train = int(round(0.8 * len(pf)))
-baseline = fn.StribeckBaseline().fit(pf.iloc[:n_train])
+train = pf.iloc[:n_train]
+baseline = fn.StribeckBaseline().fit(train[["velocity"]], train["friction"])   # fit(X, y)
 held = pf.iloc[n_train:]
 base_est = baseline.estimate_array(held["force"].to_numpy(), held["velocity"].to_numpy())
 baseline_rms_true = float(np.sqrt(np.mean((base_est - held["true_friction"].to_numpy())**2)))
@@ -370,9 +371,11 @@ over all training patterns, and the paper's stopping rule: stop when the **total
 error** $\frac1N\sum|F_{Ac,n} - \hat F_{A,n}|$ on the normalised output falls below the target,
 or at the iteration limit. The paper used a 1 % target and 10000 iterations; like `run_demo`,
 this notebook tightens the target to 0.2 % and allows 20000 iterations, because at 1 % the
-network has not yet learnt the stick region. A 4-neuron network has distinct local minima, so
-several restarts (seeds `SEED, SEED + 1, …`) are trained and the one with the lowest held-out
-error is kept. TensorBoard logs go to `OUT/run/restart-K/tensorboard`.
+network has not yet learnt the stick region. A 4-neuron network has distinct local minima;
+with `FRICTIONNET_NB_RESTARTS` > 1 several restarts (seeds `SEED, SEED + 1, …`) are trained
+on the training block minus its last 20 % and the one with the lowest error on that inner block
+is kept — the held-out block takes no part in the choice. TensorBoard logs go to
+`OUT/run/tensorboard` (`OUT/run/restart-K/tensorboard` with restarts).
 """)
 
 code(r"""
@@ -381,24 +384,29 @@ import lightning.pytorch  # noqa: F401  (import first: it sets its own log level
 for name in ("lightning.pytorch", "lightning.pytorch.utilities.rank_zero", "lightning.fabric"):
     logging.getLogger(name).setLevel(logging.WARNING)  # no GPU/TPU/tips chatter
 
-result = fn.train_network(OUT / "patterns.csv", out_dir=OUT / "run", seed=SEED,
-                          max_iterations=MAX_ITERATIONS, target_error=TARGET_ERROR,
-                          restarts=RESTARTS, progress_bar=False)
+from frictionnet.network import LoggingConfig, StoppingConfig, ValidationConfig
+
+config = fn.TrainConfig(seed=SEED,
+                        stopping=StoppingConfig(max_iterations=MAX_ITERATIONS,
+                                                target_error=TARGET_ERROR),
+                        validation=ValidationConfig(restarts=RESTARTS),
+                        logging=LoggingConfig(progress_bar=False))
+result = fn.train_network(OUT / "patterns.csv", config, out_dir=OUT / "run")
 estimator = result.estimator
 emeta = estimator.metadata
 print(f"kept restart {emeta.get('selected_restart', 0)}: stopped by {result.stop_reason!r} after "
       f"{result.iterations} iterations; total output error train {result.final_train_error:.4f}, "
       f"held-out {result.final_validation_error:.4f}")
-print(f"held-out RMS error vs F_Ac {result.validation_rms_N:.1f} N, "
-      f"vs true friction {result.validation_rms_true_N:.1f} N "
+print(f"held-out RMS error vs F_Ac {result.holdout['rms_friction_N']:.1f} N, "
+      f"vs true friction {result.holdout['rms_true_friction_N']:.1f} N "
       f"(Stribeck baseline {baseline_rms_true:.1f} N)")
 if "restarts" in emeta:
-    rows = ["| seed | stop | iterations | train error | held-out error "
+    rows = ["| seed | stop | iterations | train error | inner-block RMS [N] "
             "| held-out RMS vs truth [N] |",
             "|---:|---|---:|---:|---:|---:|"]
     rows += [f"| {r['seed']} | {r['stop_reason']} | {r['iterations']} | "
-             f"{r['final_train_error']:.4f} | {r['final_validation_error']:.4f} | "
-             f"{r['validation_rms_true_N']:.1f} |" for r in emeta["restarts"]]
+             f"{r['final_train_error']:.4f} | {r['selection_score']:.1f} | "
+             f"{r['holdout_rms_true_friction_N']:.1f} |" for r in emeta["restarts"]]
     display(Markdown("\n".join(rows)))
 if result.curve_png is not None:
     display(Image(filename=str(result.curve_png), width=600))
@@ -658,7 +666,7 @@ summary = {
     "ccnn_lambda30_rms_mm": nn2,
     "ccnn_over_cc": nn_rms / cc_rms,
     "ccnn_over_oracle": nn_rms / or_rms,
-    "network_heldout_rms_true_N": result.validation_rms_true_N,
+    "network_heldout_rms_true_N": result.holdout["rms_true_friction_N"],
     "baseline_heldout_rms_true_N": baseline_rms_true,
     "stop_reason": result.stop_reason,
     "iterations": result.iterations,

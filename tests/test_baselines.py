@@ -55,51 +55,64 @@ def _patterns(n: int = 5000, *, noise_N: float = 0.0, seed: int = 0, mass: float
                          "friction": fr})
 
 
+def _fit(model, frame):
+    """``model.fit(X, y)`` on a patterns frame: X the frame, y its target column."""
+    return model.fit(frame, frame[model.target])
+
+
 def test_coulomb_viscous_exact() -> None:
-    b = CoulombViscousBaseline().fit(_patterns())
-    assert b.viscous_Ns_per_m == pytest.approx(800.0, rel=1e-10)
-    assert b.coulomb_N == pytest.approx(200.0, rel=1e-10)
-    assert b.offset_N == pytest.approx(5.0, rel=1e-9)
-    assert b.relative_error < 1e-12
+    b = _fit(CoulombViscousBaseline(), _patterns())
+    assert b.params_["viscous_Ns_per_m"] == pytest.approx(800.0, rel=1e-10)
+    assert b.params_["coulomb_N"] == pytest.approx(200.0, rel=1e-10)
+    assert b.params_["offset_N"] == pytest.approx(5.0, rel=1e-9)
+    assert b.relative_error_ < 1e-12
 
 
 def test_estimate_mass_exact() -> None:
-    b = CoulombViscousBaseline(estimate_mass=True).fit(_patterns(mass=33.0))
-    assert b.mass_kg == pytest.approx(33.0, rel=1e-10)
-    assert b.viscous_Ns_per_m == pytest.approx(800.0, rel=1e-10)
+    pat = _patterns(mass=33.0)
+    b = CoulombViscousBaseline(estimate_mass=True)
+    assert b.fit_inputs == ("velocity", "acceleration") and b.target == "force"
+    b.fit(pat[["velocity", "acceleration"]].to_numpy(), pat["force"])    # an (n, 2) array
+    assert b.mass_kg_ == pytest.approx(33.0, rel=1e-10) == b.params_["mass_kg"]
+    assert b.params_["viscous_Ns_per_m"] == pytest.approx(800.0, rel=1e-10)
+    # predict is the fitted target, τ̂ = M·ÿ + F̂(ẏ); estimate_array the friction alone
+    np.testing.assert_allclose(b.predict(pat), pat["force"], rtol=1e-9, atol=1e-6)
+    np.testing.assert_allclose(b.estimate_array(pat), pat["friction"], rtol=1e-9, atol=1e-6)
 
 
 def test_asymmetric_coulomb() -> None:
-    b = CoulombViscousBaseline(asymmetric=True).fit(_patterns(fc=180.0, fc_neg=240.0))
-    assert b.coulomb_pos_N == pytest.approx(180.0, rel=1e-10)
-    assert b.coulomb_neg_N == pytest.approx(240.0, rel=1e-10)
-    assert b.coulomb_N == pytest.approx(210.0) and b.offset_N == pytest.approx(-30.0)
+    b = _fit(AsymmetricCoulombBaseline(), _patterns(fc=180.0, fc_neg=240.0))
+    p = b.params_
+    assert p["coulomb_pos_N"] == pytest.approx(180.0, rel=1e-10)
+    assert p["coulomb_neg_N"] == pytest.approx(240.0, rel=1e-10)
+    assert p["coulomb_N"] == pytest.approx(210.0) and p["offset_N"] == pytest.approx(-30.0)
     assert b.estimate(0.0, 0.1) == pytest.approx(80.0 + 180.0)
     assert b.estimate(0.0, -0.1) == pytest.approx(-80.0 - 240.0)
 
 
 def test_standard_deviations_match_scatter() -> None:
-    fits = [CoulombViscousBaseline().fit(_patterns(n=2000, noise_N=20.0, seed=s))
+    fits = [_fit(CoulombViscousBaseline(), _patterns(n=2000, noise_N=20.0, seed=s))
             for s in range(30)]
-    spread = np.std([f.coulomb_N for f in fits], ddof=1)
-    reported = np.mean([f.std["coulomb_N"] for f in fits])
+    spread = np.std([f.params_["coulomb_N"] for f in fits], ddof=1)
+    reported = np.mean([f.std_["coulomb_N"] for f in fits])
     assert reported == pytest.approx(spread, rel=0.35)  # σ²(XᵀX)⁻¹ predicts the scatter
 
 
 def test_stribeck_recovers_parameters() -> None:
     pat = _patterns(n=8000, stribeck=(320.0, 0.02), noise_N=2.0)
-    s = StribeckBaseline().fit(pat)
-    assert s.coulomb_N == pytest.approx(200.0, rel=0.01)
-    assert s.static_N == pytest.approx(320.0, rel=0.02)
-    assert s.stribeck_velocity_m_per_s == pytest.approx(0.02, rel=0.03)
-    assert s.viscous_Ns_per_m == pytest.approx(800.0, rel=0.01)
-    assert s.relative_error < 0.02
-    assert all(np.isfinite(v) and v > 0 for v in s.std.values())
+    s = _fit(StribeckBaseline(), pat)
+    p = s.params_
+    assert p["coulomb_N"] == pytest.approx(200.0, rel=0.01)
+    assert p["static_N"] == pytest.approx(320.0, rel=0.02)
+    assert p["stribeck_velocity_m_per_s"] == pytest.approx(0.02, rel=0.03)
+    assert p["viscous_Ns_per_m"] == pytest.approx(800.0, rel=0.01)
+    assert s.relative_error_ < 0.02
+    assert all(np.isfinite(v) and v > 0 for v in s.std_.values())
 
 
 def test_estimator_interface_and_json_round_trip(tmp_path: Path) -> None:
     pat = _patterns(stribeck=(320.0, 0.02))
-    for model in (CoulombViscousBaseline().fit(pat), StribeckBaseline().fit(pat)):
+    for model in (_fit(CoulombViscousBaseline(), pat), _fit(StribeckBaseline(), pat)):
         v = np.linspace(-0.4, 0.4, 41)
         f = np.zeros_like(v)
         arr = model.estimate_array(f, v)
@@ -108,7 +121,7 @@ def test_estimator_interface_and_json_round_trip(tmp_path: Path) -> None:
         path = model.save(tmp_path / f"{model.family}.json")
         again = baseline_from_dict(json.loads(path.read_text()))
         np.testing.assert_allclose(again.estimate_array(f, v), arr, rtol=1e-15)
-        assert again.std == model.std
+        assert again.std_ == model.std_ and again.params_ == model.params_
 
 
 @pytest.fixture(scope="module")
@@ -121,13 +134,14 @@ def emps_patterns():
 
 
 def test_emps_published_table(emps_patterns) -> None:
-    b = CoulombViscousBaseline(estimate_mass=True).fit(emps_patterns)
-    assert b.decimate_used == 10      # auto: 1 kHz filtered at 100 Hz
+    b = CoulombViscousBaseline(estimate_mass=True)
+    b.fit(emps_patterns, emps_patterns.frame["force"])
+    assert b.decimate_used_ == 10      # auto: 1 kHz filtered at 100 Hz
     # got: M 95.114, Fv 203.371, Fc 20.409, offset −3.1700, 4.0390 % (≤ 0.16 % off each)
     for key, value in PUBLISHED.items():
-        assert getattr(b, key) == pytest.approx(value, rel=0.01), key
-    assert abs(100 * b.relative_error - PUBLISHED_REL_ERROR_PERCENT) < 0.3
-    assert b.n_samples == 2475
+        assert b.params_[key] == pytest.approx(value, rel=0.01), key
+    assert abs(100 * b.relative_error_ - PUBLISHED_REL_ERROR_PERCENT) < 0.3
+    assert b.n_samples_ == 2475
 
 
 def test_emps_through_cli(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
@@ -143,7 +157,12 @@ def test_emps_through_cli(tmp_path: Path, capsys: pytest.CaptureFixture[str]) ->
         assert d[key] == pytest.approx(value, rel=0.01), key
     assert abs(d["relative_error_percent"] - PUBLISHED_REL_ERROR_PERCENT) < 0.3
     assert d["relative_error"] == pytest.approx(d["relative_error_percent"] / 100)
-    assert d["validate"]["relative_error"] == pytest.approx(d["relative_error"], rel=1e-12)
+    # validated on its own file, every sample: the same as the training patterns' score, and
+    # higher than the fit's own error on the decimated data (decimation filters the noise)
+    v = d["validate"]
+    assert v["relative_error"] == pytest.approx(v["train_relative_error"], rel=1e-12)
+    assert d["relative_error"] < v["relative_error"] < 3 * d["relative_error"]
+    assert v["extrapolation_fraction"] == 0.0 and 0.9 < v["r2"] <= 1.0
     for key in ("mass_kg_std", "viscous_Ns_per_m_std", "coulomb_N_std", "offset_N_std"):
         assert 0 < d[key] < 0.02 * abs(d[key.removesuffix("_std")])
     printed = capsys.readouterr().out
@@ -159,32 +178,31 @@ def test_emps_validation_on_other_half(emps_patterns) -> None:
                                 metadata=emps_patterns.metadata)
     second = type(emps_patterns)(frame=f.iloc[half:].reset_index(drop=True),
                                  metadata=emps_patterns.metadata)
-    b = CoulombViscousBaseline(estimate_mass=True).fit(first)
-    assert b.mass_kg == pytest.approx(PUBLISHED["mass_kg"], rel=0.03)
-    assert b.error(second) < 0.06  # the model generalises across halves of the run
-    with pytest.warns(DeprecationWarning, match="use error"):
-        assert b.score(second) == b.error(second)
+    b = CoulombViscousBaseline(estimate_mass=True).fit(first, first.frame["force"])
+    assert b.mass_kg_ == pytest.approx(PUBLISHED["mass_kg"], rel=0.03)
+    # the model generalises across halves of the run: R² of τ̂ on the other half
+    assert b.score(second, second.frame["force"]) > 0.99
+    tau = second.frame["force"].to_numpy()
+    assert b.rms_error(second, tau) / np.sqrt(np.mean(tau ** 2)) < 0.06
 
 
 def test_asymmetric_family_class() -> None:
-    pat = _patterns(fc=180.0, fc_neg=240.0)
-    a = AsymmetricCoulombBaseline().fit(pat)
-    b = CoulombViscousBaseline(asymmetric=True).fit(pat)
-    assert a.coulomb_pos_N == pytest.approx(180.0, rel=1e-10) == b.coulomb_pos_N
-    assert a.coulomb_neg_N == pytest.approx(240.0, rel=1e-10)
-    assert a.to_dict()["family"] == b.to_dict()["family"] == "asymmetric"
+    a = _fit(AsymmetricCoulombBaseline(), _patterns(fc=180.0, fc_neg=240.0))
+    assert a.to_dict()["family"] == "asymmetric" and a.family == "asymmetric"
+    assert type(baseline_from_dict(a.to_dict())) is AsymmetricCoulombBaseline
 
 
 def test_lugre_static_recovers_steady_state_lugre() -> None:
     # the rig's LuGre steady state: gs(v)·sign(v) + σ2·v (docs/SPEC.md §4)
     pat = _patterns(n=8000, stribeck=(320.0, 0.02), lugre=True, noise_N=2.0, off=0.0)
-    s = LuGreStaticBaseline().fit(pat)
-    assert s.coulomb_N == pytest.approx(200.0, rel=0.01)
-    assert s.static_N == pytest.approx(320.0, rel=0.02)
-    assert s.stribeck_velocity_m_per_s == pytest.approx(0.02, rel=0.03)
-    assert s.viscous_Ns_per_m == pytest.approx(800.0, rel=0.01)
-    assert abs(s.offset_N) < 0.5
-    assert s.estimate(0.0, 0.0) == pytest.approx(s.offset_N)      # exact sign: 0 at rest
+    s = _fit(LuGreStaticBaseline(), pat)
+    p = s.params_
+    assert p["coulomb_N"] == pytest.approx(200.0, rel=0.01)
+    assert p["static_N"] == pytest.approx(320.0, rel=0.02)
+    assert p["stribeck_velocity_m_per_s"] == pytest.approx(0.02, rel=0.03)
+    assert p["viscous_Ns_per_m"] == pytest.approx(800.0, rel=0.01)
+    assert abs(p["offset_N"]) < 0.5
+    assert s.estimate(0.0, 0.0) == pytest.approx(p["offset_N"])      # exact sign: 0 at rest
     v = 0.01
     g = 200.0 + 120.0 * np.exp(-(v / 0.02) ** 2)
     assert s.estimate(0.0, v) == pytest.approx(g + 800.0 * v, rel=0.01)
@@ -197,7 +215,7 @@ def test_every_family_is_an_estimator(tmp_path: Path) -> None:
     v = np.linspace(-0.4, 0.4, 41)
     for cls in (CoulombViscousBaseline, AsymmetricCoulombBaseline, StribeckBaseline,
                 LuGreStaticBaseline):
-        m = cls().fit(pat)
+        m = _fit(cls(), pat)
         assert isinstance(m, FrictionEstimator) and m.inputs == ("velocity",)
         ref = m.estimate_array(velocity=v)
         np.testing.assert_allclose(m.estimate_array(np.zeros_like(v), v), ref, rtol=1e-15)
@@ -208,14 +226,17 @@ def test_every_family_is_an_estimator(tmp_path: Path) -> None:
         # predict: one value per row, the friction target (no decimation)
         assert m.predict(pat).shape == (len(pat),)
         np.testing.assert_allclose(m.predict(pat), m.estimate_array(pat), rtol=1e-15)
-        assert m.error(pat) == pytest.approx(m.relative_error, rel=1e-12)
+        # without decimation the R² on the fit data is the one of relative_error_
+        assert m.score(pat, pat["friction"]) == pytest.approx(
+            1 - m.relative_error_ ** 2 * np.sum(pat["friction"] ** 2)
+            / np.sum((pat["friction"] - pat["friction"].mean()) ** 2), rel=1e-9)
         assert "cannot represent stick" in m.description
         # the parametric estimator file
         path = m.save(tmp_path / f"{cls.__name__}.json")
         d = json.loads(path.read_text())
         assert d["format"] == "frictionnet-estimator" and d["family"] == m.to_dict()["family"]
         back = load_estimator(path)
-        assert type(back) is cls and back.std == m.std
+        assert type(back) is cls and back.std_ == m.std_
         np.testing.assert_allclose(back.estimate_array(velocity=v), ref, rtol=1e-15)
 
 
@@ -231,7 +252,7 @@ def test_every_family_is_an_estimator(tmp_path: Path) -> None:
     ({"decimate": 0}, "key 'decimate'"),
 ])
 def test_tampered_parametric_file_refused(tmp_path: Path, edit, fragment) -> None:
-    m = StribeckBaseline().fit(_patterns(n=3000, stribeck=(320.0, 0.02)))
+    m = _fit(StribeckBaseline(), _patterns(n=3000, stribeck=(320.0, 0.02)))
     d = m.to_dict()
     d.update(edit)
     p = tmp_path / "bad.json"
@@ -246,12 +267,12 @@ def test_std_larger_than_value_warns(caplog: pytest.LogCaptureFixture) -> None:
     # true offset 0: its estimate is noise, smaller than its standard deviation
     pat = _patterns(n=2000, off=0.0, noise_N=30.0, seed=4)   # offset ≈ −0.18 σ
     with caplog.at_level(logging.WARNING, logger="frictionnet"):
-        b = CoulombViscousBaseline().fit(pat)
-    assert abs(b.offset_N) < b.std["offset_N"]
-    assert len(b.warnings) == 1 and "offset_N" in b.warnings[0]
+        b = _fit(CoulombViscousBaseline(), pat)
+    assert abs(b.params_["offset_N"]) < b.std_["offset_N"]
+    assert len(b.warnings_) == 1 and "offset_N" in b.warnings_[0]
     assert "standard deviation" in caplog.text and "offset_N" in caplog.text
-    clean = CoulombViscousBaseline().fit(_patterns(n=2000, noise_N=1.0))
-    assert clean.warnings == []
+    clean = _fit(CoulombViscousBaseline(), _patterns(n=2000, noise_N=1.0))
+    assert clean.warnings_ == []
 
 
 def test_auto_decimation_from_patterns_metadata() -> None:
@@ -259,19 +280,21 @@ def test_auto_decimation_from_patterns_metadata() -> None:
 
     frame = _patterns(n=6000)
     meta = {"sample_period_s": 1e-3, "params": {"cutoff_hz": 100.0}, "mass_kg": 20.0}
-    auto = CoulombViscousBaseline().fit(Patterns(frame=frame, metadata=meta))
-    assert auto.decimate_used == 10 and auto.n_samples == 600
+    y = frame["friction"]
+    auto = CoulombViscousBaseline().fit(Patterns(frame=frame, metadata=meta), y)
+    assert auto.decimate_used_ == 10 and auto.n_samples_ == 600
+    assert auto.mass_kg_ == 20.0                                  # the recorded mass
     np.testing.assert_allclose(auto.estimate_array(Patterns(frame=frame, metadata=meta)),
                                auto.estimate_array(velocity=frame["velocity"]), rtol=0)
-    assert CoulombViscousBaseline().fit(frame).decimate_used == 1        # no metadata
-    off = CoulombViscousBaseline(decimate=1).fit(Patterns(frame=frame, metadata=meta))
-    assert off.decimate_used == 1 and off.n_samples == 6000
+    assert CoulombViscousBaseline().fit(frame, y).decimate_used_ == 1      # no metadata
+    off = CoulombViscousBaseline(decimate=1).fit(Patterns(frame=frame, metadata=meta), y)
+    assert off.decimate_used_ == 1 and off.n_samples_ == 6000
     savgol = {"sample_period_s": 1e-3, "params": {"window": 31, "polyorder": 3}}
-    assert CoulombViscousBaseline().fit(Patterns(frame=frame, metadata=savgol)
-                                        ).decimate_used == 1
+    assert CoulombViscousBaseline().fit(Patterns(frame=frame, metadata=savgol), y
+                                        ).decimate_used_ == 1
     few = Patterns(frame=frame.iloc[:450].reset_index(drop=True), metadata=meta)
-    assert CoulombViscousBaseline().fit(few).decimate_used == 4   # ≥ 100 samples remain
-    assert auto.viscous_Ns_per_m == pytest.approx(800.0, rel=1e-6)
+    assert CoulombViscousBaseline().fit(few, y[:450]).decimate_used_ == 4  # ≥ 100 remain
+    assert auto.params_["viscous_Ns_per_m"] == pytest.approx(800.0, rel=1e-6)
 
 
 def test_fit_baseline_names_the_friction_error(tmp_path: Path, capsys) -> None:
@@ -319,11 +342,11 @@ def test_a_parameter_the_data_do_not_see_has_infinite_std(tmp_path) -> None:
         + rng.normal(0, 5, n)
     df = pd.DataFrame({"force": fr, "velocity": v, "acceleration": np.zeros(n),
                        "friction": fr})
-    m = StribeckBaseline().fit(df)
-    assert m.std["static_N"] == math.inf
-    assert m.std["stribeck_velocity_m_per_s"] == math.inf
-    assert 0 < m.std["coulomb_N"] < 1.0 and 0 < m.std["viscous_Ns_per_m"] < 2.0
-    assert m.coulomb_N == pytest.approx(250.0, abs=2.0)
-    assert sum("not determined" in w for w in m.warnings) == 2
+    m = StribeckBaseline().fit(df[["velocity"]], df["friction"])
+    assert m.std_["static_N"] == math.inf
+    assert m.std_["stribeck_velocity_m_per_s"] == math.inf
+    assert 0 < m.std_["coulomb_N"] < 1.0 and 0 < m.std_["viscous_Ns_per_m"] < 2.0
+    assert m.params_["coulomb_N"] == pytest.approx(250.0, abs=2.0)
+    assert sum("not determined" in w for w in m.warnings_) == 2
     saved = json.loads(m.save(tmp_path / "m.json").read_text())
     assert saved["static_N_std"] is None

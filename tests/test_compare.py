@@ -259,7 +259,7 @@ def test_parameter_doubt_is_a_warning():
     frame["t"] = np.arange(len(frame)) * 1e-3
     res = compare_models(frame, models=["coulomb-viscous"])
     m = res.model("coulomb-viscous")
-    assert abs(m.estimator.offset_N) < 1e-6 < m.estimator.std["offset_N"]
+    assert abs(m.estimator.params_["offset_N"]) < 1e-6 < m.estimator.std_["offset_N"]
     doubt = [w for w in res.warnings if "standard deviation" in w]
     assert doubt == list(m.warnings)
     assert len(doubt) == 1 and doubt[0].startswith("coulomb-viscous: parameter offset_N")

@@ -243,6 +243,6 @@ def test_friction_parameters_from_estimated_mass(tmp_path: Path) -> None:
     log = tmp_path / "axis.csv"
     _force_log(log, n=8000)
     p = prepare(log, columns={"t": "time", "y": "pos", "force": "F"}, estimate_mass=True)
-    b = CoulombViscousBaseline(min_speed_m_per_s=0.05).fit(p)
-    assert b.viscous_Ns_per_m == pytest.approx(FV_NS_PER_M, rel=0.03)
-    assert b.coulomb_N == pytest.approx(FC_N, rel=0.03)
+    b = CoulombViscousBaseline(min_speed_m_per_s=0.05).fit(p, p.frame["friction"])
+    assert b.params_["viscous_Ns_per_m"] == pytest.approx(FV_NS_PER_M, rel=0.03)
+    assert b.params_["coulomb_N"] == pytest.approx(FC_N, rel=0.03)

@@ -41,7 +41,7 @@ def test_network_vs_stribeck_on_held_out_block(trained, capsys):
     dm = FrictionDataModule(frame)                      # the same time split train_network used
     train, held = dm.train_frame, dm.val_frame
     assert held["t"].min() > train["t"].max()
-    baseline = StribeckBaseline().fit(train)
+    baseline = StribeckBaseline().fit(train, train["friction"])
     rms_stribeck = _rms(baseline.predict(held), held["true_friction"])
     est = res.estimator
     rms_nn = _rms(est.estimate_array(held["force"], held["velocity"]), held["true_friction"])

@@ -56,7 +56,9 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--smooth-velocity", type=c.positive_float, default=1e-3, metavar="M_PER_S",
                    help="stribeck: ε of the smooth sign tanh(ẏ/ε) [m/s] (default 1e-3)")
     p.add_argument("--validate", metavar="OTHER.csv",
-                   help="also report the relative error on a second patterns file")
+                   help="also score the model on a second patterns file (every sample: "
+                        "relative error on the target, RMS friction error, R², "
+                        "extrapolation)")
     p.add_argument("--json", metavar="OUT",
                    help="write the fitted model as JSON (a parametric estimator file)")
     return p
@@ -79,13 +81,31 @@ def _sidecar(path: str) -> str:
     return str(sidecar_json(path))
 
 
+def _scores(model: Any, fitted: Any, frame: Any) -> dict[str, float]:
+    """`frictionnet.selection.score_prediction` of a fitted baseline on ``frame`` (every
+    sample); the inverse-model force error with the model's mass under ``--estimate-mass``.
+    """
+    from ..selection import score_prediction
+
+    inputs = list(model.inputs)
+    mass = model.estimate_mass
+    return score_prediction(
+        frame["friction"].to_numpy(float), model.estimate_array(frame),
+        train_inputs=fitted[inputs], test_inputs=frame[inputs],
+        true_friction_N=frame["true_friction"].to_numpy(float)
+        if "true_friction" in frame.columns else None,
+        force_N=frame["force"].to_numpy(float) if mass else None,
+        acceleration_m_per_s2=frame["acceleration"].to_numpy(float) if mass else None,
+        mass_kg=model.mass_kg_ if mass else None)
+
+
 def run(args: argparse.Namespace) -> int:
     """Execute ``fit-baseline``."""
     from .._io import check_input_file, check_output_file, write_json
     from ..data import data_warnings, read_patterns
     from ..errors import InputError, ParameterError
     from ..estimators import BASELINE_FAMILIES
-    from ..selection import extrapolation_fraction, extrapolation_warning
+    from ..selection import extrapolation_warning
 
     family = args.model
     if args.json and not str(args.json).lower().endswith(".json"):
@@ -105,7 +125,7 @@ def run(args: argparse.Namespace) -> int:
         kwargs["smooth_velocity_m_per_s"] = args.smooth_velocity
     try:
         model: Any = BASELINE_FAMILIES[family](**kwargs)
-        model.fit(patterns)
+        model.fit(patterns, patterns.frame[model.target])
     except ParameterError as exc:
         option = _OPTION_OF.get(exc.name)
         if option is None:
@@ -119,38 +139,41 @@ def run(args: argparse.Namespace) -> int:
     # (the fit's own warnings are logged by the fit; these by this command, below)
     extra = data_warnings(patterns.frame)
     if other is not None:
-        try:
-            err = model.error(other)
-        except InputError as exc:
-            raise InputError(f"{args.validate}: {exc}".replace(": patterns:", ":")) from None
-        inputs = list(model.inputs)
-        frac = extrapolation_fraction(patterns.frame[inputs], other.frame[inputs])
+        sc = _scores(model, patterns.frame, other.frame)
+        err = sc["force_relative_error"] if model.estimate_mass else sc["relative_error"]
+        fit_sc = _scores(model, patterns.frame, patterns.frame)
         d["validate"] = {"patterns": str(args.validate), "relative_error": err,
                          "relative_error_percent": 100.0 * err,
-                         "extrapolation_fraction": frac}
-        text = extrapolation_warning(frac, what="validation")
+                         "train_relative_error": fit_sc["force_relative_error"]
+                         if model.estimate_mass else fit_sc["relative_error"],
+                         **{k: v for k, v in sc.items()
+                            if k not in ("relative_error", "force_relative_error")}}
+        text = extrapolation_warning(sc["extrapolation_fraction"], what="validation")
         if text:
             extra.append(text)
     d["warnings"] = [*d.get("warnings", []), *extra]
     target = "force τ" if args.estimate_mass else "friction FAc"
-    q = model.decimate_used
+    q = model.decimate_used_
     how = ("auto" if args.decimate == "auto" else "--decimate")
     print(f"{family} fit on {args.patterns} ({d['n_samples']} samples, target {target}"
           f"{f', decimated by {q} ({how})' if q > 1 else ''})")
     print(f"  {'parameter':<10} {'value':>14} {'std':>12}  unit")
     for key, (label, unit) in _LABELS.items():
-        if key in model.std or (key == "mass_kg" and d.get("mass_kg") is not None):
+        if key in model.std_ or (key == "mass_kg" and d.get("mass_kg") is not None):
             val = d[key]
-            std = model.std.get(key)
+            std = model.std_.get(key)
             std_s = f"{std:12.5g}" if std is not None else f"{'(given)':>12}"
             print(f"  {label:<10} {val:14.6g} {std_s}  {unit}")
     rel = d["relative_error"]
     rel_s = f"{100 * rel:.4f} %" if math.isfinite(rel) else "n/a"
     print(f"  relative error {model.error_name} = {rel_s}")
     if other is not None:
-        print(f"  validation on {args.validate}: {d['validate']['relative_error_percent']:.4f} %"
-              f", extrapolation {100 * d['validate']['extrapolation_fraction']:.1f} % of the "
-              "samples")
+        v = d["validate"]
+        print(f"  validation on {args.validate} (every sample, no decimation): relative error "
+              f"{v['relative_error_percent']:.4f} % (training patterns, every sample: "
+              f"{100 * v['train_relative_error']:.4f} %), RMS friction error "
+              f"{v['rms_friction_N']:.4g} N, R² {v['r2']:.4f}, extrapolation "
+              f"{100 * v['extrapolation_fraction']:.1f} % of the samples")
     for w in extra:  # on stderr, once
         logging.getLogger("frictionnet.cli").warning("%s: %s", args.patterns, w)
     if args.json:

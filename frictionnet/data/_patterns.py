@@ -164,8 +164,8 @@ def _estimate_mass(out: dict[str, np.ndarray], dt: float) -> tuple[float, float,
     q = 10 if n > 27 * 10 * 4 else 1
     frame = pd.DataFrame({"force": out["force"], "velocity": out["velocity"],
                           "acceleration": out["acceleration"], "friction": out["force"]})
-    fit = CoulombViscousBaseline(estimate_mass=True, decimate=q).fit(frame)
-    return float(fit.mass_kg), float(fit.std["mass_kg"]), q
+    fit = CoulombViscousBaseline(estimate_mass=True, decimate=q).fit(frame, frame["force"])
+    return float(fit.mass_kg_), float(fit.std_["mass_kg"]), q
 
 
 def make_patterns(log: LogData, *, method: str = DEFAULT_METHOD,

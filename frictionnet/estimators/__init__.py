@@ -9,7 +9,11 @@
 - `NetworkEstimator`, `TABLE1`: a trained network as NumPy arrays; its weights file.
 - `CoulombViscousBaseline`, `AsymmetricCoulombBaseline`, `StribeckBaseline`,
   `LuGreStaticBaseline` (one base class, `ParametricBaseline`): the parametric baselines,
-  fitted by least squares; `ParametricBaseline.save` writes a parametric estimator file.
+  scikit-learn style — settings in ``__init__``, ``fit(X, y)`` by least squares, fitted
+  values with a trailing underscore (``params_``, ``std_``, …), ``predict``, ``score`` (R²),
+  ``rms_error`` [N]; ``save`` writes a parametric estimator file.
+- `RegressorMixin`, `input_columns`, `r2_score`, `root_mean_square`: that scikit-learn
+  contract and the two scores behind it.
 - `load_estimator`: read any estimator file (network weights or parametric), dispatching
   on its content.
 - `export_weights`, `to_c_header`, `to_table`: portable forms of a network.
@@ -42,13 +46,14 @@ _LAZY = {
     "TABLE1": "._network",
     "WEIGHTS_FORMAT": "._network",
     "ParametricBaseline": "._parametric",
-    "CoulombViscousBaseline": "._parametric",
-    "AsymmetricCoulombBaseline": "._parametric",
-    "StribeckBaseline": "._parametric",
-    "LuGreStaticBaseline": "._parametric",
-    "BASELINE_FAMILIES": "._parametric",
     "ESTIMATOR_FORMAT": "._parametric",
-    "baseline_from_dict": "._parametric",
+    "auto_decimation": "._parametric",
+    "CoulombViscousBaseline": "._baselines",
+    "AsymmetricCoulombBaseline": "._baselines",
+    "StribeckBaseline": "._baselines",
+    "LuGreStaticBaseline": "._baselines",
+    "BASELINE_FAMILIES": "._baselines",
+    "baseline_from_dict": "._baselines",
     "load_estimator": "._load",
     "EXPORT_FORMATS": "._export",
     "export_weights": "._export",

@@ -35,8 +35,9 @@ def load_estimator(path: str | os.PathLike[str]) -> Any:
     InputError
         Missing or unreadable file, unknown format, any invalid key (named in the message).
     """
+    from ._baselines import baseline_from_dict
     from ._network import WEIGHTS_FORMAT, NetworkEstimator
-    from ._parametric import ESTIMATOR_FORMAT, baseline_from_dict
+    from ._parametric import ESTIMATOR_FORMAT
 
     p = check_input_file(path)
     suffix = p.suffix.lower()

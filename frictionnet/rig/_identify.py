@@ -7,7 +7,7 @@ logged run (t, y, pa, pb and the valve command uc) gives a twin by least squares
 Mechanics (inverse-dynamics least squares)
     ``A·pΔ = M·ÿ + FA + FL``. A first fit on the fast sliding samples (|ẏ| ≥ 0.03 m/s,
     position and force through the same 15 Hz zero-phase Butterworth, central differences;
-    `frictionnet.baselines.StribeckBaseline` with the mass estimated) gives the Coulomb
+    `frictionnet.estimators.StribeckBaseline` with the mass estimated) gives the Coulomb
     level that starts the full fit. The full fit runs the rig's friction model along the
     measured velocity — a wide-band (200 Hz) zero-phase derivative of position, because
     breakaway, stick-slip and reversals are fast — the LuGre bristle state
@@ -362,16 +362,16 @@ def _fit_mechanics(sig: _Signals, keep: np.ndarray, cylinder: CylinderParams, *,
                          f"{min_speed} m/s to identify friction")
     frame = {"force": target[sel], "velocity": vel[sel], "acceleration": acc[sel],
              "friction": target[sel]}
-    fit = StribeckBaseline(estimate_mass=free_mass).fit(frame)
+    fit = StribeckBaseline(estimate_mass=free_mass).fit(frame, target[sel])
     resid = fit.predict(frame) - target[sel]
     # the residual is correlated over ~1/(2·fc) s: inflate the LS standard deviations
     tau = _autocorr_time(_gapless(resid, sel), int(3.0 / (cutoff_hz * sig.ts)))
     infl = math.sqrt(tau)
     rename = {"viscous_Ns_per_m": "viscous_N_s_per_m", "offset_N": "load_force_N"}
-    values = {rename.get(k, k): float(getattr(fit, k)) for k in fit.std}
-    std = {rename.get(k, k): v * infl for k, v in fit.std.items()}
+    values = {rename.get(k, k): float(fit.params_[k]) for k in fit.std_}
+    std = {rename.get(k, k): v * infl for k, v in fit.std_.items()}
     out.update(values=values, std=std, tau=tau, n=int(np.count_nonzero(sel)),
-               relative_error=float(fit.relative_error),
+               relative_error=float(fit.relative_error_),
                model="static Stribeck curve, sliding samples (StribeckBaseline)")
     return out
 

@@ -208,7 +208,7 @@ def compare_models(patterns: Any, *, models: Sequence[str] | None = None,
             text = extrapolation_warning(sc["extrapolation_fraction"], what=label)
             if text:
                 mw.append(f"{fam.name}: {text}")
-        mw += [f"{fam.name}: {w}" for w in getattr(est, "warnings", []) or []
+        mw += [f"{fam.name}: {w}" for w in getattr(est, "warnings_", []) or []
                if isinstance(w, str)]
         results.append(ModelResult(
             name=fam.name, kind=fam.kind, inputs=fam.inputs, description=fam.description,

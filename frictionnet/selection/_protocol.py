@@ -68,9 +68,10 @@ def _as_patterns(frame: pd.DataFrame, metadata: Mapping[str, Any]) -> Any:
 
 
 def _fit_baseline(fam: ModelFamily, frame: pd.DataFrame, metadata: Mapping[str, Any]) -> Any:
+    """A baseline fitted on ``frame`` (its metadata gives the decimation factor)."""
     model = fam.make()
     with quiet("frictionnet.estimators"):
-        return model.fit(_as_patterns(frame, metadata))
+        return model.fit(_as_patterns(frame, metadata), frame["friction"])
 
 
 def _train_network(fam: ModelFamily, fit: pd.DataFrame, val: pd.DataFrame, *,
@@ -127,7 +128,7 @@ def fit_family(fam: ModelFamily, train: pd.DataFrame, splits: list[Split], *,
         final = _fit_baseline(fam, train, metadata)
         details = {k: v for k, v in final.to_dict().items()
                    if k not in ("format", "format_version", "description", "software_version",
-                                "inputs", "model", "warnings")}
+                                "inputs", "warnings")}
         if folds is not None:
             details["fold_rms_friction_N"] = fold_scores
         return final, float(np.mean(fold_scores)), train, details
