@@ -10,6 +10,9 @@
 * The rig reads no private attribute of the controller (``controller._x``,
   ``getattr(controller, "_x")``) and never checks its type (``type(controller)``,
   ``isinstance(controller, ...)``): it asks ``controller.kernel_spec()``.
+* Stages that must not reach into another import nothing from it, lazily or not:
+  closed-loop evaluation (``frictionnet/evaluation/``) nothing from model selection
+  (``frictionnet.selection``), and the estimators nothing from selection or training.
 """
 
 from __future__ import annotations
@@ -100,6 +103,35 @@ def import_violations(path: Path, tree: ast.AST) -> list[str]:
     return sorted(set(found))
 
 
+def imported_modules(path: Path, tree: ast.AST) -> set[tuple[str, ...]]:
+    """Every frictionnet module (or module.name) ``tree`` imports, at any depth, including
+    ``importlib.import_module("...")`` calls and dotted names in string constants.
+    """
+    found: set[tuple[str, ...]] = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            found |= {tuple(alias.name.split(".")) for alias in node.names}
+        elif isinstance(node, ast.ImportFrom):
+            mod = _resolve(path, node)
+            found.add(mod)
+            found |= {(*mod, alias.name) for alias in node.names if alias.name != "*"}
+        elif isinstance(node, ast.Constant) and isinstance(node.value, str) \
+                and node.value.startswith("frictionnet.") and " " not in node.value:
+            found.add(tuple(node.value.split(".")))
+    return {m for m in found if m and m[0] == "frictionnet"}
+
+
+def forbidden_imports(package: str, forbidden: tuple[str, ...]) -> list[str]:
+    """Files of ``frictionnet/<package>/`` importing any of ``frictionnet.<forbidden>``."""
+    found = []
+    for path in sorted((ROOT / package).rglob("*.py")):
+        tree = ast.parse(path.read_text(encoding="utf-8"))
+        for mod in sorted(imported_modules(path, tree)):
+            if len(mod) > 1 and mod[1] in forbidden:
+                found.append(f"{path.relative_to(ROOT.parent)}: imports {'.'.join(mod)}")
+    return found
+
+
 def _is_controller(node: ast.AST) -> bool:
     return isinstance(node, ast.Name) and "controller" in node.id.lower()
 
@@ -139,6 +171,27 @@ def _all_import_violations() -> list[str]:
 
 def test_no_package_imports_another_packages_private_parts():
     assert _all_import_violations() == []
+
+
+def test_evaluation_imports_nothing_from_selection():
+    assert forbidden_imports("evaluation", ("selection",)) == []
+
+
+def test_estimators_import_nothing_from_selection_or_training():
+    assert forbidden_imports("estimators", ("selection", "network")) == []
+
+
+@pytest.mark.parametrize("source", [
+    "from ..selection import compare_models",
+    "from frictionnet.selection import score_prediction",
+    "import frictionnet.selection",
+    "from .. import selection",
+    "def f():\n    from ..selection._compare import compare_models",
+    "import importlib\nimportlib.import_module('frictionnet.selection')",
+])
+def test_checker_sees_every_form_of_import(source):
+    mods = imported_modules(ROOT / "evaluation" / "_example.py", ast.parse(source))
+    assert any(len(m) > 1 and m[1] == "selection" for m in mods), source
 
 
 def test_rig_reads_no_private_controller_attribute_and_checks_no_type():

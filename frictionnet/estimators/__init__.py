@@ -1,22 +1,28 @@
 """Friction estimators: one home for everything that turns measurements into F̂A [N].
 
 - `NetSpec`, `network_forward`, `scalar_forward`: the single description of a friction
-  network, its flat weight layout and its one forward pass (docs/SPEC.md §6).
+  network, its flat weight layout and its one forward pass (docs/SPEC.md §6); the inputs a
+  network may read (`INPUT_NAMES`, their units `INPUT_UNITS`; the paper's `PAPER_INPUTS`)
+  and its activations (`ACTIVATIONS`).
 - `FrictionEstimator` (protocol), `EstimatorBase`: what the controller needs from an
   estimator — ``inputs``, ``estimate(force_N, velocity_m_per_s)``, ``estimate_inputs``,
   ``estimate_vector``, ``estimate_array``.
 - `OracleEstimator`: the simulator's true friction (upper bound of compensation).
-- `NetworkEstimator`, `TABLE1`: a trained network as NumPy arrays; its weights file.
+- `NetworkEstimator`, `TABLE1`: a trained network as NumPy arrays; its weights file
+  (``"format"`` `WEIGHTS_FORMAT`).
 - `CoulombViscousBaseline`, `AsymmetricCoulombBaseline`, `StribeckBaseline`,
   `LuGreStaticBaseline` (one base class, `ParametricBaseline`): the parametric baselines,
   scikit-learn style — settings in ``__init__``, ``fit(X, y)`` by least squares, fitted
   values with a trailing underscore (``params_``, ``std_``, …), ``predict``, ``score`` (R²),
-  ``rms_error`` [N]; ``save`` writes a parametric estimator file.
+  ``rms_error`` [N]; ``save`` writes a parametric estimator file (``"format"``
+  `ESTIMATOR_FORMAT`); `BASELINE_FAMILIES` maps family names to classes,
+  `baseline_from_dict` rebuilds one from its file, `auto_decimation` is the IDIM-LS factor.
 - `RegressorMixin`, `input_columns`, `r2_score`, `root_mean_square`: that scikit-learn
   contract and the two scores behind it.
 - `load_estimator`: read any estimator file (network weights or parametric), dispatching
   on its content.
-- `export_weights`, `to_c_header`, `to_table`: portable forms of a network.
+- `export_weights`, `to_c_header`, `to_table`: portable forms of a network
+  (`EXPORT_FORMATS`).
 
 Importing this package loads NumPy and the standard library only (never torch, numba,
 pandas or scipy; the fits import scipy when they run). The less-used modules are imported

@@ -109,6 +109,11 @@ class AsymmetricCoulombBaseline(CoulombViscousBaseline):
     ``offset_N`` = (Fc+ − Fc−)/2 are reported as the equivalent symmetric form. A
     velocity-only static model: it cannot represent stick.
 
+    Parameters
+    ----------
+    estimate_mass, decimate, min_speed_m_per_s
+        See `ParametricBaseline`.
+
     Attributes
     ----------
     params_ : dict
@@ -263,6 +268,11 @@ class LuGreStaticBaseline(_StribeckCurveBaseline):
     velocity-only static model: it cannot represent stick, nor LuGre's presliding
     (bristle) dynamics.
 
+    Parameters
+    ----------
+    estimate_mass, decimate, min_speed_m_per_s
+        See `ParametricBaseline`.
+
     Attributes
     ----------
     params_ : dict
@@ -295,6 +305,13 @@ BASELINE_FAMILIES: dict[str, type[ParametricBaseline]] = {
 def baseline_from_dict(d: dict[str, Any], *, source: str = "baseline") -> ParametricBaseline:
     """Rebuild a fitted baseline from its `ParametricBaseline.to_dict` form (dispatching on
     ``"family"``), validating every key.
+
+    Parameters
+    ----------
+    d : dict
+        The parametric estimator file's object.
+    source : str
+        Its name, in error messages.
     """
     from ._parametric import FILE_VERSION
 

@@ -167,6 +167,13 @@ def _minus(x: float) -> str:
 def to_table(estimator: NetworkEstimator, *, digits: int = 4) -> str:
     """The weights as text: the paper's Table 1 layout (rows wh_1..wh_4, then wo) for the
     paper's 2-4-1 network, a per-layer layout otherwise; then the normalisation.
+
+    Parameters
+    ----------
+    estimator : NetworkEstimator
+        The network.
+    digits : int
+        Decimals of every weight.
     """
     spec = estimator.spec
     io, sc = estimator.input_offset, estimator.input_scale

@@ -267,6 +267,13 @@ def scalar_forward(spec: NetSpec, w: Sequence[float]) -> Callable[..., float]:
     (weights written with ``repr``, which round-trips a float exactly): its result is
     bit-identical. It exists because the control loop calls the estimator every period and
     the unrolled form is ~3× faster in CPython.
+
+    Parameters
+    ----------
+    spec : NetSpec
+        The network.
+    w : sequence of float
+        Its ``spec.n_flat`` flat weights (the spec's layout).
     """
     if len(w) != spec.n_flat:
         from ..errors import ParameterError

@@ -53,6 +53,13 @@ def auto_decimation(metadata: Any, n_rows: int) -> int:
     """The ``decimate="auto"`` factor: floor(fs / fc) from the patterns' metadata (sample
     period and the differentiation filter's ``params.cutoff_hz``), lowered so that at least
     100 samples remain; 1 without a recorded cut-off.
+
+    Parameters
+    ----------
+    metadata : dict
+        The patterns' metadata (``sample_period_s`` [s], ``params.cutoff_hz`` [Hz]).
+    n_rows : int
+        Rows before decimation.
     """
     meta = metadata if isinstance(metadata, dict) else {}
     params = meta.get("params")

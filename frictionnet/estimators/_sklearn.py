@@ -20,7 +20,13 @@ __all__ = ["RegressorMixin", "r2_score", "root_mean_square", "input_columns"]
 
 
 def root_mean_square(values: Any) -> float:
-    """√(mean(values²)); NaN when empty."""
+    """√(mean(values²)); NaN when empty.
+
+    Parameters
+    ----------
+    values : array-like
+        E.g. errors [N].
+    """
     v = np.asarray(values, dtype=float)
     return float(np.sqrt(np.mean(v ** 2))) if v.size else math.nan
 
@@ -28,6 +34,13 @@ def root_mean_square(values: Any) -> float:
 def r2_score(target: Any, estimate: Any) -> float:
     """Coefficient of determination 1 − Σ(y − ŷ)² / Σ(y − ȳ)²: 1 for a perfect estimate, 0 for
     the mean of y, negative when worse; NaN for an empty or constant target.
+
+    Parameters
+    ----------
+    target : array-like
+        y, the values to explain [N].
+    estimate : array-like
+        ŷ, the model's values on the same samples [N].
     """
     y = np.asarray(target, dtype=float).ravel()
     err = y - np.asarray(estimate, dtype=float).ravel()
@@ -38,7 +51,23 @@ def r2_score(target: Any, estimate: Any) -> float:
 
 
 def input_columns(X: Any, names: tuple[str, ...], *, who: str) -> list[np.ndarray]:
-    """The columns ``names`` of ``X`` as float64 arrays (see the module docstring)."""
+    """The columns ``names`` of ``X`` as float64 arrays.
+
+    Parameters
+    ----------
+    X : array (n, k), DataFrame, mapping or Patterns
+        An (n, k) array whose columns are ``names`` in order (a vector when k = 1), or a
+        table holding those columns by name (extra columns are ignored).
+    names : tuple of str
+        The columns wanted.
+    who : str
+        The caller, named in error messages.
+
+    Raises
+    ------
+    InputError
+        A missing column or an array of the wrong shape.
+    """
     table = getattr(X, "frame", X)                     # a Patterns object
     if isinstance(table, Mapping) or hasattr(table, "columns"):
         missing = [k for k in names if k not in table]

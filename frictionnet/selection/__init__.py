@@ -4,7 +4,8 @@
   relative error, R², extrapolation fraction, RMS against the true friction), the one
   definition used by training, `compare_models` and ``fit-baseline``.
 - `holdout_split`, `blocked_folds`, `extrapolation_fraction`, `extrapolation_warning`: time
-  blocks of time-ordered patterns and the extrapolation rule.
+  blocks of time-ordered patterns and the extrapolation rule (a warning above
+  `EXTRAPOLATION_WARNING_FRACTION`, 5 %).
 - `MODEL_FAMILIES`, `DEFAULT_MODELS`, `ModelFamily`: the registry of model families.
 - `compare_models` → `ComparisonResult` (one `ModelResult` per model): every family fitted on
   the same patterns, restarts and the model chosen on an inner block, each scored on the

@@ -50,6 +50,13 @@ def blocked_folds(n: int, k: int) -> list[tuple[np.ndarray, np.ndarray]]:
     Fold i validates on the i-th of K near-equal contiguous blocks (``np.array_split``) and
     trains on the rest, so no validation sample sits between training samples of its own
     block.
+
+    Parameters
+    ----------
+    n : int
+        Rows.
+    k : int
+        Folds, 2 ≤ k ≤ n.
     """
     if int(k) < 2:
         raise ParameterError("folds", f"must be ≥ 2, got {k}")
@@ -96,7 +103,15 @@ def extrapolation_fraction(train_inputs: pd.DataFrame | np.ndarray,
 
 
 def extrapolation_warning(fraction: float, *, what: str = "held-out") -> str | None:
-    """The warning text for an extrapolation fraction above 5 %, else None."""
+    """The warning text for an extrapolation fraction above 5 %, else None.
+
+    Parameters
+    ----------
+    fraction : float
+        An `extrapolation_fraction`.
+    what : str
+        The samples it is about (``"held-out"``, ``"validation"``), named in the text.
+    """
     if fraction > EXTRAPOLATION_WARNING_FRACTION:
         return (f"the model extrapolates on {100 * fraction:.1f} % of the {what} samples "
                 "(inputs outside the training range)")
