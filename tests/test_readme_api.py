@@ -39,6 +39,11 @@ def test_readme_python_block_runs(index, tmp_path, monkeypatch):
         assert (tmp_path / "train.csv").is_file() and (tmp_path / "train.json").is_file()
         assert (tmp_path / "patterns.csv").is_file() and (tmp_path / "patterns.json").is_file()
         assert not (tmp_path / "patterns.png").exists()  # the figure only with plot_path
-        assert result.config.optimizer == "lm" and result.config.restarts == 2
+        assert result.config.optimizer.name == "lm" and result.config.validation.restarts == 2
+        # the in-memory block: both models fitted, R² on the held-out block
+        held = namespace["held"]
+        for name in ("stribeck", "net"):
+            model = namespace[name]
+            assert 0.5 < model.score(held, held["friction"]) <= 1.0, name
         # the compensation works: CCNN well below CC on the paper trajectory
         assert comparison.ratio("ccnn", "cc") < 0.3
