@@ -207,7 +207,9 @@ def _run_stages(out: Path, *, training_duration_s: float, seed: int, decimate: i
     notes = (
         f"Training log: `{log_path.name}` ({training_duration_s:g} s excitation, CC, seed {seed}); "
         f"{len(patterns)} patterns.",
-        f"Network: best of {restarts} restart(s), stopped by `{result.stop_reason}` after "
+        (f"Network: seed {seed}" if restarts == 1 else
+         f"Network: best of {restarts} restarts on an inner block of the training part")
+        + f", stopped by `{result.stop_reason}` after "
         f"{result.iterations} iterations (target {target_error:g}); "
         f"held-out error vs true friction {network_rms_true:.1f} N RMS "
         f"(Stribeck baseline: {baseline_rms_true:.1f} N RMS)."
