@@ -38,20 +38,13 @@ Examples
 
 from __future__ import annotations
 
+from ._config import FRICTION_MODELS, Provenance, RigConfig, paper_rig
 from ._friction import FrictionModel, LuGreFriction, StribeckFriction
 from ._identify import FREE_GROUPS, IdentificationResult, identify
 from ._identify_plot import plot_identification
 from ._log import LOG_COLUMNS, SimulationLog, read_log_file
 from ._replay import replay_open_loop
-from ._rigfile import (
-    FRICTION_MODELS,
-    Provenance,
-    RigConfig,
-    load_rig,
-    paper_rig,
-    rig_from_dict,
-    save_rig,
-)
+from ._rigfile import load_rig, rig_from_dict, save_rig
 from ._runner import simulate
 from ._sensors import SensorParams
 

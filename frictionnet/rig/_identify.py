@@ -184,7 +184,7 @@ class IdentificationResult:
         delay the identification used, the identified parameters, and a `Provenance`
         listing identified and assumed ones.
         """
-        from ._rigfile import Provenance, RigConfig
+        from ._config import Provenance, RigConfig
 
         base = start if start is not None else RigConfig()
         prov = Provenance(identified=tuple(_table_key(k) for k in self.estimates),

@@ -29,17 +29,24 @@ import re
 import sys
 import textwrap
 from collections.abc import Mapping
-from dataclasses import dataclass, field, fields
+from dataclasses import fields
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from ..bounds import bound_of
-from ..control import CascadeController, CascadeGains
+from ..control import CascadeGains
 from ..errors import InputError, ParameterError
 from ..params import CylinderParams, ValveParams
-from ._friction import LuGreFriction, StribeckFriction
+from ._config import (
+    FRICTION_MODELS,
+    MAX_DELAY_SAMPLES,
+    RIG_FORMAT_VERSION,
+    Provenance,
+    RigConfig,
+    _table,
+)
 from ._sensors import SensorParams
 
 if sys.version_info >= (3, 11):
@@ -47,15 +54,8 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover - Python 3.10
     import tomli as tomllib
 
-__all__ = ["RigConfig", "Provenance", "load_rig", "save_rig", "paper_rig", "rig_from_dict",
-           "RIG_FORMAT_VERSION", "FRICTION_MODELS"]
+__all__ = ["load_rig", "save_rig", "rig_from_dict", "dumps_rig"]
 
-#: Version of the rig-file layout (top-level key ``format_version``).
-RIG_FORMAT_VERSION = 1
-#: ``[friction] model`` value -> friction dataclass.
-FRICTION_MODELS: dict[str, type] = {"lugre": LuGreFriction, "stribeck": StribeckFriction}
-#: Largest accepted computation delay [control periods].
-_MAX_DELAY_SAMPLES = 1000
 #: table -> key -> quantity of `frictionnet.bounds.BOUNDS` its value must lie in (beyond the
 #: dataclasses' own sign and ordering checks); a key not listed has no plausibility bound yet.
 _BOUNDED: dict[str, dict[str, str]] = {
@@ -72,194 +72,6 @@ _BOUNDED: dict[str, dict[str, str]] = {
     "controller": {"ts_s": "time_step_s", "eps_p_Pa": "pressure_Pa",
                    "v_fault_m_per_s": "velocity_m_per_s"},
 }
-
-
-@dataclass(frozen=True)
-class Provenance:
-    """Where a rig file's values come from (the ``[identification]`` table).
-
-    Parameters
-    ----------
-    identified : tuple of str
-        Parameters estimated from data, as ``"table.key"`` (``"cylinder.mass_kg"``).
-    assumed : tuple of str
-        Parameters kept from the starting file or a datasheet (not estimated).
-    source : str
-        What they were identified from (a log file name, a note).
-    std : mapping of str to float
-        Standard deviation of identified parameters, ``"table.key"`` -> σ in the
-        parameter's own unit.
-    """
-
-    identified: tuple[str, ...] = ()
-    assumed: tuple[str, ...] = ()
-    source: str = ""
-    std: Mapping[str, float] = field(default_factory=dict)
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "identified", tuple(str(v) for v in self.identified))
-        object.__setattr__(self, "assumed", tuple(str(v) for v in self.assumed))
-        object.__setattr__(self, "std", {str(k): float(v) for k, v in dict(self.std).items()})
-        known = set(_parameter_names())
-        for group in ("identified", "assumed"):
-            for name in getattr(self, group):
-                if name not in known:
-                    raise ParameterError(f"identification.{group}",
-                                         f"{name!r} is not a rig parameter (table.key)")
-        both = set(self.identified) & set(self.assumed)
-        if both:
-            raise ParameterError("identification.assumed",
-                                 f"{sorted(both)[0]!r} is also listed as identified")
-        for name, sigma in self.std.items():
-            if name not in known:
-                raise ParameterError("identification.std",
-                                     f"{name!r} is not a rig parameter (table.key)")
-            if not (math.isfinite(sigma) and sigma >= 0):
-                raise ParameterError(f"identification.std.{name}",
-                                     f"must be finite and ≥ 0, got {sigma}")
-
-    def to_dict(self) -> dict[str, Any]:
-        """The ``[identification]`` table (empty entries left out)."""
-        out: dict[str, Any] = {"identified": list(self.identified),
-                               "assumed": list(self.assumed)}
-        if self.source:
-            out["source"] = self.source
-        if self.std:
-            out["std"] = dict(self.std)
-        return out
-
-
-@dataclass(frozen=True)
-class RigConfig:
-    """One actuator, its sensors and its controller: the content of a rig file.
-
-    The defaults are the paper's rig (`paper_rig`).
-
-    Parameters
-    ----------
-    cylinder : CylinderParams
-        The rig's true cylinder and valve-flow parameters.
-    valve : ValveParams
-        The rig's valve dead zone, saturation and (optional) spool dynamics.
-    friction : LuGreFriction or StribeckFriction
-        The rig's friction.
-    sensors : SensorParams
-        Sensor noise, quantisation and filters.
-    gains : CascadeGains
-        The controller's gains, control period ts and guards.
-    delay_samples : int
-        Computation delay of the controller [whole control periods, ≥ 0]: the command
-        computed from sample k reaches the valve at sample k + delay_samples (paper: 0).
-    controller_cylinder : CylinderParams or None
-        What the controller believes about the cylinder, when it differs from ``cylinder``
-        (None: the controller knows the rig; a value equal to ``cylinder`` becomes None).
-    controller_valve : ValveParams or None
-        The same for the valve (dead-zone edges and saturation the compensation uses).
-    provenance : Provenance or None
-        Which parameters were identified and which assumed (None: not recorded).
-    """
-
-    cylinder: CylinderParams = field(default_factory=CylinderParams)
-    valve: ValveParams = field(default_factory=ValveParams)
-    friction: LuGreFriction | StribeckFriction = field(default_factory=LuGreFriction)
-    sensors: SensorParams = field(default_factory=SensorParams)
-    gains: CascadeGains = field(default_factory=CascadeGains)
-    delay_samples: int = 0
-    controller_cylinder: CylinderParams | None = None
-    controller_valve: ValveParams | None = None
-    provenance: Provenance | None = None
-
-    def __post_init__(self) -> None:
-        expected = (("cylinder", CylinderParams), ("valve", ValveParams),
-                    ("friction", tuple(FRICTION_MODELS.values())),
-                    ("sensors", SensorParams), ("gains", CascadeGains),
-                    ("controller_cylinder", (CylinderParams, type(None))),
-                    ("controller_valve", (ValveParams, type(None))),
-                    ("provenance", (Provenance, type(None))))
-        for name, cls in expected:
-            if not isinstance(getattr(self, name), cls):
-                raise ParameterError(f"RigConfig.{name}",
-                                     f"wrong type {type(getattr(self, name)).__name__}")
-        d = self.delay_samples
-        if isinstance(d, bool) or not isinstance(d, int) or not 0 <= d <= _MAX_DELAY_SAMPLES:
-            raise ParameterError("RigConfig.delay_samples",
-                                 f"must be an integer in [0, {_MAX_DELAY_SAMPLES}], got {d!r}")
-        if self.controller_cylinder == self.cylinder:
-            object.__setattr__(self, "controller_cylinder", None)
-        if self.controller_valve == self.valve:
-            object.__setattr__(self, "controller_valve", None)
-
-    # -- what the controller uses -------------------------------------------------------
-    @property
-    def believed_cylinder(self) -> CylinderParams:
-        """The cylinder parameters the controller uses (``controller_cylinder`` or the rig's)."""
-        return self.controller_cylinder or self.cylinder
-
-    @property
-    def believed_valve(self) -> ValveParams:
-        """The valve parameters the controller uses (``controller_valve`` or the rig's)."""
-        return self.controller_valve or self.valve
-
-    @property
-    def ts_s(self) -> float:
-        """Control / sample period [s] (``gains.ts_s``)."""
-        return self.gains.ts_s
-
-    def controller(self, trajectory: Any, estimator: Any = None) -> CascadeController:
-        """A `CascadeController` with this rig's gains and believed parameters."""
-        return CascadeController(trajectory, cylinder=self.believed_cylinder,
-                                 valve=self.believed_valve, gains=self.gains,
-                                 estimator=estimator)
-
-    def simulate_kwargs(self) -> dict[str, Any]:
-        """Keyword arguments of `frictionnet.rig.simulate` for this rig.
-
-        ``delay_samples`` is included only when it is not 0, so the call stays valid on a
-        runner without computation delay.
-        """
-        out: dict[str, Any] = {"cylinder": self.cylinder, "valve": self.valve,
-                               "friction": self.friction, "sensors": self.sensors,
-                               "ts_s": self.gains.ts_s}
-        if self.delay_samples:
-            out["delay_samples"] = self.delay_samples
-        return out
-
-    def replace(self, **changes: Any) -> RigConfig:
-        """A copy with some fields changed (validated again)."""
-        return dataclasses.replace(self, **changes)
-
-    def with_gains(self, **changes: float) -> RigConfig:
-        """A copy with some `CascadeGains` fields changed."""
-        return self.replace(gains=self.gains.with_(**changes))
-
-    # -- serialisation -------------------------------------------------------------------
-    def to_dict(self) -> dict[str, Any]:
-        """The rig file as nested dictionaries (the TOML layout; None fields left out)."""
-        controller: dict[str, Any] = {**_table(self.gains), "delay_samples": self.delay_samples}
-        if self.controller_cylinder is not None:
-            controller["cylinder"] = _diff(self.controller_cylinder, self.cylinder)
-        if self.controller_valve is not None:
-            controller["valve"] = _diff(self.controller_valve, self.valve)
-        out: dict[str, Any] = {
-            "format_version": RIG_FORMAT_VERSION,
-            "cylinder": _table(self.cylinder),
-            "valve": _table(self.valve),
-            "friction": {"model": self.friction.name, **_table(self.friction)},
-            "sensors": _table(self.sensors),
-            "controller": controller,
-        }
-        if self.provenance is not None:
-            out["identification"] = self.provenance.to_dict()
-        return out
-
-    def to_toml(self) -> str:
-        """The rig file text: tomli-w values, one comment line per key."""
-        return _dumps(self)
-
-
-def paper_rig() -> RigConfig:
-    """The paper's rig (SPEC §2–3): the defaults of every parameter dataclass, no delay."""
-    return RigConfig()
 
 
 # -- reading -----------------------------------------------------------------------------
@@ -363,9 +175,9 @@ def rig_from_dict(data: Mapping[str, Any], *, source: str = "<rig>",
         ctx.fail("controller", "delay_samples", "missing key")
     if isinstance(delay, bool) or not isinstance(delay, int):
         ctx.fail("controller", "delay_samples", f"must be an integer, got {delay!r}")
-    if not 0 <= delay <= _MAX_DELAY_SAMPLES:
+    if not 0 <= delay <= MAX_DELAY_SAMPLES:
         ctx.fail("controller", "delay_samples",
-                 f"must be in [0, {_MAX_DELAY_SAMPLES}] control periods, got {delay}")
+                 f"must be in [0, {MAX_DELAY_SAMPLES}] control periods, got {delay}")
     extra = ("delay_samples", "cylinder", "valve")
     gains = ctx.build(CascadeGains, "controller", ctl, extra_known=extra)
     controller_cylinder = None
@@ -507,30 +319,6 @@ def _optional(f: dataclasses.Field) -> bool:
     return "None" in ann
 
 
-def _table(obj: Any) -> dict[str, Any]:
-    """Dataclass fields as a TOML table (None left out)."""
-    return {f.name: getattr(obj, f.name) for f in fields(obj) if getattr(obj, f.name) is not None}
-
-
-def _diff(obj: Any, base: Any) -> dict[str, Any]:
-    """The fields of ``obj`` that differ from ``base``."""
-    return {k: v for k, v in _table(obj).items() if getattr(base, k) != v}
-
-
-def _parameter_names() -> list[str]:
-    """Every ``table.key`` a rig file can hold (for the provenance lists)."""
-    names = [f"cylinder.{f.name}" for f in fields(CylinderParams)]
-    names += [f"valve.{f.name}" for f in fields(ValveParams)]
-    fr: list[str] = []
-    for cls in FRICTION_MODELS.values():
-        fr += [f"friction.{f.name}" for f in fields(cls) if f"friction.{f.name}" not in fr]
-    names += fr
-    names += [f"sensors.{f.name}" for f in fields(SensorParams)]
-    names += [f"controller.{f.name}" for f in fields(CascadeGains)]
-    names.append("controller.delay_samples")
-    return names
-
-
 _HEADER = re.compile(r"^\s*\[\s*([A-Za-z0-9_.\-\" ]+?)\s*\]\s*(#.*)?$")
 _KEY = re.compile(r"^\s*(\"[^\"]*\"|[A-Za-z0-9_\-]+)\s*=")
 
@@ -581,7 +369,8 @@ _TABLE_TITLES = {
 }
 
 
-def _dumps(rig: RigConfig) -> str:
+def dumps_rig(rig: RigConfig) -> str:
+    """The rig file text of ``rig`` (`RigConfig.to_toml`)."""
     import tomli_w
 
     def line(key: str, value: Any, comment: str | None) -> list[str]:
