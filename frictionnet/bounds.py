@@ -96,12 +96,14 @@ _TABLE = {
     "time_s": Bound(-1e11, 1e11, "s", "a time stamp within 3000 years (Unix time included)"),
     # Voltages: valve and drive commands are ±10 V; drives' bus voltages stay below 100 kV.
     "voltage_V": Bound(-1e5, 1e5, "V", "drive and valve voltages stay below 100 kV"),
+    # Status flags (a controller's fault column): small integers, 0 = no fault.
+    "flag_1": Bound(-1e9, 1e9, "1", "a status flag is a small integer"),
 }
 
 _LABELS = {"pressure_Pa": "pressure", "position_m": "position", "force_N": "force",
            "velocity_m_per_s": "velocity", "acceleration_m_per_s2": "acceleration",
            "mass_kg": "mass", "area_m2": "area", "time_step_s": "time step",
-           "time_s": "time stamp", "voltage_V": "voltage"}
+           "time_s": "time stamp", "voltage_V": "voltage", "flag_1": "status flag"}
 
 #: Quantity name -> `Bound`; read-only.
 BOUNDS: Mapping[str, Bound] = MappingProxyType(_TABLE)

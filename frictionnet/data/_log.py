@@ -20,11 +20,14 @@ from ..bounds import check_bounds
 from ..errors import InputError
 from ._units import DIMENSIONS, QUANTITIES, to_si_factor
 
-__all__ = ["LogData", "read_log", "CANONICAL_COLUMNS", "TRUTH_COLUMNS"]
+__all__ = ["LogData", "read_log", "CANONICAL_COLUMNS", "TRUTH_COLUMNS", "COMMAND_COLUMNS"]
 
 CANONICAL_COLUMNS = tuple(DIMENSIONS)
 #: Truth columns a simulated log carries that the patterns keep beside the measurements.
 TRUTH_COLUMNS = ("true_friction", "true_v")
+#: The valve command (uc, or u), the reference yd and the fault flag, read when the log has
+#: them (identification uses them, the patterns do not).
+COMMAND_COLUMNS = ("uc", "u", "yd", "fault")
 _DEFAULT_SAMPLING_TOLERANCE = 0.01
 _MAP_MIN_BYTES = 1 << 20  # CSV logs from this size on are memory-mapped, not copied
 
@@ -40,7 +43,8 @@ class LogData:
     frame : pandas.DataFrame
         Canonical columns in SI: ``t`` [s], ``y`` [m], either ``pa``, ``pb`` [Pa] or
         ``force`` [N], a measured velocity ``v`` [m/s] when mapped, and ``true_friction``
-        [N], ``true_v`` [m/s] when the log has them.
+        [N], ``true_v`` [m/s], the valve command ``uc`` / ``u`` [V], the reference ``yd``
+        [m] and the ``fault`` flag when the log has them.
     sample_period_s : float
         Sampling period [s] (median step; the exact step after resampling).
     metadata : dict
@@ -103,11 +107,11 @@ def _resolve_columns(path: str, header: list[str], columns: Mapping[str, str]
     if "v" in columns:
         need("v", "the measured velocity (--column v=...)")
         used["v"] = src["v"]
-    for k in TRUTH_COLUMNS:
+    for k in (*TRUTH_COLUMNS, *COMMAND_COLUMNS):
         if src[k] in present:
             used[k] = src[k]
         elif k in columns:
-            need(k, "the truth comparison")
+            need(k, "the truth comparison" if k in TRUTH_COLUMNS else "identification")
     seen: dict[str, str] = {}
     for name, col in used.items():
         if col in seen:
@@ -125,7 +129,8 @@ def _label(name: str, col: str) -> str:
 
 
 _DELIMITERS = ((";", "semicolon"), ("\t", "tab"), ("|", "vertical bar"))
-_SI_UNIT = {"time": "s", "length": "m", "pressure": "Pa", "force": "N", "velocity": "m/s"}
+_SI_UNIT = {"time": "s", "length": "m", "pressure": "Pa", "force": "N", "velocity": "m/s",
+            "voltage": "V", "flag": "1"}
 
 
 def _unquote(name: str) -> str:
@@ -330,12 +335,14 @@ def read_log(source: Any, *, columns: Mapping[str, str] | None = None,
     columns : mapping, optional
         Canonical name -> source column, e.g. ``{"t": "t_s", "y": "qm_m",
         "force": "force_N"}``. Canonical names: ``t, y, pa, pb, force, v, true_friction,
-        true_v``; unmapped ones are looked up under their own name. Mapping ``force`` selects
-        the (y, force) input; otherwise (y, pa, pb) is used when present. ``v`` (a measured
-        velocity) is read only when mapped.
+        true_v, uc, u, yd, fault``; unmapped ones are looked up under their own name. Mapping
+        ``force`` selects the (y, force) input; otherwise (y, pa, pb) is used when present.
+        ``v`` (a measured velocity) is read only when mapped; the truth, command, reference
+        and fault columns whenever the log has them.
     units : mapping, optional
         Canonical name -> unit of the source column (``m, mm, um; Pa, kPa, bar, MPa, psi;
-        N, kN; s, ms; m/s, mm/s``). Default: the sidecar's units, else SI.
+        N, kN; s, ms; m/s, mm/s; V, mV``). Default: the sidecar's units, else SI (``yd``:
+        the unit of ``y``).
     drop_invalid : bool
         Drop rows with NaN/inf or physically implausible values (`frictionnet.bounds`) in a
         used column (counted in ``info``) instead of failing. The gaps they leave in the time
@@ -375,6 +382,8 @@ def read_log(source: Any, *, columns: Mapping[str, str] | None = None,
             unit, origin = units[name], "option"
         elif col in meta_units and isinstance(meta_units[col], str):
             unit, origin = meta_units[col], str(side) if side is not None else label
+        elif name == "yd" and "y" in unit_used:  # the reference is in the position's unit
+            unit, origin = unit_used["y"], "y"
         else:
             unit, origin = None, "SI"
         if unit is None:

@@ -23,19 +23,25 @@ UNITS: dict[str, tuple[str, float]] = {
     # velocity
     "m/s": ("velocity", 1.0), "mm/s": ("velocity", 1e-3), "um/s": ("velocity", 1e-6),
     "µm/s": ("velocity", 1e-6),
+    # voltage (the valve command)
+    "V": ("voltage", 1.0), "mV": ("voltage", 1e-3),
+    # a status flag (the controller's fault column)
+    "1": ("flag", 1.0),
 }
 
 # canonical log column -> dimension
 DIMENSIONS: dict[str, str] = {
     "t": "time", "y": "length", "pa": "pressure", "pb": "pressure", "force": "force",
     "v": "velocity", "true_friction": "force", "true_v": "velocity",
+    "uc": "voltage", "u": "voltage", "yd": "length", "fault": "flag",
 }
 
 # canonical log column -> quantity of `frictionnet.bounds.BOUNDS`
 QUANTITIES: dict[str, str] = {
     "t": "time_s", "y": "position_m", "pa": "pressure_Pa", "pb": "pressure_Pa",
     "force": "force_N", "v": "velocity_m_per_s", "true_friction": "force_N",
-    "true_v": "velocity_m_per_s",
+    "true_v": "velocity_m_per_s", "uc": "voltage_V", "u": "voltage_V", "yd": "position_m",
+    "fault": "flag_1",
 }
 
 
