@@ -153,8 +153,7 @@ def _run_stages(out: Path, *, training_duration_s: float, seed: int, decimate: i
     # the paper's excitation, kept inside a smaller rig's stroke
     reach = min(0.32, 0.6 * rig.cylinder.singular_position_m)
     traj = excitation_trajectory(training_duration_s, seed=seed, max_position_m=reach)
-    log = simulate(rig.controller(traj), traj, seed=seed, **rig.simulate_kwargs())
-    log.metadata["rig_config"] = rig.to_dict()
+    log = simulate(rig, traj, seed=seed)
     log_path = log.write(out / "training_log.csv")
     times["simulate_s"] = time.perf_counter() - t0
 
@@ -192,8 +191,7 @@ def _run_stages(out: Path, *, training_duration_s: float, seed: int, decimate: i
 
     t0 = stage(5, "evaluate CC vs CCNN vs oracle on the paper trajectory"
                   + (" + robustness sweep" if sweep else ""))
-    settings = ExperimentSettings.from_rig(rig, seed=seed, rig_source=rig_source)
-    stab = stability_report(settings.gains, rig.cylinder, friction_error_bound_N=1000.0).to_dict()
+    stab = stability_report(rig.gains, rig.cylinder, friction_error_bound_N=1000.0).to_dict()
     notes = (
         f"Training log: `{log_path.name}` ({training_duration_s:g} s excitation, CC, seed {seed}); "
         f"{len(patterns)} patterns.",
@@ -203,9 +201,10 @@ def _run_stages(out: Path, *, training_duration_s: float, seed: int, decimate: i
         f"(Stribeck baseline: {baseline_rms_true:.1f} N RMS)."
         if result.validation_rms_true_N is not None and baseline_rms_true is not None else "",
     )
-    ev = evaluate(estimator, settings, plots_dir=out / "figures", report_path=out / "report.md",
-                  json_path=out / "metrics.json", sweep=sweep, progress=progress,
-                  notes=tuple(n for n in notes if n), stability=stab)
+    ev = evaluate(rig, estimator, ExperimentSettings(seed=seed), plots_dir=out / "figures",
+                  report_path=out / "report.md", json_path=out / "metrics.json", sweep=sweep,
+                  progress=progress, notes=tuple(n for n in notes if n), stability=stab,
+                  rig_source=rig_source)
     times["evaluate_s"] = time.perf_counter() - t0
     m = ev.primary.metrics
     summary = {

@@ -181,8 +181,9 @@ $K_D = 11000$ N·s/m at $t_s = 1$ ms.
 
 code(r"""
 traj = fn.excitation_trajectory(DURATION_S, seed=SEED)
-cc = fn.CascadeController(traj)
-log = fn.simulate(cc, traj, seed=SEED)
+rig = fn.paper_rig()  # the rig object: plant, sensors, gains, what the controller believes
+cc = rig.controller(traj)
+log = fn.simulate(rig, traj, seed=SEED)
 log_path = log.write(OUT / "training_log.csv")
 
 frame = log.frame
@@ -481,8 +482,8 @@ The tracking error is the true position minus the desired one.
 """)
 
 code(r"""
-settings = fn.ExperimentSettings(seed=SEED)
-comp = fn.run_comparison(estimator, settings)
+settings = fn.ExperimentSettings(seed=SEED)  # the trajectory (paper's) and the noise seed
+comp = fn.run_comparison(rig, estimator, settings)
 logs, metrics = comp.logs, comp.metrics
 
 
@@ -558,21 +559,22 @@ md(r"""
 
 The paper raises the mechanical-loop bandwidth λ from 25 to 30 s⁻¹; the design rules it follows
 require halving the sample period to 0.5 ms to keep the discrete pressure loop well damped.
-$K_P$ and $K_D$ stay the same. `second_experiment(settings)` gives those settings; the same
+$K_P$ and $K_D$ stay the same. `second_experiment(rig)` gives that rig,
+`rig.with_gains(lambda_per_s=30.0, ts_s=5e-4)`; the same
 network weights are reused (its inputs are physical quantities, so the sample period does not
 matter to it).
 """)
 
 code(r"""
-settings2 = second_experiment(settings)
-comp2 = fn.run_comparison(estimator, settings2)
-print(f"lambda = {settings2.lambda_per_s:g} 1/s, ts = {settings2.ts_s * 1e3:g} ms")
+rig2 = second_experiment(rig)
+comp2 = fn.run_comparison(rig2, estimator, settings)
+print(f"lambda = {rig2.gains.lambda_per_s:g} 1/s, ts = {rig2.ts_s * 1e3:g} ms")
 
 fig, ax = plt.subplots(figsize=(9, 3.5))
 for c, style in ((comp, "C0-"), (comp2, "C3-")):
-    s = c.settings
+    g = c.rig.gains
     ax.plot(*err_mm("ccnn", c), style, lw=0.8,
-            label=f"CCNN, λ = {s.lambda_per_s:g} 1/s, ts = {s.ts_s * 1e3:g} ms")
+            label=f"CCNN, λ = {g.lambda_per_s:g} 1/s, ts = {g.ts_s * 1e3:g} ms")
 ax.set_xlabel("time [s]")
 ax.set_ylabel("y − y_d [mm]")
 ax.set_title("Fig. 20 — tracking error with λ = 25 and λ = 30")
@@ -615,9 +617,9 @@ code(r"""
 bound_cc = float(np.max(np.abs(f_cc["true_friction"])))
 bound_nn = float(np.max(np.abs(f_nn["true_friction"] - f_nn["friction_estimate"])))
 reports = {}
-for label, gains, bound in (("CC, λ = 25", settings.gains, bound_cc),
-                            ("CCNN, λ = 25", settings.gains, bound_nn),
-                            ("CCNN, λ = 30", settings2.gains, bound_nn)):
+for label, gains, bound in (("CC, λ = 25", rig.gains, bound_cc),
+                            ("CCNN, λ = 25", rig.gains, bound_nn),
+                            ("CCNN, λ = 30", rig2.gains, bound_nn)):
     rep = fn.stability_report(gains, friction_error_bound_N=bound)
     reports[label] = rep
     print(f"--- {label}\n{rep.format()}\n")

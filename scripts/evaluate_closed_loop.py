@@ -17,7 +17,7 @@ import argparse
 import statistics
 import sys
 
-from frictionnet import ExperimentSettings, NetworkEstimator, evaluate, run_comparison
+from frictionnet import ExperimentSettings, NetworkEstimator, evaluate, paper_rig, run_comparison
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -32,19 +32,20 @@ def main(argv: list[str] | None = None) -> int:
     args = p.parse_args(argv)
 
     estimator = NetworkEstimator.table1() if args.table1 else NetworkEstimator.load(args.weights)
-    base = ExperimentSettings(lambda_per_s=args.lam, ts_s=args.ts)
+    rig = paper_rig().with_gains(lambda_per_s=args.lam, ts_s=args.ts)
     print(f"{'seed':>4} {'CC [mm]':>9} {'CCNN [mm]':>10} {'oracle [mm]':>12} "
           f"{'CCNN/CC':>8} {'CCNN/oracle':>12}")
     ratios = []
     for seed in args.seeds:
-        comp = run_comparison(estimator, base.replace(seed=seed))
+        comp = run_comparison(rig, estimator, ExperimentSettings(seed=seed))
         m = {k: 1e3 * v["rms_error_m"] for k, v in comp.metrics.items()}
         ratios.append(comp.ratio("ccnn", "cc"))
         print(f"{seed:>4} {m['cc']:9.3f} {m['ccnn']:10.3f} {m['oracle']:12.3f} "
               f"{comp.ratio('ccnn', 'cc'):8.3f} {comp.ratio('ccnn', 'oracle'):12.3f}")
     print(f"median CCNN/CC over {len(ratios)} seed(s): {statistics.median(ratios):.3f}")
     if args.report:
-        result = evaluate(estimator, base.replace(seed=args.seeds[0]), report_path=args.report)
+        result = evaluate(rig, estimator, ExperimentSettings(seed=args.seeds[0]),
+                          report_path=args.report)
         print(f"report: {result.report_path}")
     return 0
 

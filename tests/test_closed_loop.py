@@ -12,13 +12,14 @@ import pytest
 from frictionnet.control import CascadeController, KernelSpec, OracleEstimator
 from frictionnet.errors import ParameterError
 from frictionnet.estimators import NetSpec, NetworkEstimator, network_forward, scalar_forward
-from frictionnet.evaluation import ExperimentSettings, run_comparison
+from frictionnet.evaluation import run_comparison
 from frictionnet.params import CylinderParams, ValveParams
-from frictionnet.rig import LuGreFriction, simulate
+from frictionnet.rig import LuGreFriction, RigConfig, paper_rig, simulate
 from frictionnet.rig._plant import STATE_SIZE, _plant_period, plant_params
 from frictionnet.trajectory import paper_trajectory
 
 PAPER = paper_trajectory()
+RIG = paper_rig()
 _SCALES = {"force": 7657.6, "velocity": 0.7, "position": 0.3}
 
 
@@ -92,9 +93,10 @@ def test_kernel_spec_is_none_for_an_estimator_it_cannot_compile():
 
     c = CascadeController(PAPER, estimator=Custom())
     assert c.kernel_spec() is None
-    assert simulate(c, PAPER, duration_s=0.2).metadata["rig"]["runner"] == "python"
+    assert simulate(RIG, PAPER, estimator=Custom(), duration_s=0.2).metadata["rig"][
+        "runner"] == "python"
     with pytest.raises(ParameterError, match="fast"):
-        simulate(c, PAPER, duration_s=0.2, fast=True)
+        simulate(RIG, PAPER, controller=c, duration_s=0.2, fast=True)
 
 
 def test_kernel_spec_rejects_inconsistent_network_description():
@@ -115,15 +117,14 @@ def test_compiled_loop_is_bit_identical_to_python_loop(name):
     est = {"cc": None, "oracle": OracleEstimator(),
            "stand-in 2-8-8-1": SpecNet(SPECS["2-8-8-1"])}.get(name) or (
         _network(SPECS[name]) if name in SPECS else None)
-    c = CascadeController(PAPER, estimator=est)
-    fast = simulate(c, PAPER, seed=4, fast=True)
-    slow = simulate(c, PAPER, seed=4, fast=False)
+    fast = simulate(RIG, PAPER, estimator=est, seed=4, fast=True)
+    slow = simulate(RIG, PAPER, estimator=est, seed=4, fast=False)
     assert fast.metadata["rig"]["runner"] == "compiled"
     assert slow.metadata["rig"]["runner"] == "python"
     assert _frames_equal(fast, slow)
     if est is not None:  # the feed-forward did something
         assert fast.frame["friction_estimate"].abs().max() > 1.0
-        assert fast.tracking_error_rms_m() != simulate(CascadeController(PAPER), PAPER,
+        assert fast.tracking_error_rms_m() != simulate(RIG, PAPER,
                                                        seed=4).tracking_error_rms_m()
 
 
@@ -133,10 +134,10 @@ def test_compiled_loop_is_bit_identical_to_python_loop(name):
     (ValveParams(), 2),
 ])
 def test_compiled_equals_python_with_spool_and_delay(valve, delay):
-    c = CascadeController(PAPER, estimator=_network(SPECS["velocity,position-5-1"]))
-    fast = simulate(c, PAPER, seed=2, valve=valve, delay_samples=delay, duration_s=3.0)
-    slow = simulate(c, PAPER, seed=2, valve=valve, delay_samples=delay, duration_s=3.0,
-                    fast=False)
+    net = _network(SPECS["velocity,position-5-1"])
+    rig = RIG.replace(valve=valve, delay_samples=delay)
+    fast = simulate(rig, PAPER, estimator=net, seed=2, duration_s=3.0)
+    slow = simulate(rig, PAPER, estimator=net, seed=2, duration_s=3.0, fast=False)
     assert fast.metadata["rig"]["runner"] == "compiled"
     assert _frames_equal(fast, slow)
 
@@ -182,13 +183,13 @@ def test_second_order_spool_step_response_is_the_analytic_one():
     ValveParams(spool_order=2, spool_bandwidth_rad_per_s=1e5, spool_damping=0.7),
 ])
 def test_fast_spool_gives_the_ideal_valves_tracking(valve):
-    ideal = simulate(CascadeController(PAPER), PAPER).tracking_error_rms_m()
+    ideal = simulate(RIG, PAPER).tracking_error_rms_m()
     assert ideal == pytest.approx(1.542e-3, abs=5e-7)  # the paper rig's CC figure
-    rms = simulate(CascadeController(PAPER), PAPER, valve=valve).tracking_error_rms_m()
+    rms = simulate(RIG.replace(valve=valve), PAPER).tracking_error_rms_m()
     assert rms == pytest.approx(ideal, rel=0.005)
     slow = ValveParams(spool_order=valve.spool_order, spool_bandwidth_rad_per_s=300.0,
                        spool_damping=valve.spool_damping)
-    lagged = simulate(CascadeController(PAPER), PAPER, valve=slow).tracking_error_rms_m()
+    lagged = simulate(RIG.replace(valve=slow), PAPER).tracking_error_rms_m()
     assert lagged > 1.5 * ideal  # a slow spool does show
 
 
@@ -201,9 +202,10 @@ def test_delay_shifts_an_open_loop_response_by_whole_samples():
         def step(self, t_s, y_m, v_m_per_s, p_delta_Pa):
             return 3.0 if t_s < 2.5e-3 else 0.0
 
-    base = simulate(Pulse(), PAPER, duration_s=0.05).frame
+    base = simulate(RIG, PAPER, controller=Pulse(), duration_s=0.05).frame
     for n in (1, 3):
-        late = simulate(Pulse(), PAPER, duration_s=0.05, delay_samples=n).frame
+        late = simulate(RIG.replace(delay_samples=n), PAPER, controller=Pulse(),
+                        duration_s=0.05).frame
         for col in ("true_y", "true_v", "true_pa", "true_pb"):
             np.testing.assert_array_equal(late[col].to_numpy()[n:],
                                           base[col].to_numpy()[:-n])
@@ -211,20 +213,19 @@ def test_delay_shifts_an_open_loop_response_by_whole_samples():
 
 
 def test_one_sample_delay_takes_cc_to_about_3_7_mm():
-    log = simulate(CascadeController(PAPER), PAPER, delay_samples=1)
+    log = simulate(RIG.replace(delay_samples=1), PAPER)
     assert log.metadata["rig"]["delay_samples"] == 1
     assert log.tracking_error_rms_m() == pytest.approx(3.7e-3, rel=0.10)
 
 
 def test_evaluation_passes_delay_and_valve_through():
-    settings = ExperimentSettings(delay_samples=1)
-    comp = run_comparison(None, settings, controllers=("cc",))
+    delayed = RIG.replace(delay_samples=1)
+    comp = run_comparison(delayed, None, controllers=("cc",))
     assert comp.metrics["cc"]["rms_error_m"] == pytest.approx(
-        simulate(CascadeController(PAPER), PAPER, delay_samples=1).tracking_error_rms_m(),
-        rel=1e-12)
+        simulate(delayed, PAPER).tracking_error_rms_m(), rel=1e-12)
     assert comp.to_dict()["settings"]["delay_samples"] == 1
     spool = ValveParams(spool_order=1, spool_bandwidth_rad_per_s=300.0)
-    comp = run_comparison(None, ExperimentSettings(valve=spool), controllers=("cc",))
+    comp = run_comparison(RIG.replace(valve=spool), None, controllers=("cc",))
     assert comp.logs["cc"].metadata["valve"]["spool_order"] == 1
     assert comp.metrics["cc"]["rms_error_m"] > 2e-3
 
@@ -232,6 +233,4 @@ def test_evaluation_passes_delay_and_valve_through():
 @pytest.mark.parametrize("bad", [-1, 1.5, True, "2"])
 def test_bad_delay_is_named(bad):
     with pytest.raises(ParameterError, match="delay_samples"):
-        simulate(CascadeController(PAPER), PAPER, duration_s=0.1, delay_samples=bad)
-    with pytest.raises(ParameterError, match="delay_samples"):
-        ExperimentSettings(delay_samples=bad)
+        RigConfig(delay_samples=bad)

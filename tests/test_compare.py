@@ -268,13 +268,12 @@ def test_parameter_doubt_is_a_warning():
 @pytest.fixture(scope="module")
 def sim_patterns():
     """A 20 s excitation log of the default simulated rig (truth known), as patterns."""
-    from frictionnet.control import CascadeController
     from frictionnet.data import prepare
-    from frictionnet.rig import simulate
+    from frictionnet.rig import paper_rig, simulate
     from frictionnet.trajectory import excitation_trajectory
 
     traj = excitation_trajectory(duration_s=20.0, seed=2)
-    p = prepare(simulate(CascadeController(traj), traj, seed=0))
+    p = prepare(simulate(paper_rig(), traj, seed=0))
     return p.frame.iloc[::4].reset_index(drop=True), p.metadata   # every 4th row: fast fits
 
 

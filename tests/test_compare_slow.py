@@ -64,16 +64,15 @@ def test_emps_default_models(emps_patterns, capsys):
 
 @pytest.mark.slow
 def test_simulated_rig_best_network_beats_best_baseline_vs_truth(capsys):
-    from frictionnet.control import CascadeController
     from frictionnet.data import prepare
     from frictionnet.evaluation import compare_models
-    from frictionnet.rig import simulate
+    from frictionnet.rig import paper_rig, simulate
     from frictionnet.trajectory import excitation_trajectory
 
     traj = excitation_trajectory()                       # the default 40 s excitation
     nets, bases, lines = [], [], []
     for seed in (0, 1, 2):
-        patterns = prepare(simulate(CascadeController(traj), traj, seed=seed))
+        patterns = prepare(simulate(paper_rig(), traj, seed=seed))
         res = compare_models(patterns)
         true = {m.name: m.holdout["rms_true_friction_N"] for m in res.models}
         n = min(v for k, v in true.items() if res.model(k).kind == "network")

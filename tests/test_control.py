@@ -360,16 +360,17 @@ def _no_friction():
 def _ideal_run(ts_s, y0_m=0.002, duration_s=0.3):
     """The paper's pΔ model as the rig, exact parameters, no friction, no noise, no filter,
     no dead zone; the trajectory rests at 0 and the piston starts at ``y0_m``."""
-    from frictionnet.rig import SensorParams, simulate
+    from frictionnet.rig import RigConfig, SensorParams, simulate
     from frictionnet.trajectory import Trajectory
 
     traj = Trajectory((0.0, duration_s), (0.0, 0.0), name="rest")
     valve = ValveParams(ce_V=0.0, cd_V=0.0)  # compensation is then the identity
-    ctl = CascadeController(traj, valve=valve, gains=CascadeGains(ts_s=ts_s))
     sensors = SensorParams(position_noise_m=0.0, pressure_noise_Pa=0.0,
                            pressure_filter_rad_per_s=None)
-    log = simulate(ctl, traj, valve=valve, friction=_no_friction(), sensors=sensors,
-                   ts_s=ts_s, y0_m=y0_m, hydraulics="load-pressure")
+    rig = RigConfig(valve=valve, friction=_no_friction(), sensors=sensors,
+                    gains=CascadeGains(ts_s=ts_s))
+    ctl = rig.controller(traj)
+    log = simulate(rig, traj, controller=ctl, y0_m=y0_m, hydraulics="load-pressure")
     f = log.frame
     # replay the controller on the logged (exact) measurements to get pΔd of every step
     ctl.reset()
@@ -429,12 +430,11 @@ def test_tracking_dynamics_follow_eq10_on_the_ideal_rig(ts, tol):
 
 
 def _paper_rms(estimator, gains=None, **kw):
-    from frictionnet.rig import simulate
+    from frictionnet.rig import RigConfig, simulate
 
-    gains = gains or CascadeGains()
     traj = paper_trajectory()
-    log = simulate(CascadeController(traj, gains=gains, estimator=estimator), traj,
-                   ts_s=gains.ts_s, seed=0, **kw)
+    log = simulate(RigConfig(gains=gains or CascadeGains()), traj, estimator=estimator, seed=0,
+                   **kw)
     f = log.frame
     err = (f["true_y"] - f["yd"]).to_numpy()
     assert f["fault"].sum() == 0

@@ -22,7 +22,7 @@ def rig_patterns(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
     d = tmp_path_factory.mktemp("rig")
     traj = excitation_trajectory(duration_s=20, seed=1)
-    log = rig.simulate(control.CascadeController(traj), traj, seed=1)
+    log = rig.simulate(rig.paper_rig(), traj, seed=1)
     log.write(d / "LOG.csv")
     out = d / "PATTERNS.csv"
     assert main(["prepare", str(d / "LOG.csv"), "--out", str(out), "--no-plot"]) == 0

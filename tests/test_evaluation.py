@@ -50,25 +50,30 @@ def test_tracking_metrics_match_analytic_values():
 
 def test_sweep_cases_cover_seeds_mismatch_and_friction():
     from frictionnet.evaluation import ExperimentSettings, sweep_cases
+    from frictionnet.rig import paper_rig
 
-    base = ExperimentSettings()
-    cases = sweep_cases(base)
-    groups = [g for g, _, _ in cases]
+    base = paper_rig()
+    cases = sweep_cases(base, ExperimentSettings())
+    groups = [g for g, _, _, _ in cases]
     assert groups.count("noise") == 4 and groups.count("mismatch") == 6
     assert groups.count("friction") == 5
-    masses = sorted(s.controller_cylinder.mass_kg for g, _, s in cases if g == "mismatch"
-                    and s.controller_cylinder.mass_kg != base.cylinder.mass_kg)
+    assert sorted(s.seed for g, _, _, s in cases if g in ("nominal", "noise")) == [0, 1, 2, 3, 4]
+    masses = sorted(r.believed_cylinder.mass_kg for g, _, r, _ in cases if g == "mismatch"
+                    and r.believed_cylinder.mass_kg != base.cylinder.mass_kg)
     assert masses == pytest.approx([0.8 * 20.66, 1.2 * 20.66])
-    coulombs = sorted({s.friction.coulomb_N for g, _, s in cases if g == "friction"
-                       and hasattr(s.friction, "sigma0_N_per_m")})
+    # the mismatch is in what the controller believes, never in the plant
+    assert all(r.cylinder == base.cylinder for g, _, r, _ in cases if g == "mismatch")
+    coulombs = sorted({r.friction.coulomb_N for g, _, r, _ in cases if g == "friction"
+                       and hasattr(r.friction, "sigma0_N_per_m")})
     assert coulombs == pytest.approx([175.0, 250.0, 325.0])
-    assert any(type(s.friction).__name__ == "StribeckFriction" for _, _, s in cases)
+    assert any(type(r.friction).__name__ == "StribeckFriction" for _, _, r, _ in cases)
 
 
 def test_oracle_and_cc_do_not_need_a_network():
-    from frictionnet.evaluation import ExperimentSettings, run_comparison
+    from frictionnet.evaluation import run_comparison
+    from frictionnet.rig import paper_rig
 
-    comp = run_comparison(None, ExperimentSettings())
+    comp = run_comparison(paper_rig(), None)
     assert set(comp.metrics) == {"cc", "oracle"}
     assert comp.ratio("oracle", "cc") < 0.35
 
@@ -109,9 +114,10 @@ def test_ccnn_reaches_the_paper_claim_over_five_seeds(demo):
     """Median over 5 noise seeds: CCNN ≤ 0.35 × CC and ≤ 1.25 × oracle (issue 6)."""
     from frictionnet.estimators import NetworkEstimator
     from frictionnet.evaluation import ExperimentSettings, run_comparison
+    from frictionnet.rig import paper_rig
 
     est = NetworkEstimator.load(demo.weights_path)
-    comps = [run_comparison(est, ExperimentSettings(seed=s)) for s in range(5)]
+    comps = [run_comparison(paper_rig(), est, ExperimentSettings(seed=s)) for s in range(5)]
     over_cc = statistics.median(c.ratio("ccnn", "cc") for c in comps)
     over_oracle = statistics.median(c.ratio("ccnn", "oracle") for c in comps)
     print(f"\n[5 seeds] median CCNN/CC = {over_cc:.3f}, CCNN/oracle = {over_oracle:.3f}, "
@@ -123,13 +129,17 @@ def test_ccnn_reaches_the_paper_claim_over_five_seeds(demo):
 def test_lambda30_improves_ccnn(demo):
     """The paper's second experiment (λ = 30 1/s, ts = 0.5 ms) improves CCNN over λ = 25."""
     from frictionnet.estimators import NetworkEstimator
-    from frictionnet.evaluation import ExperimentSettings, run_one
+    from frictionnet.evaluation import ExperimentSettings, run_one, second_experiment
+    from frictionnet.rig import paper_rig
 
     est = NetworkEstimator.load(demo.weights_path)
+    rig = paper_rig()
+    assert second_experiment(rig) == rig.with_gains(lambda_per_s=30.0, ts_s=5e-4)
+    assert second_experiment(second_experiment(rig)) == rig
     for seed in (0, 1, 2):
-        first = run_one("ccnn", ExperimentSettings(seed=seed), est).tracking_error_rms_m()
-        second = run_one("ccnn", ExperimentSettings(seed=seed, lambda_per_s=30.0, ts_s=5e-4),
-                         est).tracking_error_rms_m()
+        settings = ExperimentSettings(seed=seed)
+        first = run_one(rig, "ccnn", settings, est).tracking_error_rms_m()
+        second = run_one(second_experiment(rig), "ccnn", settings, est).tracking_error_rms_m()
         assert second < 0.95 * first
 
 
@@ -148,8 +158,9 @@ def test_evaluate_cli_json_and_plots(demo, tmp_path):
 def test_evaluate_sweep_rows(demo, tmp_path):
     from frictionnet.estimators import NetworkEstimator
     from frictionnet.evaluation import run_sweep
+    from frictionnet.rig import paper_rig
 
-    rows = run_sweep(NetworkEstimator.load(demo.weights_path), progress=False)
+    rows = run_sweep(paper_rig(), NetworkEstimator.load(demo.weights_path), progress=False)
     by_case = {r["case"]: r for r in rows}
     assert len(rows) == 16
     nominal = rows[0]

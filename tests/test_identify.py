@@ -1,4 +1,4 @@
-"""Identification of a digital twin from one simulated log (frictionnet.rig.identify)."""
+"""Identification of a digital twin from one simulated log (frictionnet.identification)."""
 
 from __future__ import annotations
 
@@ -9,17 +9,21 @@ import pytest
 
 from frictionnet.control import CascadeController
 from frictionnet.errors import InputError, ParameterError
+from frictionnet.identification import (
+    IdentificationResult,
+    IdentifySettings,
+    fit_percent,
+    identify,
+)
 from frictionnet.params import CylinderParams, ValveParams
 from frictionnet.rig import (
-    IdentificationResult,
     LuGreFriction,
+    RigConfig,
     SensorParams,
     StribeckFriction,
-    identify,
     replay_open_loop,
     simulate,
 )
-from frictionnet.rig._identify import fit_percent
 from frictionnet.trajectory import excitation_trajectory, paper_trajectory
 
 P = CylinderParams()
@@ -41,22 +45,28 @@ RIGS = {
 }
 
 
-def _log(rig: str, duration_s: float, seed: int = 1):
+def _plant(rig: str, **changes) -> RigConfig:
     cyl, valve, fric = RIGS[rig]
+    return RigConfig(cylinder=cyl, valve=valve, friction=fric, sensors=SensorParams()).replace(
+        **changes)
+
+
+def _log(rig: str, duration_s: float, seed: int = 1, **changes):
     traj = excitation_trajectory(duration_s, seed=seed)
     # the logged run: the controller believes the paper's rig (the user's starting file)
-    return simulate(CascadeController(traj), traj, cylinder=cyl, valve=valve, friction=fric,
-                    sensors=SensorParams(), seed=seed)
+    return simulate(_plant(rig, **changes), traj, controller=CascadeController(traj), seed=seed)
 
 
-def _start(rig: str):
-    return LuGreFriction() if isinstance(RIGS[rig][2], LuGreFriction) else StribeckFriction()
+def _start(rig: str, **changes) -> RigConfig:
+    """The user's starting rig: the paper's, with the friction model of the right type."""
+    friction = LuGreFriction() if isinstance(RIGS[rig][2], LuGreFriction) else StribeckFriction()
+    return RigConfig(friction=friction, **changes)
 
 
 def test_plot_identification_draws_the_validation(tmp_path):
-    from frictionnet.rig import plot_identification
+    from frictionnet.identification import plot_identification
 
-    res = identify(_log("A", 8.0), friction=_start("A"))
+    res = identify(_log("A", 8.0), start=_start("A"))
     ol, cl = res.traces["open_loop"], res.traces["closed_loop"]
     assert ol["v_twin"].shape == ol["t_s"].shape == (res.validation["open_loop"]["windows"],
                                                      1000)
@@ -110,7 +120,7 @@ def test_open_loop_replay_reproduces_the_true_rig():
 def test_identify_short_log_fast():
     """A 15 s log of rig A: the chamber parameters and the sliding friction come out."""
     cyl, valve, fric = RIGS["A"]
-    res = identify(_log("A", 15.0), friction=_start("A"))
+    res = identify(_log("A", 15.0), start=_start("A"))
     assert isinstance(res, IdentificationResult)
     assert res.value("bulk_modulus_Pa") == pytest.approx(cyl.bulk_modulus_Pa, rel=0.05)
     assert res.value("valve_gain") == pytest.approx(cyl.valve_gain, rel=0.05)
@@ -133,7 +143,7 @@ def test_identify_short_log_fast():
 def test_identify_fixed_groups_stay_as_given():
     cyl, valve, fric = RIGS["A"]
     start = CylinderParams(bulk_modulus_Pa=cyl.bulk_modulus_Pa)
-    res = identify(_log("A", 12.0), cylinder=start, free="valve_gain,deadzone",
+    res = identify(_log("A", 12.0), start=RigConfig(cylinder=start), free="valve_gain,deadzone",
                    validate=False)
     assert set(res.estimates) == {"valve_gain", "ce_V", "cd_V"}
     assert res.cylinder.mass_kg == start.mass_kg
@@ -152,8 +162,18 @@ def test_identify_bad_input():
         identify(log.frame.drop(columns=["pa"]))
     bad = log.frame.copy()
     bad.loc[10, "y"] = np.nan
-    with pytest.raises(InputError, match="row 11, column 'y'"):
+    with pytest.raises(InputError, match="row 10: column 'y'"):  # read_log's message
         identify(bad)
+    with pytest.raises(InputError, match="1999 samples, too few"):
+        identify(log.frame.iloc[:1999])
+    with pytest.raises(InputError, match="force column"):
+        identify(log.frame.drop(columns=["pa", "pb"]).assign(force=0.0))
+    with pytest.raises(ParameterError, match="start"):
+        identify(log, start=CylinderParams())
+    with pytest.raises(ParameterError, match="settings"):
+        identify(log, settings={"window_s": 1.0})
+    with pytest.raises(ParameterError, match="mech_cutoff_hz"):  # above Nyquist at 1 kHz
+        identify(log, settings=IdentifySettings(mech_cutoff_hz=600.0))
 
 
 def _check(res, rig):
@@ -179,17 +199,16 @@ def _check(res, rig):
 def test_identify_40s_logs_of_three_rigs(rig):
     log = _log(rig, 40.0)
     t0 = time.process_time()
-    res = identify(log, friction=_start(rig), validate=False)
+    res = identify(log, start=_start(rig), validate=False)
     assert time.process_time() - t0 < 60.0
     _check(res, rig)
 
 
 def _tracking_rms(plant, believed, estimator=None) -> float:
     cyl, valve, fric = plant
-    traj = paper_trajectory()
-    ctrl = CascadeController(traj, cylinder=believed[0], valve=believed[1], estimator=estimator)
-    log = simulate(ctrl, traj, cylinder=cyl, valve=valve, friction=fric, seed=3)
-    return log.tracking_error_rms_m()
+    rig = RigConfig(cylinder=cyl, valve=valve, friction=fric, controller_cylinder=believed[0],
+                    controller_valve=believed[1])
+    return simulate(rig, paper_trajectory(), estimator=estimator, seed=3).tracking_error_rms_m()
 
 
 @pytest.mark.slow
@@ -201,7 +220,7 @@ def test_twin_predicts_cc_tracking(rig):
     with the same noise seed.
     """
     log = _log(rig, 40.0)
-    res = identify(log, friction=_start(rig), validate=False)
+    res = identify(log, start=_start(rig), validate=False)
     believed = (res.cylinder, res.valve)
     twin = (res.cylinder, res.valve, res.friction)
     assert _tracking_rms(twin, believed) == pytest.approx(_tracking_rms(RIGS[rig], believed),
@@ -225,7 +244,7 @@ def test_twin_predicts_ccnn_tracking(rig, tmp_path):
     from frictionnet.network import TrainConfig, train_network
 
     log = _log(rig, 40.0)
-    res = identify(log, friction=_start(rig), validate=False)
+    res = identify(log, start=_start(rig), validate=False)
     believed = (res.cylinder, res.valve)
     twin = (res.cylinder, res.valve, res.friction)
     pats = make_patterns(LogData(path=Path("log.csv"), frame=log.frame[["t", "y", "pa", "pb"]],
@@ -307,16 +326,52 @@ def test_cli_identify_writes_a_twin_rig_file(tmp_path):
     assert not out2.exists()
 
 
+def test_cli_identify_reads_the_log_once(tmp_path, monkeypatch):
+    """One read of the file per command (`frictionnet.data.read_log`, mapping and units
+    applied there): the reference yd is read in the position's unit."""
+    import json
+
+    import pandas as pd
+
+    import frictionnet.data
+    import frictionnet.identification._signals as signals
+    from frictionnet.cli import main
+
+    log = _log("A", 8.0)
+    frame = log.frame[["t", "y", "yd", "pa", "pb", "uc"]].copy()
+    frame[["y", "yd"]] *= 1e3  # mm
+    csv = tmp_path / "mm.csv"
+    frame.to_csv(csv, index=False)
+    calls = {"read_log": 0, "read_csv": 0}
+
+    def counted(name, real):
+        def wrapper(*args, **kwargs):
+            calls[name] += 1
+            return real(*args, **kwargs)
+        return wrapper
+
+    monkeypatch.setattr(frictionnet.data, "read_log",
+                        counted("read_log", frictionnet.data.read_log))
+    monkeypatch.setattr(signals, "read_log", counted("read_log", signals.read_log))
+    monkeypatch.setattr(pd, "read_csv", counted("read_csv", pd.read_csv))
+    out, js = tmp_path / "twin.toml", tmp_path / "twin.json"
+    assert main(["identify", str(csv), "--out", str(out), "--json", str(js), "--unit", "y=mm",
+                 "--no-refine"]) == 0
+    assert calls["read_log"] == 1 and calls["read_csv"] <= 1
+    cl = json.loads(js.read_text())["validation"]["closed_loop"]
+    e = (log.frame["y"] - log.frame["yd"]).to_numpy()
+    assert cl["tracking_error_rms_log_m"] == pytest.approx(float(np.sqrt(np.mean(e ** 2))),
+                                                           rel=1e-9)
+
+
 def test_identify_with_a_computation_delay():
     """A rig with one sample of computation delay: the chamber fit and the replays apply the
     logged command one sample late (as the rig did); ignoring the delay gives a poor twin,
     and a warning."""
     cyl, valve, fric = RIGS["A"]
-    traj = excitation_trajectory(12.0, seed=1)
-    log = simulate(CascadeController(traj), traj, cylinder=cyl, valve=valve, friction=fric,
-                   sensors=SensorParams(), seed=1, delay_samples=1)
+    log = _log("A", 12.0, delay_samples=1)
     assert log.metadata["rig"]["delay_samples"] == 1
-    res = identify(log, friction=_start("A"))  # the delay from the log's metadata
+    res = identify(log, start=_start("A"))  # the delay from the log's metadata
     assert res.details["settings"]["delay_samples"] == 1
     assert res.validation["closed_loop"]["delay_samples"] == 1
     assert res.to_rig().delay_samples == 1  # the twin keeps the delay it was identified with
@@ -328,7 +383,7 @@ def test_identify_with_a_computation_delay():
     assert "closed-loop" not in res.validation.get("warning", "")
     # the command paired one sample early with the pressure derivatives: the twin does not
     # reproduce the log, and identify says so (naming the delay)
-    wrong = identify(log, friction=_start("A"), delay_samples=0)
+    wrong = identify(log, start=_start("A"), delay_samples=0)
     assert wrong.validation["closed_loop"]["tracking_error_fit_percent"] < 50.0
     assert "closed-loop tracking-error fit" in wrong.validation["warning"]
     assert "computation delay" in wrong.validation["warning"]
@@ -340,29 +395,31 @@ def test_instrumental_variables_step():
     """IDIM-IV: with the regressors' own signal as instrument (Z = X) the IV solution is
     the least-squares one; identify records its simulate → re-solve iterations and the twin
     carries the last one."""
-    from frictionnet.rig import _identify as ident
+    from frictionnet.identification._mechanics import fit_dynamic
+    from frictionnet.identification._signals import read_signals
 
     cyl, valve, fric = RIGS["A"]
     log = _log("A", 8.0)
-    sig = ident._signals(log)
+    sig = read_signals(log)
     keep = np.ones(sig.t.size, bool)
     kw = {"free_mass": True, "free_friction": True, "n_blocks": 10, "cutoff_hz": 20.0,
           "state_cutoff_hz": 200.0,
           "levels": np.array([fric.coulomb_N, fric.static_N, fric.stribeck_velocity_m_per_s])}
-    ls = ident._fit_dynamic(sig, keep, cyl, fric, **kw)["values"]
-    iv = ident._fit_dynamic(sig, keep, cyl, fric, instrument_y=sig.y, **kw)["values"]
+    ls = fit_dynamic(sig, keep, cyl, fric, **kw)["values"]
+    iv = fit_dynamic(sig, keep, cyl, fric, instrument_y=sig.y, **kw)["values"]
     for name in ("mass_kg", "sigma2_N_s_per_m", "load_force_N"):
         assert iv[name] == pytest.approx(ls[name], rel=1e-6, abs=1e-6)
     # 8 s: the instruments are too weak, the IV solution lands > 3σ away and is rejected
     # (refine=False: the simulation-error refinement would replace the IV mass)
-    short = identify(log, friction=_start("A"), validate=False, instrumental_variables=True,
-                     refine=False)
+    iv_on = IdentifySettings(instrumental_variables=True, refine=False)
+    short = identify(log, start=_start("A"), validate=False, settings=iv_on)
     assert "rejected" in short.details["instrumental_variables"]
-    off = identify(log, friction=_start("A"), validate=False, refine=False)  # least squares
+    off = identify(log, start=_start("A"), validate=False,
+                   settings=IdentifySettings(refine=False))  # least squares
     assert "instrumental_variables" not in off.details
     assert short.value("mass_kg") == off.value("mass_kg")
-    res = identify(_log("A", 15.0), friction=_start("A"), validate=False,
-                   instrumental_variables=True, iv_iterations=2, refine=False)
+    res = identify(_log("A", 15.0), start=_start("A"), validate=False,
+                   settings=iv_on.replace(iv_iterations=2))
     hist = res.details["instrumental_variables"]["iterations"]
     assert len(hist) == 2 and "rejected" not in res.details["instrumental_variables"]
     assert res.cylinder.mass_kg == pytest.approx(hist[-1]["mass_kg"])
@@ -370,8 +427,8 @@ def test_instrumental_variables_step():
     assert "IDIM-IV" in res.estimates["mass_kg"]["source"]
     # the second iteration's instruments come from the twin with the first IV mass
     assert hist[1]["mass_kg"] != hist[0]["mass_kg"]
-    with pytest.raises(ParameterError, match="iv_iterations"):
-        identify(log, instrumental_variables=True, iv_iterations=-1)
+    with pytest.raises(ParameterError, match="IdentifySettings.iv_iterations"):
+        iv_on.replace(iv_iterations=-1)
 
 
 def _refine_from_wrong_start(noise: bool, **options):
@@ -380,15 +437,13 @@ def _refine_from_wrong_start(noise: bool, **options):
     import dataclasses
 
     from frictionnet.control import apply_valve_deadzone
-    from frictionnet.rig._identify import _lowpass
-    from frictionnet.rig._refine import refine_by_simulation_error
+    from frictionnet.identification._refine import refine_by_simulation_error
+    from frictionnet.identification._signals import lowpass as _lowpass
 
     cyl, valve, fric = RIGS["A"]
-    traj = excitation_trajectory(12.0, seed=1)
     sensors = SensorParams() if noise else SensorParams(position_noise_m=0.0,
                                                         pressure_noise_Pa=0.0)
-    f = simulate(CascadeController(traj), traj, cylinder=cyl, valve=valve, friction=fric,
-                 sensors=sensors, seed=1).frame
+    f = _log("A", 12.0, sensors=sensors).frame
     y = f["y"].to_numpy()
     start = dataclasses.replace(cyl, mass_kg=1.1 * cyl.mass_kg,
                                 bulk_modulus_Pa=0.9 * cyl.bulk_modulus_Pa)
@@ -430,8 +485,8 @@ def test_refinement_with_noise_lands_inside_its_sigma():
 def test_identify_refines_mass_unless_told_not_to():
     cyl = RIGS["A"][0]
     log = _log("A", 12.0)
-    ref = identify(log, friction=_start("A"), validate=False)
-    raw = identify(log, friction=_start("A"), validate=False, refine=False)
+    ref = identify(log, start=_start("A"), validate=False)
+    raw = identify(log, start=_start("A"), validate=False, settings=IdentifySettings(refine=False))
     se = ref.details["simulation_error"]
     assert "rejected" not in se and se["windows"] >= 20
     assert "simulation_error" not in raw.details
@@ -440,8 +495,8 @@ def test_identify_refines_mass_unless_told_not_to():
     assert abs(ref.value("mass_kg") - cyl.mass_kg) < abs(raw.value("mass_kg") - cyl.mass_kg)
     assert ref.cylinder.mass_kg == ref.value("mass_kg")
     assert "simulation error" in ref.estimates["mass_kg"]["source"]
-    with pytest.raises(ParameterError, match="refine_window_s"):
-        identify(log, refine_window_s=0.0)
+    with pytest.raises(ParameterError, match="IdentifySettings.refine_window_s"):
+        IdentifySettings(refine_window_s=0.0)
 
 
 def test_replay_and_refinement_follow_spool_dynamics():
@@ -453,9 +508,7 @@ def test_replay_and_refinement_follow_spool_dynamics():
     cyl, valve, fric = RIGS["A"]
     valve = dataclasses.replace(valve, spool_order=2, spool_bandwidth_rad_per_s=1500.0,
                                 spool_damping=0.7)
-    traj = excitation_trajectory(12.0, seed=1)
-    log = simulate(CascadeController(traj), traj, cylinder=cyl, valve=valve, friction=fric,
-                   sensors=SensorParams(), seed=1)
+    log = _log("A", 12.0, valve=valve)
     f = log.frame
     starts = np.array([2000, 5000, 8000], dtype=np.int64)
     ue, x0 = _true_replay_inputs(f, valve, fric, starts)
@@ -470,7 +523,7 @@ def test_replay_and_refinement_follow_spool_dynamics():
     assert fits["without"] < fits["with"] - 10.0
     # identify given the spool: the chamber flows see its mean opening (ignoring the spool,
     # β comes out 33 % high on this log), the replay its path
-    res = identify(log, friction=_start("A"), valve=valve, validate=False,
+    res = identify(log, start=_start("A", valve=valve), validate=False,
                    free="bulk_modulus,valve_gain,leakage,deadzone")
     assert res.value("valve_gain") == pytest.approx(cyl.valve_gain, rel=0.05)
     assert res.value("bulk_modulus_Pa") == pytest.approx(cyl.bulk_modulus_Pa, rel=0.05)
@@ -480,7 +533,7 @@ def test_replay_and_refinement_follow_spool_dynamics():
 
 
 def test_poor_validation_is_reported():
-    from frictionnet.rig._identify import _poor_validation
+    from frictionnet.identification._validate import poor_validation as _poor_validation
 
     good = {"open_loop": {"velocity_fit_percent": 99.0, "load_pressure_fit_percent": 95.0},
             "closed_loop": {"tracking_error_fit_percent": 97.0,

@@ -10,15 +10,14 @@ pytest.importorskip("lightning")
 
 @pytest.fixture(scope="module")
 def trained(tmp_path_factory):
-    from frictionnet.control import CascadeController
     from frictionnet.data import prepare
     from frictionnet.network import TrainConfig, train_network
-    from frictionnet.rig import simulate
+    from frictionnet.rig import paper_rig, simulate
     from frictionnet.trajectory import excitation_trajectory
 
     tmp = tmp_path_factory.mktemp("sim")
     traj = excitation_trajectory()                      # the default 40 s training excitation
-    simulate(CascadeController(traj), traj, seed=0).write(tmp / "log.csv")
+    simulate(paper_rig(), traj, seed=0).write(tmp / "log.csv")
     prepare(tmp / "log.csv", tmp / "patterns.csv")
     res = train_network(tmp / "patterns.csv", TrainConfig(progress_bar=False),
                         out_dir=tmp / "run")

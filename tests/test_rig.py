@@ -18,8 +18,10 @@ from frictionnet.params import CylinderParams
 from frictionnet.rig import (
     LOG_COLUMNS,
     LuGreFriction,
+    RigConfig,
     SensorParams,
     StribeckFriction,
+    paper_rig,
     read_log_file,
     simulate,
 )
@@ -28,6 +30,7 @@ from frictionnet.trajectory import excitation_trajectory, paper_trajectory
 
 CYL = CylinderParams()
 PAPER = paper_trajectory()
+RIG = paper_rig()
 LUGRE = LuGreFriction()
 
 
@@ -92,7 +95,8 @@ def test_stiffness_at_mid_stroke_is_4_beta_over_v():
 
 def test_hydraulic_natural_frequency_from_open_loop_oscillation():
     # a 1-period valve pulse, then a shut valve and no friction: an undamped oil spring
-    log = simulate(Pulse(), PAPER, friction=NoFriction(), ts_s=2e-4, duration_s=0.4)
+    log = simulate(RIG.replace(friction=NoFriction()).with_gains(ts_s=2e-4), PAPER,
+                   controller=Pulse(), duration_s=0.4)
     t = log.frame["t"].to_numpy()[5:]
     v = log.frame["true_v"].to_numpy()[5:]
     i = np.nonzero(np.sign(v[:-1]) != np.sign(v[1:]))[0]
@@ -212,16 +216,16 @@ def test_stribeck_steady_state():
 # ------------------------------------------------------------------ sensors
 def test_sensor_noise_quantisation_and_filter():
     sens = SensorParams(position_quantum_m=1e-6)
-    log = simulate(CascadeController(PAPER), PAPER, sensors=sens, seed=5)
+    log = simulate(RIG.replace(sensors=sens), PAPER, seed=5)
     f = log.frame
     assert np.std(f["pa"] - f["true_pa"]) == pytest.approx(2e4, rel=0.05)
     assert np.std(f["pb"] - f["true_pb"]) == pytest.approx(2e4, rel=0.05)
     ry = (f["y"] / 1e-6).to_numpy()
     np.testing.assert_allclose(ry, np.round(ry), atol=1e-6)  # on the 1 µm grid
     # same seed → same noise; another seed → other noise
-    again = simulate(CascadeController(PAPER), PAPER, sensors=sens, seed=5).frame
+    again = simulate(RIG.replace(sensors=sens), PAPER, seed=5).frame
     assert again.equals(f)
-    other = simulate(CascadeController(PAPER), PAPER, sensors=sens, seed=6).frame
+    other = simulate(RIG.replace(sensors=sens), PAPER, seed=6).frame
     assert not np.allclose(other["pa"] - other["true_pa"], f["pa"] - f["true_pa"])
     # exact ZOH discretisation of 80/(s + 80) at 1 ms
     num, den, _ = signal.cont2discrete(([80.0], [1.0, 80.0]), 1e-3, method="zoh")
@@ -231,7 +235,7 @@ def test_sensor_noise_quantisation_and_filter():
 
 
 def test_position_noise_level():
-    log = simulate(CascadeController(PAPER), PAPER, seed=2, duration_s=2.0)
+    log = simulate(RIG, PAPER, seed=2, duration_s=2.0)
     err = log.frame["y"] - log.frame["true_y"]
     assert np.std(err) == pytest.approx(5e-6, rel=0.05)
 
@@ -240,7 +244,7 @@ def test_position_noise_level():
 def test_cc_tracking_error_matches_slotine_li_prediction():
     # with an ideal pressure loop, CC's error obeys M(ë + λė) + KD(ė + λe) = −FA; FA in steady
     # sliding is LuGre's gs(v)·sign(v) + σ2·v along the desired velocity
-    log = simulate(CascadeController(PAPER), PAPER)
+    log = simulate(RIG, PAPER)
     t = log.frame["t"].to_numpy()
     _yd, vd, _ad = PAPER.sample(t)
     g = CascadeGains()
@@ -249,7 +253,7 @@ def test_cc_tracking_error_matches_slotine_li_prediction():
     _, e, _ = signal.lsim(model, LUGRE.steady_state(vd), t)
     predicted = float(np.sqrt(np.mean(e**2)))  # 1.54 mm
     assert log.tracking_error_rms_m() == pytest.approx(predicted, rel=0.03)
-    oracle = simulate(CascadeController(PAPER, estimator=OracleEstimator()), PAPER)
+    oracle = simulate(RIG, PAPER, estimator=OracleEstimator())
     assert oracle.tracking_error_rms_m() < 0.1 * log.tracking_error_rms_m()
     assert log.frame["fault"].sum() == 0
 
@@ -258,7 +262,7 @@ def test_log_rows_pair_truth_and_reference_at_the_same_instant():
     # A one-sample skew between true_y and yd (e.g. logging the state after the period's
     # integration, or a controller that aims at yd(t + ts)) adds ẏd·ts to the error: RMS
     # 0.27 mm on the paper run, 5x the oracle's own residual. Guard the alignment.
-    f = simulate(CascadeController(PAPER, estimator=OracleEstimator()), PAPER).frame
+    f = simulate(RIG, PAPER, estimator=OracleEstimator()).frame
     t = f["t"].to_numpy()
     yd, vd, _ = PAPER.sample(t)
     np.testing.assert_array_equal(f["yd"].to_numpy(), yd)
@@ -272,28 +276,25 @@ def test_log_rows_pair_truth_and_reference_at_the_same_instant():
 
 
 def test_halving_the_substep_changes_rms_by_less_than_1_percent():
-    c = CascadeController(PAPER)
-    rms = [simulate(c, PAPER, substeps=n).tracking_error_rms_m() for n in (5, 10, 20)]
+    rms = [simulate(RIG, PAPER, substeps=n).tracking_error_rms_m() for n in (5, 10, 20)]
     assert rms[1] == pytest.approx(rms[2], rel=0.01)
     assert rms[0] == pytest.approx(rms[1], rel=0.01)
-    assert simulate(c, PAPER).metadata["rig"]["substeps"] == 10
+    assert simulate(RIG, PAPER).metadata["rig"]["substeps"] == 10
 
 
 def test_default_substeps_keep_dt_at_most_0_1_ms():
-    gains = CascadeGains.second_experiment()
-    log = simulate(CascadeController(PAPER, gains=gains), PAPER, ts_s=0.5e-3, duration_s=0.1)
+    log = simulate(RIG.replace(gains=CascadeGains.second_experiment()), PAPER, duration_s=0.1)
     assert log.metadata["rig"]["substeps"] == 5
     assert log.metadata["rig"]["substep_s"] == pytest.approx(1e-4)
-    log = simulate(Pulse(), PAPER, ts_s=3e-4, duration_s=0.01)
+    log = simulate(RIG.with_gains(ts_s=3e-4), PAPER, controller=Pulse(), duration_s=0.01)
     assert log.metadata["rig"]["substeps"] == 3
 
 
 @pytest.mark.parametrize("estimator", [None, "net", "oracle"])
 def test_fast_path_equals_generic_python_loop(estimator):
     est = {None: None, "net": TinyNet(), "oracle": OracleEstimator()}[estimator]
-    c = CascadeController(PAPER, estimator=est)
-    fast = simulate(c, PAPER, seed=4, fast=True)
-    slow = simulate(c, PAPER, seed=4, fast=False)
+    fast = simulate(RIG, PAPER, estimator=est, seed=4, fast=True)
+    slow = simulate(RIG, PAPER, estimator=est, seed=4, fast=False)
     assert fast.metadata["rig"]["runner"] == "compiled"
     assert slow.metadata["rig"]["runner"] == "python"
     a = fast.frame.to_numpy(dtype=float)
@@ -301,23 +302,22 @@ def test_fast_path_equals_generic_python_loop(estimator):
     assert np.array_equal(a, b)  # bit-identical: the kernel compiles the same law
     if estimator is not None:  # the feed-forward did something
         assert fast.tracking_error_rms_m() != pytest.approx(
-            simulate(CascadeController(PAPER), PAPER, seed=4).tracking_error_rms_m(), rel=1e-3)
+            simulate(RIG, PAPER, seed=4).tracking_error_rms_m(), rel=1e-3)
 
 
 def test_fast_path_with_real_network_estimator():
     from frictionnet.estimators import NetworkEstimator
 
-    c = CascadeController(PAPER, estimator=NetworkEstimator.table1())
-    fast = simulate(c, PAPER, duration_s=3.0, fast=True)
-    slow = simulate(c, PAPER, duration_s=3.0, fast=False)
+    net = NetworkEstimator.table1()
+    fast = simulate(RIG, PAPER, estimator=net, duration_s=3.0, fast=True)
+    slow = simulate(RIG, PAPER, estimator=net, duration_s=3.0, fast=False)
     assert fast.metadata["rig"]["runner"] == "compiled"
     assert np.array_equal(fast.frame.to_numpy(dtype=float), slow.frame.to_numpy(dtype=float))
 
 
 def test_load_pressure_hydraulics_gives_same_closed_loop():
-    two = simulate(CascadeController(PAPER), PAPER).tracking_error_rms_m()
-    paper = simulate(CascadeController(PAPER), PAPER,
-                     hydraulics="load-pressure").tracking_error_rms_m()
+    two = simulate(RIG, PAPER).tracking_error_rms_m()
+    paper = simulate(RIG, PAPER, hydraulics="load-pressure").tracking_error_rms_m()
     assert paper == pytest.approx(two, rel=0.02)
 
 
@@ -340,10 +340,10 @@ def test_excitation_covers_paper_range_and_sticks_during_rests():
     # is stuck still (with noise the loop dithers it by a few mm/s, within presliding)
     traj = excitation_trajectory(seed=0)
     quiet = SensorParams(position_noise_m=0.0, pressure_noise_Pa=0.0)
-    pap = simulate(CascadeController(PAPER), PAPER).frame
+    pap = simulate(RIG, PAPER).frame
     tk, yk = np.array(traj.t_knots_s), np.array(traj.y_knots_m)
     for sensors in (SensorParams(), quiet):
-        ex = simulate(CascadeController(traj), traj, sensors=sensors).frame
+        ex = simulate(RIG.replace(sensors=sensors), traj).frame
         assert ex["true_friction"].abs().max() >= 0.98 * pap["true_friction"].abs().max()
         for i in np.nonzero(yk[1:] == yk[:-1])[0]:
             sel = ((ex["t"] > 0.5 * (tk[i] + tk[i + 1])) & (ex["t"] < tk[i + 1])).to_numpy()
@@ -355,8 +355,7 @@ def test_excitation_covers_paper_range_and_sticks_during_rests():
 
 # ------------------------------------------------------------------ logs
 def test_log_written_and_read_back_equal(tmp_path):
-    log = simulate(CascadeController(PAPER, estimator=OracleEstimator()), PAPER,
-                   duration_s=1.0, seed=9)
+    log = simulate(RIG, PAPER, estimator=OracleEstimator(), duration_s=1.0, seed=9)
     path = log.write(tmp_path / "run.csv")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run.csv", "run.json"]
     back = read_log_file(path)
@@ -373,7 +372,7 @@ def test_log_written_and_read_back_equal(tmp_path):
 
 
 def test_read_log_file_errors_name_file_and_column(tmp_path):
-    log = simulate(CascadeController(PAPER), PAPER, duration_s=0.05)
+    log = simulate(RIG, PAPER, duration_s=0.05)
     path = log.write(tmp_path / "run.csv")
     text = path.read_text().splitlines()
     text[0] = text[0].replace("true_friction", "friction")
@@ -398,16 +397,38 @@ def test_bad_cylinder_parameters_are_named(field, value):
     ({"y0_m": 0.6}, "y0_m"),
     ({"y0_m": -0.57}, "y0_m"),
     ({"y0_m": float("nan")}, "y0_m"),
-    ({"ts_s": 0.0}, "ts_s"),
-    ({"ts_s": float("nan")}, "ts_s"),
     ({"substeps": 0}, "substeps"),
     ({"seed": -1}, "seed"),
     ({"hydraulics": "one-chamber"}, "hydraulics"),
     ({"duration_s": -1.0}, "duration_s"),
+    ({"estimator": OracleEstimator()}, "estimator"),  # an estimator needs the default controller
 ])
 def test_bad_simulation_settings_are_named(kwargs, name):
     with pytest.raises(ParameterError, match=name):
-        simulate(Pulse(), PAPER, **kwargs)
+        simulate(RIG, PAPER, controller=Pulse(), **kwargs)
+
+
+@pytest.mark.parametrize("ts", [0.0, float("nan")])
+def test_bad_sample_period_is_named(ts):
+    with pytest.raises(ParameterError, match="ts_s"):
+        RIG.with_gains(ts_s=ts)
+
+
+def test_simulate_takes_one_rig_object():
+    with pytest.raises(ParameterError, match="rig"):
+        simulate(CascadeController(PAPER), PAPER)  # the old first argument
+    with pytest.raises(ParameterError, match="friction"):
+        RigConfig(friction=object())
+    # the default controller is the rig's: same log as building it by hand
+    by_hand = simulate(RIG, PAPER, controller=RIG.controller(PAPER), duration_s=0.5)
+    assert by_hand.frame.equals(simulate(RIG, PAPER, duration_s=0.5).frame)
+    # a friction model of your own simulates, but a rig file cannot hold it
+    own = RIG.replace(friction=NoFriction())
+    log = simulate(own, PAPER, duration_s=0.1)
+    assert log.metadata["friction"] == {"model": "none"} and "rig_config" not in log.metadata
+    with pytest.raises(ParameterError, match="LuGre or Stribeck"):
+        own.to_dict()
+    assert simulate(RIG, PAPER, duration_s=0.1).metadata["rig_config"] == RIG.to_dict()
 
 
 def test_bad_model_parameters_are_named():
@@ -427,11 +448,11 @@ def test_bad_model_parameters_are_named():
 def test_trajectory_outside_stroke_and_mismatched_controller_rejected():
     far = paper_trajectory(0.58)  # 0.9·v/(2A) = 0.562 m
     with pytest.raises(ParameterError, match="trajectory"):
-        simulate(Pulse(), far)
+        simulate(RIG, far, controller=Pulse())
     with pytest.raises(ParameterError, match="trajectory"):
-        simulate(CascadeController(paper_trajectory(0.1)), PAPER)
-    with pytest.raises(ParameterError, match="ts_s"):
-        simulate(CascadeController(PAPER), PAPER, ts_s=5e-4)
+        simulate(RIG, PAPER, controller=CascadeController(paper_trajectory(0.1)))
+    with pytest.raises(ParameterError, match="control period"):
+        simulate(RIG.with_gains(ts_s=5e-4), PAPER, controller=CascadeController(PAPER))
 
 
 def test_unstable_loop_raises_instead_of_writing_garbage():
@@ -443,7 +464,7 @@ def test_unstable_loop_raises_instead_of_writing_garbage():
             return 10.0  # valve wide open: the piston runs into the end of the stroke
 
     with pytest.raises(InputError, match="left the stroke"):
-        simulate(Runaway(), PAPER, duration_s=3.0)
+        simulate(RIG, PAPER, controller=Runaway(), duration_s=3.0)
 
 
 def test_static_stribeck_breakaway_keeps_the_static_friction():

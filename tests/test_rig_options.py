@@ -286,8 +286,7 @@ def test_sampled_reference_runs_the_same_in_python_and_compiled():
     y, _, _ = paper_trajectory(ti_s=0.25).sample(t * 1.0)
     ref = reference_trajectory(t, y)
     rig = paper_rig()
-    logs = [simulate(rig.controller(ref), ref, seed=3, fast=fast, **rig.simulate_kwargs())
-            for fast in (True, False)]
+    logs = [simulate(rig, ref, seed=3, fast=fast) for fast in (True, False)]
     a, b = (log.frame["true_y"].to_numpy() for log in logs)
     assert np.max(np.abs(a - b)) < 1e-9  # the scalar spline evaluation = the array one
     assert np.array_equal(logs[0].frame["yd"], logs[1].frame["yd"])

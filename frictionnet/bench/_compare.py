@@ -15,14 +15,13 @@ N_PATTERNS = 25_000
 
 
 def _patterns(n_rows: int) -> object:
-    from ..control import CascadeController
     from ..data import Patterns, prepare
-    from ..rig import simulate
+    from ..rig import paper_rig, simulate
     from ..trajectory import excitation_trajectory
 
     duration = n_rows / 1000.0 + 1.0          # 1 kHz; the filter drops edge samples
     traj = excitation_trajectory(duration_s=duration)
-    patterns = prepare(simulate(CascadeController(traj), traj, seed=0))
+    patterns = prepare(simulate(paper_rig(), traj, seed=0))
     frame = patterns.frame.iloc[:n_rows].reset_index(drop=True)
     if len(frame) < n_rows:  # pragma: no cover - the log is long enough by construction
         raise RuntimeError(f"bench compare: only {len(frame)} patterns")

@@ -8,7 +8,7 @@ __all__ = ["bench_identify"]
 
 
 def bench_identify(*, duration_s: float = 40.0, seed: int = 1) -> dict[str, float]:
-    """Wall and CPU time of `frictionnet.rig.identify` on a 40 s excitation log.
+    """Wall and CPU time of `frictionnet.identification.identify` on a 40 s excitation log.
 
     The log is a closed-loop cascade-controller run on the paper's rig along
     `excitation_trajectory` (sensor noise on); the identification estimates every group
@@ -21,13 +21,13 @@ def bench_identify(*, duration_s: float = 40.0, seed: int = 1) -> dict[str, floa
         ``identify_s`` (wall-clock [s]; target ≤ 60 s on one core), ``identify_cpu_s``
         (process CPU time [s], all threads) and ``identify_samples`` (log rows).
     """
-    from frictionnet.control import CascadeController
-    from frictionnet.rig import identify, simulate
+    from frictionnet.identification import identify
+    from frictionnet.rig import paper_rig, simulate
     from frictionnet.trajectory import excitation_trajectory
 
     def log_of(length_s: float):
         traj = excitation_trajectory(length_s, seed=seed)
-        return simulate(CascadeController(traj), traj, seed=seed)
+        return simulate(paper_rig(), traj, seed=seed)
 
     identify(log_of(12.0), validate=False)  # warm-up: numba compile / cache load
     log = log_of(duration_s)

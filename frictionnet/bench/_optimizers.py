@@ -16,13 +16,12 @@ __all__ = ["bench_optimizers"]
 
 
 def _demo_patterns(seed: int = 0, duration_s: float = 40.0, decimate: int = 5):  # noqa: ANN202
-    from ..control import CascadeController
     from ..data import make_patterns, read_log
-    from ..rig import simulate
+    from ..rig import paper_rig, simulate
     from ..trajectory import excitation_trajectory
 
     traj = excitation_trajectory(duration_s, seed=seed)
-    log = simulate(CascadeController(traj), traj, seed=seed)
+    log = simulate(paper_rig(), traj, seed=seed)
     with tempfile.TemporaryDirectory(prefix="frictionnet-bench-") as tmp:
         path = log.write(f"{tmp}/log.csv")
         return make_patterns(read_log(path), decimate=decimate).frame

@@ -23,16 +23,16 @@ def bench_simulation(*, repeats: int = 5) -> dict[str, float]:
         compiled 8 s run [s]) and ``sim_first_call_s`` (first compiled run in this process,
         compile or disk-cache load included [s]).
     """
-    from ..control import CascadeController
-    from ..rig import simulate
+    from ..rig import paper_rig, simulate
     from ..trajectory import paper_trajectory
 
     traj = paper_trajectory()
-    controller = CascadeController(traj)
+    rig = paper_rig()
+    controller = rig.controller(traj)
 
     def timed(fast: bool) -> float:
         t0 = time.perf_counter()
-        simulate(controller, traj, fast=fast, seed=0)
+        simulate(rig, traj, controller=controller, fast=fast, seed=0)
         return time.perf_counter() - t0
 
     first = timed(True)

@@ -55,8 +55,7 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
 
 
 #: ExperimentSettings field -> the option that sets it
-_OPTION_OF = {"lambda_per_s": "--lambda", "ts_s": "--ts", "kp_per_s": "--kp",
-              "kd_N_s_per_m": "--kd", "amplitude_m": "--amplitude", "seed": "--seed"}
+_OPTION_OF = {"amplitude_m": "--amplitude", "seed": "--seed"}
 #: Largest sample period accepted [s]: the controller is designed for 1 kHz (the paper's
 #: experiments use 1 ms and 0.5 ms); 20 ms still gives 400 samples on the 8 s trajectory.
 MAX_TS_S = 0.02
@@ -110,23 +109,23 @@ def run(args: argparse.Namespace) -> int:
                             options=(f"({duration:g} s trajectory)", "--ts", "(sub-steps)"))
     estimator = load_estimator(args.weights)
     try:
-        settings = ExperimentSettings.from_rig(
-            rig, amplitude_m=0.3 if args.amplitude is None else args.amplitude,
-            seed=args.seed, reference=reference, rig_source=args.rig)
+        settings = ExperimentSettings(
+            amplitude_m=0.3 if args.amplitude is None else args.amplitude, seed=args.seed,
+            reference=reference)
     except ParameterError as exc:
         field = exc.name.rsplit(".", 1)[-1]
         option = _OPTION_OF.get(field)
         if option is None:
             raise
         raise InputError(f"{option}: {str(exc).split(': ', 1)[-1]}") from None
-    result = evaluate(estimator, settings, second=not args.no_second, plots_dir=args.plots,
-                      report_path=args.report, json_path=args.json, sweep=args.sweep,
-                      progress=c.progress_enabled(args),
-                      notes=(f"Weights: `{Path(args.weights)}`",))
+    result = evaluate(rig, estimator, settings, second=not args.no_second,
+                      plots_dir=args.plots, report_path=args.report, json_path=args.json,
+                      sweep=args.sweep, progress=c.progress_enabled(args),
+                      notes=(f"Weights: `{Path(args.weights)}`",), rig_source=args.rig)
     print(metrics_table(result.primary.metrics))
     if result.second is not None:
-        s = result.second.settings
-        print(f"\nsecond experiment (λ = {s.lambda_per_s:g} 1/s, ts = {s.ts_s:g} s):")
+        g = result.second.rig.gains
+        print(f"\nsecond experiment (λ = {g.lambda_per_s:g} 1/s, ts = {g.ts_s:g} s):")
         print(metrics_table(result.second.metrics))
     wrote = [f"metrics {result.json_path}" if result.json_path else "",
              f"figures in {args.plots}/" if args.plots else "",

@@ -111,16 +111,13 @@ def run(args: argparse.Namespace) -> int:
     elif args.controller == "oracle":
         estimator = OracleEstimator()
 
-    controller = rig.controller(traj, estimator)
     if seconds > c.ANNOUNCE_SECONDS and c.progress_enabled(args):
         import sys
 
         print(f"simulating {duration:g} s at ts = {rig.ts_s:g} s: about "
               f"{human_seconds(seconds)} or more ...", file=sys.stderr, flush=True)
-    log = simulate(controller, traj, substeps=args.substeps, seed=args.seed,
-                   **rig.simulate_kwargs())
+    log = simulate(rig, traj, estimator=estimator, substeps=args.substeps, seed=args.seed)
     log.metadata["rig_file"] = args.rig
-    log.metadata["rig_config"] = rig.to_dict()
     log.write(out)
     if png is not None:
         from ..evaluation import plot_log

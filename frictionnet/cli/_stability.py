@@ -11,12 +11,12 @@ from ._rig import add_rig_option, rig_from_args
 __all__ = ["add_parser", "run"]
 
 _OPTION_OF = {
-    "CascadeGains.kp_per_s": "--kp",
-    "CascadeGains.kd_N_s_per_m": "--kd",
-    "CascadeGains.lambda_per_s": "--lambda",
     "CylinderParams.area_m2": "--area",
     "friction_error_bound_N": "--friction-error",
 }
+#: The gain options: CascadeGains field -> (attribute, option).
+_GAIN_OPTIONS = {"kp_per_s": ("kp", "--kp"), "kd_N_s_per_m": ("kd", "--kd"),
+                 "lambda_per_s": ("lambda_", "--lambda")}
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
@@ -49,29 +49,23 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
 def run(args: argparse.Namespace) -> int:
     """Compute and print the stability report; write JSON if asked."""
     from .._io import check_output_file, write_json
-    from ..control import CascadeGains, stability_report
+    from ..control import stability_report
     from ..errors import InputError, ParameterError
 
     if args.json:
         check_output_file(args.json, option="--json", inputs=(args.rig,))
 
-    rig = rig_from_args(args)
+    rig = rig_from_args(args, _GAIN_OPTIONS)
     try:
-        given = {name: value for name, value in (("kp_per_s", args.kp),
-                                                 ("kd_N_s_per_m", args.kd),
-                                                 ("lambda_per_s", args.lambda_))
-                 if value is not None}
-        gains = CascadeGains(**{**rig.gains.to_dict(), **given})
-        cylinder = rig.cylinder if args.area is None else dataclasses.replace(
-            rig.cylinder, area_m2=args.area)
-        report = stability_report(gains, cylinder, args.friction_error)
+        if args.area is not None:
+            rig = rig.replace(cylinder=dataclasses.replace(rig.cylinder, area_m2=args.area))
+        report = stability_report(rig.gains, rig.cylinder, args.friction_error)
     except ParameterError as exc:
         option = _OPTION_OF.get(exc.name, exc.name)
         raise InputError(f"{option}: {str(exc).split(': ', 1)[-1]}") from None
     print(report.format())
     if args.json:
         write_json(args.json, {**report.to_dict(), "rig_file": args.rig,
-                               "rig_config": rig.replace(gains=gains, cylinder=cylinder)
-                               .to_dict()})
+                               "rig_config": rig.to_dict()})
         c.wrote(args.json)
     return 0

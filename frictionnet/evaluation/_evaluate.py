@@ -10,6 +10,8 @@ from typing import Any
 import numpy as np
 
 from .._io import write_json
+from ..errors import ParameterError
+from ..rig import RigConfig
 from ._experiment import Comparison, ExperimentSettings, run_comparison
 from ._plots import plot_comparison, plot_lambda_comparison, plot_sweep
 from ._report import write_report
@@ -18,11 +20,24 @@ from ._sweep import run_sweep
 __all__ = ["EvaluationResult", "evaluate", "second_experiment"]
 
 
-def second_experiment(settings: ExperimentSettings) -> ExperimentSettings:
-    """The paper's other experiment: λ = 30 1/s at ts = 0.5 ms, or back to λ = 25 at 1 ms."""
-    if settings.lambda_per_s == 25.0 and settings.ts_s == 1e-3:
-        return settings.replace(lambda_per_s=30.0, ts_s=5e-4)
-    return settings.replace(lambda_per_s=25.0, ts_s=1e-3)
+def second_experiment(rig: RigConfig) -> RigConfig:
+    """The paper's other experiment on ``rig``: λ = 30 1/s at ts = 0.5 ms, or back to λ = 25
+    at 1 ms when ``rig`` already runs the second one (other gains unchanged).
+
+    Parameters
+    ----------
+    rig : RigConfig
+        The rig of the first experiment.
+
+    Returns
+    -------
+    RigConfig
+        ``rig.with_gains(lambda_per_s=30.0, ts_s=5e-4)`` (or λ = 25, ts = 1 ms).
+    """
+    g = rig.gains
+    if g.lambda_per_s == 25.0 and g.ts_s == 1e-3:
+        return rig.with_gains(lambda_per_s=30.0, ts_s=5e-4)
+    return rig.with_gains(lambda_per_s=25.0, ts_s=1e-3)
 
 
 @dataclass(frozen=True)
@@ -38,6 +53,8 @@ class EvaluationResult:
     figures : dict
         Figure name → PNG path.
     report_path, json_path : Path or None
+    rig_source : str or None
+        The rig file the runs' rig came from (None: built in code).
     """
 
     primary: Comparison
@@ -46,12 +63,15 @@ class EvaluationResult:
     figures: dict[str, Path] = field(default_factory=dict)
     report_path: Path | None = None
     json_path: Path | None = None
+    rig_source: str | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """The ``evaluate --json`` document."""
         out = self.primary.to_dict()
+        out["settings"]["rig_file"] = self.rig_source
         if self.second is not None:
             out["second_experiment"] = self.second.to_dict()
+            out["second_experiment"]["settings"]["rig_file"] = self.rig_source
             if "ccnn" in self.second.metrics and "ccnn" in self.primary.metrics:
                 out["settings"]["second_over_primary_ccnn_rms"] = (
                     self.second.metrics["ccnn"]["rms_error_m"]
@@ -70,12 +90,13 @@ def _computed_friction(comparison: Comparison) -> tuple[np.ndarray, np.ndarray] 
     log = comparison.logs["ccnn"]
     cols = [c for c in ("t", "y", "pa", "pb", "true_friction", "true_v") if c in log.frame]
     data = LogData(path=Path("<ccnn run>"), frame=log.frame[cols].reset_index(drop=True),
-                   sample_period_s=comparison.settings.ts_s, metadata=dict(log.metadata))
+                   sample_period_s=comparison.rig.ts_s, metadata=dict(log.metadata))
     patterns = make_patterns(data)
     return patterns.frame["t"].to_numpy(), patterns.frame["friction"].to_numpy()
 
 
 def evaluate(
+    rig: RigConfig,
     estimator: Any,
     settings: ExperimentSettings | None = None,
     *,
@@ -87,16 +108,19 @@ def evaluate(
     progress: bool = False,
     notes: tuple[str, ...] = (),
     stability: dict[str, Any] | None = None,
-    rig: Any = None,
+    rig_source: str | None = None,
 ) -> EvaluationResult:
-    """CC vs CCNN vs oracle on the paper trajectory, with figures and a Markdown report.
+    """CC vs CCNN vs oracle on ``rig``, with figures and a Markdown report.
 
     Parameters
     ----------
+    rig : RigConfig
+        The rig and its controller (`frictionnet.rig.paper_rig`: the paper's first
+        experiment, λ = 25 1/s, ts = 1 ms; a twin from `frictionnet.identification`).
     estimator : FrictionEstimator or None
         The CCNN friction estimate (usually a `NetworkEstimator` loaded from weights.npz).
     settings : ExperimentSettings, optional
-        The primary experiment (default: λ = 25 1/s, ts = 1 ms, Y = 0.3 m, seed 0).
+        Trajectory and seed (default: the paper trajectory, Y = 0.3 m, seed 0).
     second : bool
         Also run the paper's other experiment (`second_experiment`) for Fig. 20.
     plots_dir : path-like, optional
@@ -113,24 +137,19 @@ def evaluate(
         Extra Markdown lines for the report.
     stability : dict, optional
         A stability report to include.
-    rig : RigConfig, optional
-        Run on this rig instead (``ExperimentSettings.from_rig(rig)``; not with ``settings``).
+    rig_source : str, optional
+        The rig file ``rig`` was read from, for the report and the JSON.
 
     Returns
     -------
     EvaluationResult
     """
-    if rig is not None:
-        if settings is not None:
-            from ..errors import ParameterError
-
-            raise ParameterError("rig", "give settings or rig, not both "
-                                        "(ExperimentSettings.from_rig(rig, ...) combines them)")
-        settings = ExperimentSettings.from_rig(rig)
+    if not isinstance(rig, RigConfig):
+        raise ParameterError("rig", f"expected RigConfig, got {type(rig).__name__}")
     settings = settings or ExperimentSettings()
-    primary = run_comparison(estimator, settings)
-    other = run_comparison(estimator, second_experiment(settings)) if second else None
-    rows = run_sweep(estimator, settings, progress=progress) if sweep and estimator else []
+    primary = run_comparison(rig, estimator, settings)
+    other = run_comparison(second_experiment(rig), estimator, settings) if second else None
+    rows = run_sweep(rig, estimator, settings, progress=progress) if sweep and estimator else []
     if report_path is not None and plots_dir is None:
         plots_dir = Path(report_path).parent
     figures: dict[str, Path] = {}
@@ -138,16 +157,17 @@ def evaluate(
         figures.update(plot_comparison(primary, plots_dir,
                                        computed_friction=_computed_friction(primary)))
         if other is not None and "ccnn" in primary.logs:
-            pair = (primary, other) if settings.lambda_per_s <= other.settings.lambda_per_s \
+            pair = (primary, other) if rig.gains.lambda_per_s <= other.rig.gains.lambda_per_s \
                 else (other, primary)
             figures["fig20_lambda_comparison"] = plot_lambda_comparison(*pair, plots_dir)
         if rows:
             figures["sweep"] = plot_sweep(rows, plots_dir)
-    result = EvaluationResult(primary=primary, second=other, sweep=rows, figures=figures)
+    result = EvaluationResult(primary=primary, second=other, sweep=rows, figures=figures,
+                              rig_source=rig_source)
     if report_path is not None:
         write_report(report_path, title="frictionnet evaluation — CC vs CCNN vs oracle",
                      primary=primary, second=other, sweep_rows=rows, figures=figures,
-                     stability=stability, notes=notes)
+                     stability=stability, notes=notes, rig_source=rig_source)
     if json_path is not None:
         write_json(json_path, result.to_dict())
     return dataclasses.replace(result, report_path=Path(report_path) if report_path else None,

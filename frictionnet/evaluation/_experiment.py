@@ -1,27 +1,18 @@
-"""The paper's closed-loop experiments on the simulated rig: CC, CCNN and oracle runs on the
-paper trajectory (or a user's reference) with the same noise seed (docs/SPEC.md §3–4), on the
-paper's rig or on one described by a rig file (`ExperimentSettings.from_rig`).
+"""The paper's closed-loop experiment on a simulated rig: CC, CCNN and oracle runs of one
+`RigConfig` on one trajectory with the same noise seed (docs/SPEC.md §3–4).
 """
 
 from __future__ import annotations
 
 import dataclasses
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
-from ..control import CascadeController, CascadeGains, OracleEstimator
+from ..control import OracleEstimator
 from ..errors import ParameterError
-from ..params import CylinderParams, ValveParams, check_positive
-from ..rig import (
-    LuGreFriction,
-    Provenance,
-    RigConfig,
-    SensorParams,
-    SimulationLog,
-    StribeckFriction,
-    simulate,
-)
+from ..params import check_positive
+from ..rig import RigConfig, SimulationLog, simulate
 from ..trajectory import Trajectory, paper_trajectory
 from ._metrics import tracking_metrics
 
@@ -33,121 +24,37 @@ CONTROLLERS = ("cc", "ccnn", "oracle")
 
 @dataclass(frozen=True)
 class ExperimentSettings:
-    """One closed-loop experiment on the simulated rig.
+    """What an experiment runs on a rig: the desired trajectory and the noise seed.
+
+    The rig itself (plant, sensors, gains, control period, beliefs, delay) is a
+    `frictionnet.rig.RigConfig`, given beside these settings.
 
     Parameters
     ----------
-    lambda_per_s : float
-        Slotine–Li gain λ [1/s] (paper: 25, second experiment 30).
-    ts_s : float
-        Control (sample) period [s] (paper: 1e-3, second experiment 5e-4).
-    kp_per_s : float
-        Pressure-loop gain KP [1/s].
-    kd_N_s_per_m : float
-        Mechanical gain KD [N·s/m].
     amplitude_m : float
-        Paper-trajectory plateau Y [m] (0.3 default, 0.1 the printed polynomial).
+        Paper-trajectory plateau Y [m] (0.3 default, 0.1 the printed polynomial); used when
+        ``reference`` is None.
     seed : int
         Sensor-noise seed, shared by the CC, CCNN and oracle runs.
-    cylinder : CylinderParams
-        The rig's true parameters.
-    controller_cylinder : CylinderParams or None
-        The parameters the controller believes (``None``: the rig's; differ for a mismatch study).
-    valve : ValveParams
-        The rig's valve: dead zone, saturation and spool dynamics (``spool_order`` 0, the
-        paper's ideal valve, by default). The controller compensates this valve's dead zone.
-    friction : object
-        The rig's friction model (LuGre with the defaults of docs/SPEC.md §2).
-    sensors : SensorParams
-        Sensor noise and filters.
-    delay_samples : int
-        Computation delay of the rig in whole samples (`frictionnet.rig.simulate`); 0, the
-        paper's, by default.
-    controller_valve : ValveParams or None
-        The valve the controller believes (``None``: the rig's).
-    guards : CascadeGains
-        Where the controller's other `CascadeGains` fields come from (lc_V, eps_p_Pa, the
-        fault guards); its KP, KD, λ and ts are replaced by the fields above.
     reference : Trajectory or SampledTrajectory or None
-        The desired trajectory (``None``: the paper trajectory with ``amplitude_m``).
-    provenance : Provenance or None
-        Which rig parameters were identified and which assumed (for the report).
-    rig_source : str or None
-        The rig file these settings came from (for the report; None: built in code).
+        The desired trajectory (``None``: the paper trajectory with ``amplitude_m``); it
+        sets the duration of the runs.
     """
 
-    lambda_per_s: float = 25.0
-    ts_s: float = 1e-3
-    kp_per_s: float = 500.0
-    kd_N_s_per_m: float = 11000.0
     amplitude_m: float = 0.3
     seed: int = 0
-    cylinder: CylinderParams = field(default_factory=CylinderParams)
-    controller_cylinder: CylinderParams | None = None
-    valve: ValveParams = field(default_factory=ValveParams)
-    friction: Any = field(default_factory=LuGreFriction)
-    sensors: SensorParams = field(default_factory=SensorParams)
-    delay_samples: int = 0
-    controller_valve: ValveParams | None = None
-    guards: CascadeGains = field(default_factory=CascadeGains)
     reference: Any = None
-    provenance: Provenance | None = None
-    rig_source: str | None = None
 
     def __post_init__(self) -> None:
-        d = self.delay_samples
-        if isinstance(d, bool) or not isinstance(d, int) or d < 0:
-            raise ParameterError("ExperimentSettings.delay_samples",
-                                 f"must be an integer ≥ 0, got {d!r}")
-        check_positive(self, "lambda_per_s", "ts_s", "kp_per_s", "kd_N_s_per_m", "amplitude_m")
+        check_positive(self, "amplitude_m")
+        s = self.seed
+        if isinstance(s, bool) or not isinstance(s, int) or s < 0:
+            raise ParameterError("ExperimentSettings.seed",
+                                 f"must be a non-negative integer, got {s!r}")
         if self.reference is not None and not (callable(self.reference)
                                                and hasattr(self.reference, "sample")):
             raise ParameterError("ExperimentSettings.reference",
                                  "must be a Trajectory or SampledTrajectory")
-
-    @classmethod
-    def from_rig(cls, rig: RigConfig, *, amplitude_m: float = 0.3, seed: int = 0,
-                 reference: Any = None, rig_source: str | None = None) -> ExperimentSettings:
-        """The experiment on the rig of a rig file (its gains, beliefs, delay and sensors).
-
-        ``ExperimentSettings.from_rig(paper_rig())`` equals ``ExperimentSettings()``.
-
-        Parameters
-        ----------
-        rig : RigConfig
-            The actuator, its sensors and its controller.
-        amplitude_m : float
-            Paper-trajectory plateau Y [m] (used when ``reference`` is None).
-        seed : int
-            Sensor-noise seed.
-        reference : Trajectory or SampledTrajectory, optional
-            The desired trajectory (default: the paper trajectory).
-        rig_source : str, optional
-            The rig file's name, for the report.
-        """
-        if not isinstance(rig, RigConfig):
-            raise ParameterError("rig", f"expected RigConfig, got {type(rig).__name__}")
-        g = rig.gains
-        return cls(lambda_per_s=g.lambda_per_s, ts_s=g.ts_s, kp_per_s=g.kp_per_s,
-                   kd_N_s_per_m=g.kd_N_s_per_m, amplitude_m=amplitude_m, seed=seed,
-                   cylinder=rig.cylinder, controller_cylinder=rig.controller_cylinder,
-                   valve=rig.valve, friction=rig.friction, sensors=rig.sensors,
-                   controller_valve=rig.controller_valve, delay_samples=rig.delay_samples,
-                   guards=g, reference=reference, provenance=rig.provenance,
-                   rig_source=rig_source)
-
-    @property
-    def rig(self) -> RigConfig:
-        """These settings as a `RigConfig` (friction must be LuGre or Stribeck)."""
-        if not isinstance(self.friction, LuGreFriction | StribeckFriction):
-            raise ParameterError("ExperimentSettings.friction",
-                                 f"a rig file holds LuGre or Stribeck friction, not "
-                                 f"{type(self.friction).__name__}")
-        return RigConfig(cylinder=self.cylinder, valve=self.valve, friction=self.friction,
-                         sensors=self.sensors, gains=self.gains,
-                         delay_samples=self.delay_samples,
-                         controller_cylinder=self.controller_cylinder,
-                         controller_valve=self.controller_valve, provenance=self.provenance)
 
     @property
     def trajectory(self) -> Trajectory:
@@ -157,10 +64,9 @@ class ExperimentSettings:
         return paper_trajectory(self.amplitude_m)
 
     @property
-    def gains(self) -> CascadeGains:
-        """The controller gains of this experiment (``guards`` with KP, KD, λ, ts set)."""
-        return self.guards.with_(kp_per_s=self.kp_per_s, kd_N_s_per_m=self.kd_N_s_per_m,
-                                 lambda_per_s=self.lambda_per_s, ts_s=self.ts_s)
+    def duration_s(self) -> float:
+        """Length of each run [s] (the trajectory's)."""
+        return float(self.trajectory.duration_s)
 
     def replace(self, **changes: Any) -> ExperimentSettings:
         """A copy with some fields changed."""
@@ -168,26 +74,29 @@ class ExperimentSettings:
 
     def to_dict(self) -> dict[str, Any]:
         """Settings for the JSON report."""
-        fr = self.friction
-        return {
-            "lambda_per_s": self.lambda_per_s,
-            "ts_s": self.ts_s,
-            "kp_per_s": self.kp_per_s,
-            "kd_N_s_per_m": self.kd_N_s_per_m,
-            "amplitude_m": self.amplitude_m,
-            "seed": self.seed,
-            "trajectory": self.trajectory.name,
-            "rig": self.cylinder.to_dict(),
-            "controller_rig": (self.controller_cylinder or self.cylinder).to_dict(),
-            "valve": self.valve.to_dict(),
-            "friction": {"model": type(fr).__name__, **dataclasses.asdict(fr)}
-            if dataclasses.is_dataclass(fr) else {"model": type(fr).__name__},
-            "sensors": dataclasses.asdict(self.sensors),
-            "delay_samples": self.delay_samples,
-            "rig_file": self.rig_source,
-            "rig_config": self.rig.to_dict()
-            if isinstance(fr, LuGreFriction | StribeckFriction) else None,
-        }
+        return {"amplitude_m": self.amplitude_m, "seed": self.seed,
+                "trajectory": self.trajectory.name, "duration_s": self.duration_s}
+
+
+def _rig_summary(rig: RigConfig) -> dict[str, Any]:
+    """The rig of an experiment for the JSON report: gains, plant, beliefs and the rig file
+    layout (``rig_config``, None for a friction model a rig file cannot hold).
+    """
+    g, fr = rig.gains, rig.friction
+    return {
+        "lambda_per_s": g.lambda_per_s,
+        "ts_s": g.ts_s,
+        "kp_per_s": g.kp_per_s,
+        "kd_N_s_per_m": g.kd_N_s_per_m,
+        "rig": rig.cylinder.to_dict(),
+        "controller_rig": rig.believed_cylinder.to_dict(),
+        "valve": rig.valve.to_dict(),
+        "friction": {"model": type(fr).__name__, **dataclasses.asdict(fr)}
+        if dataclasses.is_dataclass(fr) else {"model": type(fr).__name__},
+        "sensors": dataclasses.asdict(rig.sensors),
+        "delay_samples": rig.delay_samples,
+        "rig_config": rig.to_dict() if rig.savable else None,
+    }
 
 
 @dataclass(frozen=True)
@@ -196,13 +105,17 @@ class Comparison:
 
     Attributes
     ----------
+    rig : RigConfig
+        The rig the runs used.
     settings : ExperimentSettings
+        The trajectory and seed.
     logs : Mapping[str, SimulationLog]
         One log per controller name in ``CONTROLLERS`` that was run.
     metrics : Mapping[str, dict]
         `tracking_metrics` of each log.
     """
 
+    rig: RigConfig
     settings: ExperimentSettings
     logs: Mapping[str, SimulationLog]
     metrics: Mapping[str, dict]
@@ -212,61 +125,69 @@ class Comparison:
         return self.metrics[num][key] / self.metrics[den][key]
 
     def to_dict(self) -> dict[str, Any]:
-        """The ``evaluate --json`` layout: one entry per run plus ``settings``."""
+        """The ``evaluate --json`` layout: one entry per run plus ``settings`` (the
+        experiment's and the rig's, `_rig_summary`).
+        """
         out: dict[str, Any] = {name: dict(m) for name, m in self.metrics.items()}
-        out["settings"] = self.settings.to_dict()
+        s = _rig_summary(self.rig)
+        gains = {k: s.pop(k) for k in ("lambda_per_s", "ts_s", "kp_per_s", "kd_N_s_per_m")}
+        out["settings"] = {**gains, **self.settings.to_dict(), **s}
         return out
 
 
-def _controller(kind: str, settings: ExperimentSettings, estimator: Any) -> CascadeController:
+def _estimator(kind: str, estimator: Any) -> Any:
     if kind == "cc":
-        est = None
-    elif kind == "ccnn":
-        est = estimator
-    elif kind == "oracle":
-        est = OracleEstimator()
-    else:
-        raise ParameterError("controller", f"expected one of {CONTROLLERS}, got {kind!r}")
-    return CascadeController(
-        settings.trajectory,
-        cylinder=settings.controller_cylinder or settings.cylinder,
-        valve=settings.controller_valve or settings.valve,
-        gains=settings.gains,
-        estimator=est,
-    )
+        return None
+    if kind == "ccnn":
+        return estimator
+    if kind == "oracle":
+        return OracleEstimator()
+    raise ParameterError("controller", f"expected one of {CONTROLLERS}, got {kind!r}")
 
 
-def run_one(kind: str, settings: ExperimentSettings, estimator: Any = None) -> SimulationLog:
-    """Run one controller (``"cc"``, ``"ccnn"`` or ``"oracle"``) on the settings' trajectory."""
-    controller = _controller(kind, settings, estimator)
-    return simulate(
-        controller,
-        settings.trajectory,
-        cylinder=settings.cylinder,
-        valve=settings.valve,
-        friction=settings.friction,
-        sensors=settings.sensors,
-        ts_s=settings.ts_s,
-        seed=settings.seed,
-        delay_samples=settings.delay_samples,
-    )
+def run_one(rig: RigConfig, kind: str, settings: ExperimentSettings | None = None,
+            estimator: Any = None) -> SimulationLog:
+    """Run one controller on ``rig`` along the settings' trajectory.
+
+    Parameters
+    ----------
+    rig : RigConfig
+        The rig and its controller (gains, beliefs, delay).
+    kind : {"cc", "ccnn", "oracle"}
+        No compensation, ``estimator``'s friction feed-forward, or the true friction.
+    settings : ExperimentSettings, optional
+        Trajectory and seed (default: the paper trajectory, seed 0).
+    estimator : FrictionEstimator, optional
+        The CCNN friction estimate.
+
+    Returns
+    -------
+    SimulationLog
+    """
+    settings = settings or ExperimentSettings()
+    return simulate(rig, settings.trajectory, estimator=_estimator(kind, estimator),
+                    seed=settings.seed)
 
 
 def run_comparison(
+    rig: RigConfig,
     estimator: Any,
     settings: ExperimentSettings | None = None,
     *,
     controllers: tuple[str, ...] = CONTROLLERS,
 ) -> Comparison:
-    """Run CC, CCNN (with ``estimator``) and the oracle with the same noise seed.
+    """Run CC, CCNN (with ``estimator``) and the oracle on ``rig`` with the same noise seed.
 
     Parameters
     ----------
+    rig : RigConfig
+        The rig and its controller (`paper_rig` for the paper's first experiment; its
+        second is ``paper_rig().with_gains(lambda_per_s=30.0, ts_s=5e-4)``).
     estimator : FrictionEstimator or None
         The friction estimate for CCNN (a `NetworkEstimator`, a baseline, ...). With ``None``
         the ``"ccnn"`` run is skipped.
     settings : ExperimentSettings, optional
-        Defaults to the paper's first experiment (λ = 25 1/s, ts = 1 ms).
+        Trajectory and seed (default: the paper trajectory, Y = 0.3 m, seed 0).
     controllers : tuple of str
         Which runs to do.
 
@@ -274,8 +195,10 @@ def run_comparison(
     -------
     Comparison
     """
+    if not isinstance(rig, RigConfig):
+        raise ParameterError("rig", f"expected RigConfig, got {type(rig).__name__}")
     settings = settings or ExperimentSettings()
     kinds = tuple(k for k in controllers if not (k == "ccnn" and estimator is None))
-    logs = {k: run_one(k, settings, estimator) for k in kinds}
+    logs = {k: run_one(rig, k, settings, estimator) for k in kinds}
     metrics = {k: tracking_metrics(log.frame, settings.trajectory) for k, log in logs.items()}
-    return Comparison(settings=settings, logs=logs, metrics=metrics)
+    return Comparison(rig=rig, settings=settings, logs=logs, metrics=metrics)

@@ -134,10 +134,10 @@ def plot_lambda_comparison(first: Any, second: Any, out_dir: str | Path,
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(7.5, 3.2))
     for comp, style in ((first, "b-"), (second, "r-")):
-        s = comp.settings
+        g = comp.rig.gains
         tt, e = _error_mm(comp.logs[kind].frame)
         ax.plot(tt, e, style, lw=1.0,
-                label=f"{kind.upper()}, λ = {s.lambda_per_s:g} 1/s, ts = {1e3 * s.ts_s:g} ms")
+                label=f"{kind.upper()}, λ = {g.lambda_per_s:g} 1/s, ts = {1e3 * g.ts_s:g} ms")
     ax.set_xlabel("time [s]")
     ax.set_ylabel("y − yd [mm]")
     ax.set_title(FIGURE_TITLES["fig20_lambda_comparison"])

@@ -69,12 +69,11 @@ def _settings_table(settings: Mapping[str, Any]) -> str:
     return "\n".join(lines)
 
 
-def _rig_section(settings: Mapping[str, Any]) -> list[str]:
+def _rig_section(settings: Mapping[str, Any], source: str | None) -> list[str]:
     """Which rig the runs used (file, key parameters) and which values were identified."""
     rig = settings.get("rig_config")
     if not rig:
         return []
-    source = settings.get("rig_file")
     out = ["## Rig", "",
            f"Rig file: `{source}`." if source else
            "Rig: the paper's test bench (built-in defaults, `frictionnet rig init`).", ""]
@@ -121,6 +120,7 @@ def write_report(
     sweep_rows: Sequence[Mapping[str, Any]] | None = None,
     stability: Mapping[str, Any] | None = None,
     notes: Sequence[str] = (),
+    rig_source: str | None = None,
 ) -> Path:
     """Write the evaluation report as Markdown with the figures embedded (relative links).
 
@@ -142,6 +142,8 @@ def write_report(
         A stability report's ``to_dict()``.
     notes : sequence of str
         Extra lines (training summary, weights file, ...).
+    rig_source : str, optional
+        The rig file the runs' rig came from (None: built in code).
     """
     path = Path(path)
     rel = lambda p: os.path.relpath(Path(p), path.parent)  # noqa: E731
@@ -149,13 +151,13 @@ def write_report(
     out += list(notes) + ([""] if notes else [])
     settings = primary.to_dict()["settings"]
     out += ["## Settings", "", _settings_table(settings), ""]
-    out += _rig_section(settings)
+    out += _rig_section(settings, rig_source)
     trajectory = str(settings.get("trajectory", "paper"))
     where = "the paper trajectory" if trajectory.startswith("paper") else f"`{trajectory}`"
     out += [f"## Tracking on {where}", "", metrics_table(primary.metrics), ""]
     if second is not None:
-        s = second.settings
-        out += [f"### Second experiment: λ = {s.lambda_per_s:g} 1/s, ts = {1e3 * s.ts_s:g} ms",
+        g = second.rig.gains
+        out += [f"### Second experiment: λ = {g.lambda_per_s:g} 1/s, ts = {1e3 * g.ts_s:g} ms",
                 "", metrics_table(second.metrics), ""]
     if stability:
         out += ["## Stability (Eq. 14–22)", "", "| quantity | value |", "|---|---|"]

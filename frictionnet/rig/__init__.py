@@ -1,48 +1,48 @@
-"""The simulated hydraulic rig (SPEC §2): plant, friction, sensors and a closed-loop runner.
+"""The simulated hydraulic rig (SPEC §2): one rig object, the plant, friction, sensors and a
+closed-loop runner.
 
 Public API
 ----------
+RigConfig, paper_rig, Provenance
+    The rig object: cylinder, valve, friction, sensors, the controller's gains and beliefs,
+    the computation delay, and where the values come from. `simulate`, the experiments
+    (`frictionnet.evaluation`) and identification (`frictionnet.identification`) take one.
+load_rig, save_rig, rig_from_dict
+    The rig file (TOML; `frictionnet.rig._rigfile` documents the layout).
 simulate
-    Run a controller in closed loop on the simulated rig; returns a `SimulationLog`. A
-    controller with ``kernel_spec()`` (`frictionnet.control.KernelSpec`) runs in one compiled
-    kernel, any other one in the Python loop, with bit-identical results; the valve may have
-    spool dynamics (`frictionnet.params.ValveParams.spool_order`) and the loop a computation
-    delay of whole samples (``delay_samples``).
-SimulationLog, read_log_file
-    A run's samples (DataFrame) and metadata; written as ``LOG.csv`` + ``LOG.json``.
-LuGreFriction, StribeckFriction, FrictionModel
+    Run a rig in closed loop along a trajectory; returns a `SimulationLog`. The default
+    controller is the rig's cascade controller; one with ``kernel_spec()``
+    (`frictionnet.control.KernelSpec`) runs in one compiled kernel, any other one in the
+    Python loop, with bit-identical results.
+SimulationLog, read_log_file, LOG_COLUMNS
+    A run's samples (DataFrame) and metadata; written as ``LOG.csv`` + ``LOG.json``; the
+    log column names and their SI units.
+LuGreFriction, StribeckFriction, FrictionModel, FRICTION_MODELS
     The rig's friction models and the small interface a user-written model follows (a
     numba-compiled ``rhs(v, z, f_applied, params)`` plus ``params_array()``/``to_dict()``;
     see `frictionnet.rig._friction` for a worked example).
 SensorParams
     Sensor noise, quantisation and filters.
-RigConfig, Provenance, load_rig, save_rig, paper_rig, rig_from_dict
-    The rig file (TOML): one actuator, its sensors, its controller and where the values
-    come from (`frictionnet.rig._rigfile` documents the layout).
-LOG_COLUMNS
-    Log column names and their SI units.
-identify, IdentificationResult
-    Estimate a rig's parameters (a digital twin) from one logged run, with standard
-    deviations and an open- and closed-loop validation.
-replay_open_loop
-    Replay a logged valve opening on the plant over short windows (twin validation).
+replay_open_loop, spool_mean_opening
+    The plant without its controller: a valve opening replayed over short windows, each
+    from its own state; the mean opening per period of a valve with spool dynamics.
 
 Examples
 --------
->>> from frictionnet.control import CascadeController
 >>> from frictionnet.trajectory import paper_trajectory
->>> traj = paper_trajectory()
->>> log = simulate(CascadeController(traj), traj, seed=1)        # doctest: +SKIP
+>>> rig = paper_rig()
+>>> log = simulate(rig, paper_trajectory(), seed=1)               # doctest: +SKIP
 >>> log.write("run.csv")                                          # doctest: +SKIP
+>>> fast = simulate(rig.with_gains(lambda_per_s=30.0, ts_s=5e-4),
+...                 paper_trajectory())                           # doctest: +SKIP
 """
 
 from __future__ import annotations
 
 from ._config import FRICTION_MODELS, Provenance, RigConfig, paper_rig
 from ._friction import FrictionModel, LuGreFriction, StribeckFriction
-from ._identify import FREE_GROUPS, IdentificationResult, identify
-from ._identify_plot import plot_identification
 from ._log import LOG_COLUMNS, SimulationLog, read_log_file
+from ._plant import spool_mean_opening
 from ._replay import replay_open_loop
 from ._rigfile import load_rig, rig_from_dict, save_rig
 from ._runner import simulate
@@ -57,11 +57,8 @@ __all__ = [
     "FrictionModel",
     "SensorParams",
     "LOG_COLUMNS",
-    "identify",
-    "FREE_GROUPS",
-    "IdentificationResult",
-    "plot_identification",
     "replay_open_loop",
+    "spool_mean_opening",
     "RigConfig",
     "Provenance",
     "load_rig",

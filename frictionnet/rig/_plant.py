@@ -236,8 +236,24 @@ def _spool_mean_opening(ue, n_sub, pp):
 def spool_mean_opening(ue_V: np.ndarray, valve: ValveParams, ts_s: float,
                        substep_s: float = 1e-4) -> np.ndarray:
     """Mean opening per sample period [V] of a valve with spool dynamics driven by the held
-    command ``ue_V`` (``ue_V`` itself, not a copy, for ``spool_order`` 0): what the chamber
-    flows see.
+    command ``ue_V``: what the chamber flows see.
+
+    Parameters
+    ----------
+    ue_V : ndarray
+        The valve opening held over each period [V] (after saturation and dead zone).
+    valve : ValveParams
+        The valve (``spool_order``, bandwidth, damping).
+    ts_s : float
+        Sample period [s].
+    substep_s : float
+        Longest integration sub-step [s].
+
+    Returns
+    -------
+    ndarray
+        The mean spool opening over each period [V] (``ue_V`` itself, not a copy, for
+        ``spool_order`` 0).
     """
     ue = np.ascontiguousarray(ue_V, dtype=np.float64)
     if valve.spool_order == 0 or ue.size == 0:

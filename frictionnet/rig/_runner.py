@@ -11,13 +11,13 @@ import pandas as pd
 from .._version import __version__
 from ..control import LAW_PARAMS
 from ..errors import InputError, ParameterError
-from ..params import CylinderParams, ValveParams, finite_number, positive_number
+from ..params import finite_number, positive_number
 from ..trajectory import Trajectory
-from ._friction import FrictionModel, LuGreFriction
+from ._config import RigConfig
 from ._log import LOG_COLUMNS, LOG_FORMAT, LOG_FORMAT_VERSION, SimulationLog
 from ._loop import OUT_COLUMNS, _record, _sense, _valve_opening
 from ._plant import HYDRAULICS, SQRT_LINEAR_BELOW_PA, STATE_SIZE, plant_params
-from ._sensors import SENSOR_STATE_SIZE, SensorParams
+from ._sensors import SENSOR_STATE_SIZE
 
 __all__ = ["simulate", "MAX_SUBSTEP_S", "STROKE_FRACTION"]
 
@@ -28,82 +28,67 @@ STROKE_FRACTION = 0.9
 #: The run stops with an error when the true |y| reaches this fraction of v/(2A).
 _CRASH_FRACTION = 0.97
 
-_DEFAULT_CYLINDER = CylinderParams()
-_DEFAULT_VALVE = ValveParams()
-_DEFAULT_SENSORS = SensorParams()
-_DEFAULT_FRICTION = LuGreFriction()
-
-
 def simulate(
-    controller: Any,
+    rig: RigConfig,
     trajectory: Trajectory,
     *,
-    cylinder: CylinderParams = _DEFAULT_CYLINDER,
-    valve: ValveParams = _DEFAULT_VALVE,
-    friction: FrictionModel = _DEFAULT_FRICTION,
-    sensors: SensorParams = _DEFAULT_SENSORS,
-    ts_s: float = 1e-3,
-    substeps: int | None = None,
+    controller: Any = None,
+    estimator: Any = None,
     seed: int = 0,
-    y0_m: float | None = None,
-    hydraulics: str = "two-chamber",
     duration_s: float | None = None,
+    y0_m: float | None = None,
+    substeps: int | None = None,
+    hydraulics: str = "two-chamber",
     fast: bool | None = None,
-    delay_samples: int = 0,
 ) -> SimulationLog:
     """Run the simulated rig in closed loop with a controller and log every control period.
 
-    Each period of ``ts_s`` the rig samples its true state (adding sensor noise, see
-    `SensorParams`), gives the controller its position, velocity and filtered load pressure,
-    holds the returned command uc (zero-order hold) through the valve card (saturation
-    ±u_max, dead zone; optionally a spool lag and a computation delay) and integrates the
-    plant with ``substeps`` fixed RK4 steps.
+    Each control period ts (``rig.gains.ts_s``) the rig samples its true state (adding sensor
+    noise, see `SensorParams`), gives the controller its position, velocity and filtered load
+    pressure, holds the returned command uc (zero-order hold) through the valve card
+    (saturation ±u_max, dead zone; optionally a spool lag and the rig's computation delay)
+    and integrates the plant with ``substeps`` fixed RK4 steps.
 
     Parameters
     ----------
-    controller : object
-        Anything with ``reset()`` and ``step(t_s, y_m, v_m_per_s, p_delta_Pa)`` returning a
-        `ControlOutput` (fields ``u_V``, ``uc_V``, ``fault``) or a float (taken as uc [V]).
-        If the controller, or its ``estimator``, has ``observe_truth(friction_N)`` it is
-        called every period with the true friction force just before ``step``.
-        A controller whose ``kernel_spec()`` returns a `frictionnet.control.KernelSpec`
-        (`CascadeController` without estimator, with the oracle, or with a network estimator
-        of any `NetSpec`) runs in the compiled kernel, which compiles the same law; anything
-        else runs the loop in Python, calling ``step`` (identical results, slower).
+    rig : RigConfig
+        The rig: true cylinder, valve (``spool_order`` 0: ideal, the paper's; 1 or 2: the
+        flow sees the spool position, see `frictionnet.rig._plant`), friction (LuGre,
+        Stribeck or your own `FrictionModel`), sensors, the controller's gains and beliefs,
+        and the computation delay ``delay_samples`` (the command computed at sample k
+        reaches the valve at k + N; the valve gets 0 V before that).
     trajectory : Trajectory
         Desired trajectory: sets the duration, the initial position and the ``yd`` column.
-    cylinder : CylinderParams
-        The rig's true cylinder and valve-flow parameters.
-    valve : ValveParams
-        The rig's valve dead zone (ce, cd), saturation and spool dynamics (``spool_order``
-        0: ideal, the paper's; 1 or 2: the flow sees the spool position, see
-        `frictionnet.rig._plant`).
-    friction : FrictionModel
-        The rig's friction (`LuGreFriction` by default, `StribeckFriction`, or your own).
-    sensors : SensorParams
-        Sensor noise, quantisation and filters.
-    ts_s : float
-        Control / sample period [s].
-    substeps : int, optional
-        RK4 steps per control period; default ⌈ts/0.1 ms⌉ (10 at ts = 1 ms).
+    controller : object, optional
+        Default: ``rig.controller(trajectory, estimator)``, the cascade controller with the
+        rig's gains and believed parameters. Otherwise anything with ``reset()`` and
+        ``step(t_s, y_m, v_m_per_s, p_delta_Pa)`` returning a `ControlOutput` (fields
+        ``u_V``, ``uc_V``, ``fault``) or a float (taken as uc [V]), running at ts. If the
+        controller, or its ``estimator``, has ``observe_truth(friction_N)`` it is called
+        every period with the true friction force just before ``step``. A controller whose
+        ``kernel_spec()`` returns a `frictionnet.control.KernelSpec` (`CascadeController`
+        without estimator, with the oracle, or with a network estimator of any `NetSpec`)
+        runs in the compiled kernel, which compiles the same law; anything else runs the
+        loop in Python, calling ``step`` (identical results, slower).
+    estimator : FrictionEstimator, optional
+        The default controller's friction feed-forward (a `NetworkEstimator`, a baseline,
+        `OracleEstimator`); not with ``controller``.
     seed : int
         Seed of the sensor noise (``numpy.random.default_rng``).
-    y0_m : float, optional
-        Initial position [m]; default the trajectory's start. The piston starts at rest with
-        pa + pb = ps + p0 and pΔ balancing the load force.
-    hydraulics : {"two-chamber", "load-pressure"}
-        Chamber model (see `frictionnet.rig._plant`).
     duration_s : float, optional
         Length of the run [s]; default the trajectory's duration. The log holds
         round(duration/ts) + 1 samples, t = 0 … duration.
+    y0_m : float, optional
+        Initial position [m]; default the trajectory's start. The piston starts at rest with
+        pa + pb = ps + p0 and pΔ balancing the load force.
+    substeps : int, optional
+        RK4 steps per control period; default ⌈ts/0.1 ms⌉ (10 at ts = 1 ms).
+    hydraulics : {"two-chamber", "load-pressure"}
+        Chamber model (see `frictionnet.rig._plant`).
     fast : bool, optional
         None (default): use the compiled closed-loop kernel when the controller offers a
         ``kernel_spec()``, else the Python loop. False forces the Python loop; True requires
         the kernel.
-    delay_samples : int
-        Computation delay in whole samples (≥ 0): the command computed at sample k reaches
-        the valve at sample k + N (the valve gets 0 V before that). 0 (default) is the
-        paper's rig.
 
     Returns
     -------
@@ -115,20 +100,29 @@ def simulate(
         A bad setting; the message names it.
     InputError
         The piston left the stroke or the state diverged (unstable gains or parameters).
+
+    Examples
+    --------
+    >>> from frictionnet.rig import paper_rig
+    >>> from frictionnet.trajectory import paper_trajectory
+    >>> log = simulate(paper_rig(), paper_trajectory(), seed=1)       # doctest: +SKIP
     """
-    _check_types(cylinder=cylinder, valve=valve, sensors=sensors)
-    friction = _check_friction(friction)
-    ts_s = positive_number("ts_s", ts_s)
+    if not isinstance(rig, RigConfig):
+        raise ParameterError("rig", f"expected RigConfig, got {type(rig).__name__}")
+    if controller is None:
+        controller = rig.controller(trajectory, estimator)
+    elif estimator is not None:
+        raise ParameterError("estimator", "give the estimator to the controller, or let "
+                                          "simulate build it (controller=None)")
+    cylinder, valve, friction, sensors = rig.cylinder, rig.valve, rig.friction, rig.sensors
+    ts_s = rig.gains.ts_s
+    delay_samples = rig.delay_samples
     n_sub = _substeps(substeps, ts_s)
     if hydraulics not in HYDRAULICS:
         raise ParameterError("hydraulics", f"expected one of {sorted(HYDRAULICS)}, "
                                            f"got {hydraulics!r}")
     if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
         raise ParameterError("seed", f"must be a non-negative integer, got {seed!r}")
-    if isinstance(delay_samples, bool) or not isinstance(delay_samples, int | np.integer) \
-            or delay_samples < 0:
-        raise ParameterError("delay_samples", f"must be an integer ≥ 0, got {delay_samples!r}")
-    delay_samples = int(delay_samples)
     if not callable(getattr(controller, "step", None)):
         raise ParameterError("controller", "must have step(t_s, y_m, v_m_per_s, p_delta_Pa)")
     stroke = STROKE_FRACTION * cylinder.singular_position_m
@@ -205,6 +199,8 @@ def simulate(
         "seed": int(seed),
         "n_samples": n,
     }
+    if rig.savable:
+        metadata["rig_config"] = rig.to_dict()
     return SimulationLog(frame=frame, metadata=metadata)
 
 
@@ -277,24 +273,6 @@ def _substeps(substeps: int | None, ts_s: float) -> int:
     return int(substeps)
 
 
-def _check_types(**objs: Any) -> None:
-    expected = {"cylinder": CylinderParams, "valve": ValveParams, "sensors": SensorParams}
-    for name, obj in objs.items():
-        if not isinstance(obj, expected[name]):
-            raise ParameterError(name, f"expected {expected[name].__name__}, "
-                                       f"got {type(obj).__name__}")
-
-
-def _check_friction(friction: Any) -> Any:
-    if not (callable(getattr(friction, "params_array", None))
-            and getattr(friction, "rhs", None) is not None):
-        raise ParameterError("friction", "needs rhs (a numba function) and params_array()")
-    p = np.asarray(friction.params_array(), dtype=float)
-    if p.ndim != 1 or not np.all(np.isfinite(p)):
-        raise ParameterError("friction", "params_array() must be a finite 1-D array")
-    return friction
-
-
 def _check_controller(controller: Any, spec: Any, trajectory: Trajectory,
                       ts_s: float) -> None:
     if spec is None:
@@ -302,8 +280,8 @@ def _check_controller(controller: Any, spec: Any, trajectory: Trajectory,
         spec = spec_fn() if callable(spec_fn) else None
     if spec is not None:
         if abs(spec.ts_s - ts_s) > 1e-12 * ts_s:
-            raise ParameterError("ts_s", f"{ts_s} s differs from the controller's control "
-                                         f"period {spec.ts_s} s (CascadeGains.ts_s)")
+            raise ParameterError("controller", f"its control period {spec.ts_s} s differs "
+                                               f"from the rig's ts {ts_s} s (gains.ts_s)")
         if spec.trajectory != trajectory:
             raise ParameterError("trajectory", "differs from the controller's trajectory")
         return
@@ -311,8 +289,8 @@ def _check_controller(controller: Any, spec: Any, trajectory: Trajectory,
     if law is not None and len(law) == len(LAW_PARAMS):
         ts_ctrl = float(law[LAW_PARAMS.index("ts_s")])
         if abs(ts_ctrl - ts_s) > 1e-12 * ts_s:
-            raise ParameterError("ts_s", f"{ts_s} s differs from the controller's control "
-                                         f"period {ts_ctrl} s (CascadeGains.ts_s)")
+            raise ParameterError("controller", f"its control period {ts_ctrl} s differs "
+                                               f"from the rig's ts {ts_s} s (gains.ts_s)")
     traj = getattr(controller, "trajectory", None)
     if traj is not None and traj != trajectory:
         raise ParameterError("trajectory", "differs from the controller's trajectory")

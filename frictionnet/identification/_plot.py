@@ -1,4 +1,4 @@
-"""The figure of an identification's validation (open- and closed-loop replay, Agg PNG)."""
+"""The figure of an identification's validation (open- and closed-loop replay, PNG)."""
 
 from __future__ import annotations
 

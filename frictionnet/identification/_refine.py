@@ -1,35 +1,5 @@
-"""Refine a twin's mass and bulk modulus by simulation (output) error over short windows.
-
-Why: the equation-error fits of `identify` pair the *samples* of pΔ with the second
-difference of the sampled position. Under a digital controller the command is held over
-each period and the oil column rings faster than the samples can show, so the sampled
-force is not the force that moved the piston between samples: on the simulated rigs the
-low-passed second difference of the true position is 1.0 % larger than the low-passed
-sampled true acceleration, and the mass comes out 1–3 % low — harmless for the mass
-itself, but the compensated tracking error a twin predicts is sensitive to it (a network
-trained on the log's patterns absorbs the missing M·ÿ, which the twin does not have).
-
-What: the logged command is replayed on the twin (`replay_open_loop`, the rig's own RK4
-with sub-steps, so what happens between samples is in the model) over short windows of
-fast sliding, and the replayed samples of pa, pb and y are compared with the logged ones.
-Unknowns: the parameters (log-scaled) and each window's start state (y, ẏ, pa, pb; the
-friction state at its sliding steady state). Gauss–Newton on all of them at once with
-finite-difference sensitivities (one replay of every window per perturbed parameter or
-state component); the window states are eliminated by their Schur complement (the normal
-equations are block-arrow), each channel is weighted by the RMS of its residual
-(re-weighted every iteration, so the log's noise levels need not be known), and a step
-that raises the cost is halved. Windows that diverge are dropped.
-
-Standard deviations: the larger of σ²·S⁻¹ (S the Schur complement, σ² the weighted
-residual variance) and a delete-one-block jackknife over ten time blocks of windows (the
-per-window contributions to S and the gradient are additive, so each replicate costs one
-small solve).
-
-Why only fast sliding (|ẏ| ≥ 0.05 m/s by default): in stick, breakaway and the Stribeck
-region the friction model's own error (σ0, σ1 assumed, the levels from the equation
-error) would dominate the replay error; in sliding the friction is a smooth function of
-velocity and the windows' response to the command is decided by mass, bulk modulus and
-valve gain.
+"""Refinement of a twin's mass and bulk modulus by simulation (output) error: the logged
+command replayed on the twin over short windows of fast sliding (docs/SPEC.md §9).
 """
 
 from __future__ import annotations
@@ -42,8 +12,11 @@ from typing import Any
 import numpy as np
 
 from ..params import CylinderParams, ValveParams
-from ._friction import LuGreFriction
-from ._replay import replay_open_loop
+from ..rig import LuGreFriction, RigConfig, SensorParams, replay_open_loop
+from ._result import Findings
+from ._signals import Signals
+
+__all__ = ["refine_by_simulation_error", "refine_twin", "REFINED"]
 
 _log = logging.getLogger(__name__)
 
@@ -71,7 +44,15 @@ def refine_by_simulation_error(*, y_m: np.ndarray, pa_Pa: np.ndarray, pb_Pa: np.
                                noise: tuple[float, float, float] = (2e4, 2e4, 5e-6),
                                fixed_std: dict[str, float] | None = None,
                                max_windows: int = 400, n_blocks: int = 10) -> dict[str, Any]:
-    """Output-error refinement of ``names`` (module docstring).
+    """Output-error refinement of ``names`` over windows of fast sliding.
+
+    The unknowns are the parameters (log-scaled) and each window's start state (y, ẏ, pa,
+    pb; the friction state at its sliding steady state). Gauss–Newton on all of them at once
+    with finite-difference sensitivities, the window states eliminated by their Schur
+    complement; each channel (pa, pb, y) is weighted by the RMS of its residual, re-estimated
+    every iteration; a step that raises the cost is halved; windows that diverge are dropped.
+    σ: the larger of σ²·S⁻¹ and a delete-one-block jackknife, plus the propagated σ of the
+    fixed parameters (``fixed_std``).
 
     Parameters
     ----------
@@ -308,3 +289,47 @@ def refine_by_simulation_error(*, y_m: np.ndarray, pa_Pa: np.ndarray, pb_Pa: np.
                               "y_m": float(rms[2])})
     _log.debug("output-error refinement: %s", info)
     return info
+
+
+def refine_twin(sig: Signals, keep: np.ndarray, twin: RigConfig, names: list[str],
+                findings: Findings, *, window_s: float, min_speed: float) -> RigConfig:
+    """Step 4 of `identify`: `refine_by_simulation_error` of ``names`` (fields of the
+    cylinder) on ``twin``; kept only when the values stay within ×2 of the equation error's
+    and lower the replay error. Updates the estimates and ``details["simulation_error"]``.
+
+    Returns
+    -------
+    RigConfig
+        The refined twin, or ``twin`` when the refinement is skipped or rejected.
+    """
+    cylinder = twin.cylinder
+    sensors: SensorParams = twin.sensors
+    noise = (sensors.pressure_noise_Pa or 2e4, sensors.pressure_noise_Pa or 2e4,
+             sensors.position_noise_m or 5e-6)
+    estimates = findings.estimates
+    out = refine_by_simulation_error(
+        y_m=sig.y, pa_Pa=sig.pa, pb_Pa=sig.pb, velocity_m_per_s=sig.smooth_velocity,
+        ue_V=sig.valve_opening(twin.valve), ts_s=sig.ts, keep=keep, cylinder=cylinder,
+        friction=twin.friction, valve=twin.valve, names=tuple(names), window_s=window_s,
+        min_speed_m_per_s=min_speed, noise=noise,
+        fixed_std={k: e["std"] for k, e in estimates.items() if k not in names
+                   and k not in ("ce_V", "cd_V", "leakage_m3_per_s_Pa")})
+    if "rejected" not in out:
+        far = [k for k in names if not 0.5 <= out["values"][k] / getattr(cylinder, k) <= 2.0]
+        if far:
+            out["rejected"] = "moved more than ×2 from the equation error in " + ", ".join(far)
+        elif not out["cost_end"] < out["cost_start"]:
+            out["rejected"] = "did not lower the replay error"
+    findings.details["simulation_error"] = out
+    if "rejected" in out:
+        out["rejected"] += "; the equation-error estimates are kept"
+        _log.info("simulation-error refinement: %s", out["rejected"])
+        return twin
+    for k in names:
+        e = estimates[k]
+        e["equation_error"] = {"value": e["value"], "std": e["std"]}
+        e["value"] = out["values"][k]
+        e["std"] = out["std"][k]
+        e["source"] += (f"; refined by simulation error ({out['windows']} windows of "
+                        f"{out['window_s']:g} s, open-loop replay)")
+    return twin.replace(cylinder=dataclasses.replace(cylinder, **out["values"]))
