@@ -4,6 +4,7 @@ Data flows one way, one subpackage per stage::
 
     log ──► data (patterns) ──► network (training) ──► estimator (weights) ──►
         control (cascade controller) ──► rig (simulated plant) ──► evaluation (report)
+    log ──► identification (a twin rig, RigConfig) ──► rig / evaluation
 
 The public names below are imported lazily: ``import frictionnet`` is cheap, and importing
 the controller (`frictionnet.control`) or the estimators (`frictionnet.estimators`)
@@ -63,6 +64,10 @@ _EXPORTS = {
     "load_rig": ".rig",
     "save_rig": ".rig",
     "paper_rig": ".rig",
+    # identification: one log -> a twin rig
+    "identify": ".identification",
+    "IdentifySettings": ".identification",
+    "IdentificationResult": ".identification",
     # evaluation
     "ExperimentSettings": ".evaluation",
     "evaluate": ".evaluation",

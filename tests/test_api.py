@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import importlib
+import inspect
+import re
 import subprocess
 import sys
 
@@ -11,7 +13,8 @@ import pytest
 import frictionnet
 
 SUBPACKAGES = ("frictionnet.control", "frictionnet.rig", "frictionnet.data",
-               "frictionnet.network", "frictionnet.evaluation", "frictionnet.estimators")
+               "frictionnet.network", "frictionnet.evaluation", "frictionnet.estimators",
+               "frictionnet.identification")
 
 
 def test_every_public_name_resolves_and_is_documented():
@@ -64,3 +67,112 @@ def test_cli_help_lists_every_command(capsys):
     for cmd in ("simulate", "prepare", "fit-baseline", "train", "export", "evaluate",
                 "stability", "demo", "bench"):
         assert cmd in text
+
+
+# -- the stage packages' own API (python-control style: the API itself is tested) ----------
+
+def _sections(doc: str) -> set[str]:
+    """numpydoc section titles of a docstring (a title line underlined by dashes)."""
+    lines = [ln.strip() for ln in inspect.cleandoc(doc or "").splitlines()]
+    pairs = zip(lines[:-1], lines[1:], strict=True)
+    return {a for a, b in pairs if b and set(b) == {"-"} and len(b) >= 3}
+
+
+def test_identification_exports_exactly_its_api():
+    import frictionnet.identification as ident
+
+    assert ident.__all__ == ["identify", "IdentifySettings", "IdentificationResult",
+                             "FREE_GROUPS", "fit_percent", "plot_identification"]
+    public = {n for n in vars(ident) if not n.startswith("_") and n != "annotations"}
+    assert public == set(ident.__all__)  # no stray helpers or submodules
+    for name in ident.__all__:
+        assert name in ident.__doc__, name  # the package docstring lists it
+
+
+@pytest.mark.parametrize("func", ["identify", "fit_percent", "plot_identification"])
+def test_identification_functions_have_numpydoc(func):
+    import frictionnet.identification as ident
+
+    assert {"Parameters", "Returns"} <= _sections(getattr(ident, func).__doc__), func
+
+
+@pytest.mark.parametrize("cls", ["IdentifySettings", "IdentificationResult"])
+def test_identification_classes_document_every_field_and_method(cls):
+    import dataclasses
+
+    import frictionnet.identification as ident
+
+    obj = getattr(ident, cls)
+    doc = inspect.cleandoc(obj.__doc__)
+    section = "Parameters" if cls == "IdentifySettings" else "Attributes"
+    assert section in _sections(doc)
+    for f in dataclasses.fields(obj):
+        assert re.search(rf"^{f.name}\b", doc, flags=re.M), (cls, f.name)
+    for name, member in vars(obj).items():
+        if not name.startswith("_") and callable(member) or isinstance(member, property):
+            assert (getattr(member, "__doc__", None) or "").strip(), (cls, name)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        setattr(obj.__new__(obj), "details" if cls != "IdentifySettings" else "window_s", 1)
+
+
+def test_identify_takes_the_log_and_keyword_arguments_only():
+    from frictionnet.identification import identify
+
+    params = inspect.signature(identify).parameters
+    assert list(params) == ["log", "start", "free", "validate", "trajectory", "seed",
+                            "delay_samples", "settings"]
+    assert params["log"].kind is inspect.Parameter.POSITIONAL_OR_KEYWORD
+    assert all(p.kind is inspect.Parameter.KEYWORD_ONLY for n, p in params.items()
+               if n != "log")
+
+
+def test_identify_settings_defaults_are_the_documented_method():
+    from frictionnet.errors import ParameterError
+    from frictionnet.identification import IdentifySettings
+
+    s = IdentifySettings()
+    assert (s.mech_cutoff_hz, s.friction_cutoff_hz, s.state_cutoff_hz, s.pre_cutoff_hz,
+            s.chamber_cutoff_hz) == (15.0, 20.0, 200.0, 300.0, 8.0)
+    assert (s.stroke_margin, s.edge_span_V, s.window_s) == (0.9, 1.5, 1.0)
+    assert (s.refine, s.refine_window_s, s.refine_min_speed_m_per_s) == (True, 0.1, 0.05)
+    assert (s.instrumental_variables, s.iv_iterations) == (False, 2)
+    assert s.to_dict()["window_s"] == 1.0 and s.replace(window_s=0.5).window_s == 0.5
+    for bad in ({"window_s": 0.0}, {"stroke_margin": 1.0}, {"chamber_cutoff_hz": float("nan")},
+                {"iv_iterations": 1.5}, {"refine": "yes"}, {"min_speed_m_per_s": -1.0}):
+        name = next(iter(bad))
+        with pytest.raises(ParameterError, match=f"IdentifySettings.{name}"):
+            IdentifySettings(**bad)
+    with pytest.raises(ParameterError, match="Nyquist"):
+        IdentifySettings(pre_cutoff_hz=600.0).check_sampling(1e-3)
+
+
+def test_one_rig_object_is_what_simulate_and_the_experiments_take():
+    import dataclasses
+
+    from frictionnet.evaluation import (
+        ExperimentSettings,
+        evaluate,
+        run_comparison,
+        run_one,
+        run_sweep,
+        second_experiment,
+        sweep_cases,
+    )
+    from frictionnet.rig import RigConfig, paper_rig, simulate
+
+    params = inspect.signature(simulate).parameters
+    assert list(params) == ["rig", "trajectory", "controller", "estimator", "seed",
+                            "duration_s", "y0_m", "substeps", "hydraulics", "fast"]
+    assert all(p.kind is inspect.Parameter.KEYWORD_ONLY for p in list(params.values())[2:])
+    assert {"Parameters", "Returns", "Raises"} <= _sections(simulate.__doc__)
+    for func in (run_one, run_comparison, evaluate, run_sweep, sweep_cases, second_experiment):
+        assert next(iter(inspect.signature(func).parameters)) == "rig", func.__name__
+        assert {"Parameters", "Returns"} <= _sections(func.__doc__), func.__name__
+    # the experiment is only the trajectory and the seed; the rig is the rest
+    assert [f.name for f in dataclasses.fields(ExperimentSettings)] == [
+        "amplitude_m", "seed", "reference"]
+    for gone in ("from_rig", "rig", "gains", "cylinder"):
+        assert not hasattr(ExperimentSettings, gone), gone
+    assert not hasattr(RigConfig, "simulate_kwargs")
+    rig = paper_rig()
+    assert second_experiment(rig) == rig.with_gains(lambda_per_s=30.0, ts_s=5e-4)

@@ -10,6 +10,9 @@
 * The rig reads no private attribute of the controller (``controller._x``,
   ``getattr(controller, "_x")``) and never checks its type (``type(controller)``,
   ``isinstance(controller, ...)``): it asks ``controller.kernel_spec()``.
+* Stages point one way: the simulated rig imports nothing from identification (which builds
+  on the rig), and closed-loop evaluation nothing from model selection — not even its public
+  names, lazily or by a module-name string.
 """
 
 from __future__ import annotations
@@ -146,6 +149,78 @@ def test_rig_reads_no_private_controller_attribute_and_checks_no_type():
     for path in sorted((ROOT / "rig").rglob("*.py")):
         found += controller_violations(path, ast.parse(path.read_text(encoding="utf-8")))
     assert found == []
+
+
+def stage_imports(path: Path, tree: ast.AST, forbidden: str) -> list[str]:
+    """Imports in ``tree`` (the file at ``path``) of package ``forbidden`` (dotted), any part
+    of it: ``import``, ``from ... import`` (relative levels resolved), ``import_module`` and
+    module-name strings.
+    """
+    banned = tuple(forbidden.split("."))
+
+    def hits(target: tuple[str, ...]) -> bool:
+        return target[: len(banned)] == banned
+
+    found = []
+    for node in ast.walk(tree):
+        targets: list[tuple[str, ...]] = []
+        if isinstance(node, ast.Import):
+            targets = [tuple(alias.name.split(".")) for alias in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            mod = _resolve(path, node)
+            targets = [mod, *((*mod, alias.name) for alias in node.names)]
+        elif isinstance(node, ast.Constant) and isinstance(node.value, str) \
+                and node.value.startswith("frictionnet.") and " " not in node.value:
+            targets = [tuple(node.value.split("."))]
+        if any(hits(t) for t in targets):
+            found.append(f"{path.relative_to(ROOT.parent)}:{node.lineno}: imports {forbidden}")
+    return found
+
+
+#: (importing package, package it must not import)
+STAGE_RULES = (("rig", "frictionnet.identification"), ("evaluation", "frictionnet.selection"))
+
+
+@pytest.mark.parametrize("package,forbidden", STAGE_RULES)
+def test_stage_does_not_import_the_stage_built_on_it(package, forbidden):
+    found = []
+    for path in sorted((ROOT / package).rglob("*.py")):
+        found += stage_imports(path, ast.parse(path.read_text(encoding="utf-8")), forbidden)
+    assert found == []
+
+
+_IN_RIG = ROOT / "rig" / "_example.py"
+_IN_EVALUATION = ROOT / "evaluation" / "_example.py"
+
+
+@pytest.mark.parametrize("path,source,forbidden", [
+    (_IN_RIG, "from ..identification import identify", "frictionnet.identification"),
+    (_IN_RIG, "from .. import identification", "frictionnet.identification"),
+    (_IN_RIG, "from ..identification._result import IdentificationResult",
+     "frictionnet.identification"),
+    (_IN_RIG, "import frictionnet.identification as ident", "frictionnet.identification"),
+    (_IN_RIG, "def f():\n    from frictionnet.identification import identify",
+     "frictionnet.identification"),
+    (_IN_RIG, "import importlib\nimportlib.import_module('frictionnet.identification')",
+     "frictionnet.identification"),
+    (_IN_EVALUATION, "from ..selection import compare_models", "frictionnet.selection"),
+    (_IN_EVALUATION, "from frictionnet.selection._protocol import select",
+     "frictionnet.selection"),
+    (_IN_EVALUATION, "from .. import selection", "frictionnet.selection"),
+])
+def test_stage_checker_flags_imports_of_the_later_stage(path, source, forbidden):
+    assert stage_imports(path, ast.parse(source), forbidden), source
+
+
+@pytest.mark.parametrize("path,source,forbidden", [
+    (_IN_RIG, "from ..control import CascadeController", "frictionnet.identification"),
+    (_IN_RIG, "from ._identify_helpers import x", "frictionnet.identification"),  # own module
+    (_IN_RIG, "from .. import control", "frictionnet.identification"),
+    (_IN_EVALUATION, "from ..rig import RigConfig", "frictionnet.selection"),
+    (_IN_EVALUATION, "from ..selectionist import x", "frictionnet.selection"),
+])
+def test_stage_checker_accepts_other_imports(path, source, forbidden):
+    assert stage_imports(path, ast.parse(source), forbidden) == [], source
 
 
 # -- the checker itself: it must catch what it is meant to catch -------------------------

@@ -102,3 +102,14 @@ def test_spec_documents_the_global_options():
     table = text[text.index("### 8.2 Commands"):text.index("### 8.3")]
     for opt in ("-q/--quiet", "-v/--verbose", "--progress/--no-progress", "-V"):
         assert opt in table
+
+
+def test_spec_python_blocks_run(tmp_path, monkeypatch):
+    """docs/SPEC.md's Python examples run as written (the API they show is the API)."""
+    blocks = re.findall(r"^```python\n(.*?)^```", SPEC.read_text(encoding="utf-8"),
+                        flags=re.S | re.M)
+    assert blocks
+    monkeypatch.chdir(tmp_path)
+    for i, code in enumerate(blocks):
+        exec(compile(code, f"docs/SPEC.md python block {i + 1}", "exec"),
+             {"__name__": "__spec__"})
