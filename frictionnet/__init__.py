@@ -4,6 +4,7 @@ Data flows one way, one subpackage per stage::
 
     log ──► data (patterns) ──► network (training) ──► estimator (weights) ──►
         control (cascade controller) ──► rig (simulated plant) ──► evaluation (report)
+    log ──► identification (a twin rig, RigConfig) ──► rig / evaluation
 
 with `selection` (which friction model to trust on data it never saw) beside training.
 
@@ -65,6 +66,10 @@ _EXPORTS = {
     "load_rig": ".rig",
     "save_rig": ".rig",
     "paper_rig": ".rig",
+    # identification: one log -> a twin rig
+    "identify": ".identification",
+    "IdentifySettings": ".identification",
+    "IdentificationResult": ".identification",
     # evaluation
     "ExperimentSettings": ".evaluation",
     "evaluate": ".evaluation",
