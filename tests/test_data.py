@@ -20,7 +20,6 @@ from frictionnet.data import (
     read_patterns,
     register_differentiator,
 )
-from frictionnet.data._fastcsv import write_csv
 from frictionnet.errors import InputError
 
 
@@ -196,22 +195,18 @@ def test_registry_accepts_a_new_method(log_csv: Path) -> None:
         get_differentiator("nope")
 
 
-def test_fast_csv_round_trip(tmp_path: Path) -> None:
-    rng = np.random.default_rng(1)
-    vals = rng.normal(size=(3000, 4)) * 10.0 ** rng.integers(-9, 12, size=(3000, 4))
-    vals[:4, 0] = [0.0, 1.0, 1e-5, 0.001]
-    vals[:, 1] = np.arange(3000) * 1e-3
-    path = tmp_path / "x.csv"
-    write_csv(path, ["a", "b", "c", "d"], vals, block_rows=1000, threads=2)
-    back = pd.read_csv(path).to_numpy()
-    np.testing.assert_allclose(back, vals, rtol=5e-10, atol=0)
-    lines = path.read_text().splitlines()
-    assert lines[0] == "a,b,c,d"
-    # same text as C's '%.10g' (except rare last-digit ties)
-    ref = [",".join(f"{v:.10g}" for v in row) for row in vals]
-    same = sum(a == b for a, b in zip(lines[1:], ref, strict=True))
-    assert same >= 0.99 * len(ref)
-    assert lines[1].split(",")[0] == "0" and lines[4].split(",")[:2] == ["0.001", "0.003"]
+def test_patterns_csv_is_plain_and_lossless(tmp_path: Path, log_csv: Path) -> None:
+    """The patterns CSV: a plain header line, each value the shortest text that reads back
+    to the same float64 (Python's repr), so the file is the patterns, bit for bit."""
+    p = prepare(log_csv, tmp_path / "P.csv")
+    lines = (tmp_path / "P.csv").read_text().splitlines()
+    assert lines[0] == ",".join(p.frame.columns)
+    row = p.frame.iloc[10].to_numpy()
+    assert [float(x) for x in lines[11].split(",")] == list(row)
+    assert all(len(x) <= len(repr(float(v))) for x, v in zip(lines[11].split(","), row,
+                                                              strict=True))
+    back = pd.read_csv(tmp_path / "P.csv").to_numpy()
+    assert np.array_equal(back, p.frame.to_numpy())
 
 
 def test_prepare_writes_patterns_json_and_figure(tmp_path: Path, log_csv: Path) -> None:
@@ -224,9 +219,8 @@ def test_prepare_writes_patterns_json_and_figure(tmp_path: Path, log_csv: Path) 
     assert md["params"]["window"] == 31 and md["source_log"] == str(log_csv)
     p = read_patterns(out)
     direct = make_patterns(read_log(log_csv), method="savgol", params={"window": 31}).frame
-    np.testing.assert_allclose(p.frame.to_numpy(), direct.to_numpy(), rtol=1e-9, atol=1e-12)
+    np.testing.assert_array_equal(p.frame.to_numpy(), direct.to_numpy())  # lossless CSV
     assert p.mass_kg == M_KG
-    np.testing.assert_allclose(p.frame["position"], direct["position"], rtol=1e-9, atol=1e-12)
     assert sorted(x.name for x in out.parent.iterdir()) == ["PATTERNS.csv", "PATTERNS.json",
                                                             "PATTERNS.png"]
 

@@ -1,6 +1,7 @@
-"""CSV dialects (issue 12): what valid comma-delimited CSV may look like is accepted and read
-exactly like the plain file; ambiguous files (other delimiters, decimal commas) are refused
-with exit 2 and one line naming the file, the line and the delimiter detected."""
+"""CSV dialects: what valid comma-delimited CSV may look like is accepted and read exactly like
+the plain file, by every command that reads a log (`prepare`, `identify`, the rig's
+`read_log_file`); ambiguous files (other delimiters, decimal commas) are refused with exit 2
+and one line naming the file, the line and the delimiter detected."""
 
 from __future__ import annotations
 
@@ -51,6 +52,16 @@ DIALECTS: dict[str, Callable[[list[str]], str | bytes]] = {
     "explicit-plus-and-exponents": lambda ls: _join([ls[0], *[",".join(
         (f"+{float(f):.12e}" if float(f) >= 0 else f"{float(f):.12E}") for f in _fields(x))
         for x in ls[1:]]]),
+    "cr-only": lambda ls: _join(ls, "\r"),
+    "cr-only-blank-trailing-lines": lambda ls: _join(ls, "\r") + "\r\r",
+    "header-over-128-KiB": lambda ls: _join([ls[0] + ",note_" + "x" * 200_000,
+                                             *[x + ",0" for x in ls[1:]]]),
+    "comment-lines": lambda ls: _join(["# logged by rig 7", "#", "# units: SI", *ls]),
+    "bom-comment-lines-crlf": lambda ls: b"\xef\xbb\xbf" + _join(
+        ["# a data logger's preamble", *ls], "\r\n").encode(),
+    "numpy-savetxt-header": lambda ls: _join(["# " + ls[0], *ls[1:]]),
+    "extra-text-columns": lambda ls: _join([ls[0] + ",note,operator", *[
+        x + ',"ok, fine",  J. Doe ' for x in ls[1:]]]),
 }
 
 
@@ -164,8 +175,8 @@ def test_unused_columns_may_hold_text(tmp_path: Path, plain) -> None:
                                   read_log(src).frame.to_numpy())
 
 
-def test_parser_matches_python_float_on_random_numbers(tmp_path: Path) -> None:
-    """The compiled reader against Python's correctly rounded float(): ≤ 2 ulp, mostly 0."""
+def test_numbers_are_read_as_python_parses_them(tmp_path: Path) -> None:
+    """Any spelling of a number (17 digits, 10 digits, repr) reads bit for bit as float()."""
     rng = np.random.default_rng(7)
     vals = rng.normal(size=(4000, 3)) * 10.0 ** rng.integers(-12, 12, size=(4000, 3))
     t = np.arange(4000) * 1e-3
@@ -175,20 +186,17 @@ def test_parser_matches_python_float_on_random_numbers(tmp_path: Path) -> None:
     path.write_text("t,y,force,true_v\n" + "".join(
         f"{float(ti)!r},{a},{b},{c}\n" for ti, (a, b, c) in zip(t, texts, strict=True)))
     expect = np.array([[float(x) for x in row] for row in texts])
-    from frictionnet.data._fastcsv import parse_numeric_csv
+    from frictionnet._csv import read_csv_file
 
-    data = path.read_bytes()
-    got, err = parse_numeric_csv(np.frombuffer(data, dtype=np.uint8), data.index(b"\n") + 1,
-                                 4, np.array([-1, 0, 1, 2]), 3)
-    assert err is None
-    ulp = np.abs(got - expect) / np.spacing(np.abs(expect))
-    assert ulp.max() <= 2.0 and np.mean(ulp == 0) > 0.8, np.mean(ulp == 0)
+    got = read_csv_file(path).columns({"y": "y", "force": "force", "true_v": "true_v"})
+    np.testing.assert_array_equal(np.column_stack([got["y"], got["force"], got["true_v"]]),
+                                  expect)
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_mixed_lines_take_fast_and_general_paths(tmp_path: Path, plain, seed: int) -> None:
-    """Plain lines take the compiled fast path, the others the general one: any mixture reads
-    like the plain file (random lines quoted, spaced, CR LF; no final newline)."""
+    """Any mixture of dialects line by line reads like the plain file (random lines quoted,
+    spaced, CR LF; no final newline)."""
     src, lines = plain
     rng = np.random.default_rng(seed)
     out = [lines[0]]
@@ -206,3 +214,62 @@ def test_mixed_lines_take_fast_and_general_paths(tmp_path: Path, plain, seed: in
     (tmp_path / "LOG.json").write_bytes(src.with_suffix(".json").read_bytes())
     np.testing.assert_array_equal(read_log(path).frame.to_numpy(),
                                   read_log(src).frame.to_numpy())
+
+
+# ------------------------------------------------------------------ every command, one reader
+@pytest.fixture(scope="module")
+def sim_log(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, list[str]]:
+    """An 8 s closed-loop log of a rig unlike the paper's (what identify needs), as written."""
+    from frictionnet.control import CascadeController
+    from frictionnet.params import CylinderParams, ValveParams
+    from frictionnet.rig import SensorParams, simulate
+    from frictionnet.trajectory import excitation_trajectory
+
+    traj = excitation_trajectory(8.0, seed=1)
+    cyl = CylinderParams(mass_kg=CylinderParams().mass_kg * 1.3, bulk_modulus_Pa=6.3e8)
+    log = simulate(CascadeController(traj), traj, cylinder=cyl,
+                   valve=ValveParams(ce_V=-0.75, cd_V=0.45), sensors=SensorParams(), seed=1)
+    path = log.write(tmp_path_factory.mktemp("sim") / "LOG.csv")
+    return path, path.read_text().splitlines()
+
+
+READ_BY_ALL = ["spaces-after-commas", "spaces-around-fields", "quoted-with-spaces", "utf8-bom",
+               "crlf", "cr-only", "cr-only-blank-trailing-lines", "header-over-128-KiB",
+               "comment-lines", "bom-comment-lines-crlf", "numpy-savetxt-header",
+               "extra-text-columns", "no-final-newline"]
+
+
+@pytest.mark.parametrize("name", READ_BY_ALL)
+def test_identify_and_the_rig_read_the_dialect(tmp_path: Path, sim_log, name: str) -> None:
+    """`identify`'s reader and the rig's `read_log_file` take every dialect `prepare` takes,
+    and read it bit for bit like the plain file."""
+    from frictionnet.cli._identify import _read
+    from frictionnet.rig import LOG_COLUMNS, read_log_file
+
+    src, lines = sim_log
+    text = DIALECTS[name](lines)
+    path = tmp_path / "LOG.csv"
+    path.write_bytes(text if isinstance(text, bytes) else text.encode())
+    (tmp_path / "LOG.json").write_bytes(src.with_suffix(".json").read_bytes())
+    ref, got = _read(src, {}, {}).frame, _read(path, {}, {}).frame
+    assert {"uc", "u", "yd", "fault"} <= set(got.columns)
+    assert got.equals(ref)
+    back, plain = read_log_file(path).frame, read_log_file(src).frame
+    assert back[list(LOG_COLUMNS)].equals(plain[list(LOG_COLUMNS)])
+
+
+def test_identify_command_on_a_hostile_dialect(tmp_path: Path, sim_log) -> None:
+    """The whole `identify` command on the log rewritten with a BOM, a comment preamble, a
+    header line over 128 KiB, spaces after commas and CR-only line ends: the same twin, to
+    the byte, as from the plain file."""
+    src, lines = sim_log
+    hostile = ["# exported by a data logger", lines[0] + ",note_" + "x" * 150_000,
+               *[", ".join(x.split(",")) + ", 0" for x in lines[1:]]]
+    path = tmp_path / "LOG.csv"
+    path.write_bytes(b"\xef\xbb\xbf" + _join(hostile, "\r").encode())
+    (tmp_path / "LOG.json").write_bytes(src.with_suffix(".json").read_bytes())
+    args = ["--no-validate", "--no-refine", "-q"]
+    assert main(["identify", str(src), "--out", str(tmp_path / "plain.toml"), *args]) == 0
+    assert main(["identify", str(path), "--out", str(tmp_path / "hostile.toml"), *args]) == 0
+    plain = (tmp_path / "plain.toml").read_text().replace(str(src), "LOG")
+    assert (tmp_path / "hostile.toml").read_text().replace(str(path), "LOG") == plain

@@ -112,7 +112,6 @@ CASES = [
      ["cutoff_hz", "Nyquist"]),
     ("unknown-method", _good, ["--method", "magic"], ["--method 'magic'"]),
     ("bad-mass", _good, ["--mass", "-1"], ["--mass", "plausible mass", "> 0"]),
-    ("parquet-without-pyarrow", _good, ["OUT=PATTERNS.parquet"], ["PATTERNS.parquet", "pyarrow"]),
     ("bad-output-extension", _good, ["OUT=PATTERNS.txt"], ["PATTERNS.txt", ".csv"]),
 ]
 
@@ -120,13 +119,7 @@ CASES = [
 @pytest.mark.parametrize(("maker", "extra", "needles"), [c[1:] for c in CASES],
                          ids=[c[0] for c in CASES])
 def test_prepare_bad_input(tmp_path: Path, capsys: pytest.CaptureFixture[str],
-                           monkeypatch: pytest.MonkeyPatch, maker, extra, needles) -> None:
-    if extra == ["OUT=PATTERNS.parquet"]:  # as if the optional parquet extra were missing
-        import importlib.util
-
-        real = importlib.util.find_spec
-        monkeypatch.setattr(importlib.util, "find_spec",
-                            lambda name, *a: None if name == "pyarrow" else real(name, *a))
+                           maker, extra, needles) -> None:
     log = tmp_path / "LOG.csv"
     maker(log)
     before = sorted(p.name for p in tmp_path.iterdir())

@@ -1,4 +1,4 @@
-"""Parquet logs and patterns through the optional ``parquet`` extra (pyarrow)."""
+"""Parquet logs and patterns (pyarrow): read like CSV, the fast path for big records."""
 
 from __future__ import annotations
 
@@ -12,8 +12,6 @@ from _synthlog import make_log
 
 from frictionnet.cli import main
 from frictionnet.data import make_patterns, read_log, read_patterns
-
-pytest.importorskip("pyarrow", reason="the parquet extra (in the dev extras)")
 
 
 @pytest.fixture()
@@ -57,7 +55,8 @@ def test_parquet_patterns_equal_csv_patterns(logs: tuple[Path, Path], tmp_path: 
     assert main(["prepare", str(csv), "--out", str(tmp_path / "b.csv"), "--no-plot"]) == 0
     a = read_patterns(tmp_path / "a.parquet").frame
     b = read_patterns(tmp_path / "b.csv").frame
-    np.testing.assert_allclose(a.to_numpy(), b.to_numpy(), rtol=5e-10, atol=1e-12)
+    assert list(a.columns) == list(b.columns)
+    np.testing.assert_array_equal(a.to_numpy(), b.to_numpy())  # both lossless
 
 
 @pytest.mark.parametrize(("spoil", "needles"), [

@@ -14,10 +14,12 @@ __all__ = ["bench_prepare"]
 def _synthetic_log(path: Path, n_rows: int, *, seed: int = 0) -> None:
     """A log with every column of a simulated-rig log (docs/SPEC.md §8), 1 kHz, realistic noise.
 
-    Written with the data package's compiled CSV writer (pandas would take ~20 s for the
-    default million rows; this setup is not timed).
+    Written like every CSV of the toolkit (pyarrow, shortest round-trip repr of each float;
+    this setup is not timed).
     """
-    from ..data import write_csv
+    import pandas as pd
+
+    from .._csv import write_csv
     from ..params import CylinderParams
 
     rng = np.random.default_rng(seed)
@@ -37,7 +39,7 @@ def _synthetic_log(path: Path, n_rows: int, *, seed: int = 0) -> None:
         "uc": rng.normal(0, 1, n_rows), "yd": y, "fault": np.zeros(n_rows), "true_y": y,
         "true_v": v, "true_a": a, "true_pa": pa, "true_pb": pb, "true_friction": fric,
     }
-    write_csv(path, list(cols), np.column_stack(list(cols.values())))
+    write_csv(path, pd.DataFrame(cols))
 
 
 def bench_prepare(n_rows: int = 1_000_000, *, repeats: int = 3) -> dict[str, float]:

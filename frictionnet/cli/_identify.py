@@ -7,8 +7,6 @@ import json
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from ..errors import InputError, ParameterError
 from ._common import name_value_pairs
 
@@ -16,7 +14,6 @@ __all__ = ["add_parser", "run"]
 
 #: columns read besides prepare's (t, y, pa, pb): the command and the reference
 _EXTRA = ("uc", "u", "yd", "fault")
-_VOLT = {"V": 1.0, "mV": 1e-3}
 _OPTION_OF = {"free": "--free", "window_s": "--window", "seed": "--seed",
               "refine_window_s": "--refine-window",
               "refine_min_speed_m_per_s": "--refine-min-speed"}
@@ -53,8 +50,8 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
                         "log's SOURCE column; repeatable")
     p.add_argument("--unit", action="append", metavar="NAME=UNIT",
                    help="unit of canonical column NAME in the log (as prepare: m, mm, um; "
-                        "Pa, kPa, bar, MPa, psi; s, ms; uc/u: V, mV; yd is read in y's "
-                        "unit); repeatable")
+                        "Pa, kPa, bar, MPa, psi; s, ms; uc/u: V, mV; yd: y's unit unless "
+                        "given); repeatable")
     p.add_argument("--no-validate", action="store_true",
                    help="skip the open- and closed-loop replays")
     p.add_argument("--window", type=float, default=1.0, metavar="S",
@@ -76,54 +73,19 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
 
 
 def _read(log: Path, columns: dict[str, str], units: dict[str, str]) -> Any:
-    """The log as `LogData` with t, y, pa, pb (read_log: mapping, units) + uc/u/yd/fault."""
-    import pandas as pd
+    """The log as `LogData` (read once by `frictionnet.data.read_log`): t, y, pa, pb and the
+    extra columns uc/u/yd/fault it has (yd in y's unit unless ``--unit yd=`` says otherwise).
+    """
+    from ..data import read_log
 
-    from ..data import LogData, read_log
-
-    base_cols = {k: v for k, v in columns.items() if k not in _EXTRA}
-    base_units = {k: v for k, v in units.items() if k not in _EXTRA}
-    data = read_log(log, columns=base_cols, units=base_units)
+    data = read_log(log, columns=columns, units=units, extra=_EXTRA)
     if data.input_kind != "pressures":
         raise InputError(f"{log}: identification needs the chamber pressures pa and pb, not a "
                          "force column")
-    frame = data.frame[["t", "y", "pa", "pb"]].copy()
-    header = pd.read_csv(log, nrows=0, encoding="utf-8-sig").columns.str.strip().tolist()
-    for name in _EXTRA:
-        src = columns.get(name, name)
-        if src not in header:
-            if name in columns:
-                raise InputError(f"{log}: missing column {src!r} (mapped from {name!r})")
-            continue
-        raw = pd.read_csv(log, usecols=[src], encoding="utf-8-sig")[src]
-        values = pd.to_numeric(raw, errors="coerce").to_numpy(dtype=float)
-        if values.size != len(frame):
-            raise InputError(f"{log}: column {src!r}: {values.size} rows, the log has "
-                             f"{len(frame)}")
-        bad = ~np.isfinite(values)
-        if bad.any():
-            i = int(np.argmax(bad))
-            raise InputError(f"{log}: line {i + 2}: column {src!r} ({name}): "
-                             f"{raw.iloc[i]!r} is not a finite number")
-        if name in units:
-            unit = units[name]
-            if name in ("uc", "u"):
-                if unit not in _VOLT:
-                    raise InputError(f"{log}: --unit {name}={unit}: unknown unit (V, mV)")
-                values = values * _VOLT[unit]
-            else:
-                raise InputError(f"{log}: --unit {name}: give the unit of yd as that of y "
-                                 "(yd is read in y's unit)" if name == "yd"
-                                 else f"{log}: --unit {name}: this column has no unit")
-        if name == "yd":  # in y's unit: read through read_log's unit handling
-            values = read_log(log, columns={**base_cols, "y": src},
-                              units=base_units).frame["y"].to_numpy()
-        frame[name] = values
-    if "uc" not in frame.columns and "u" not in frame.columns:
+    if "uc" not in data.frame.columns and "u" not in data.frame.columns:
         raise InputError(f"{log}: missing column 'uc' (or 'u'), the valve command; map it with "
                          "--column uc=SOURCE")
-    return LogData(path=log, frame=frame, sample_period_s=data.sample_period_s,
-                   metadata=data.metadata, info=data.info)
+    return data
 
 
 def run(args: argparse.Namespace) -> int:

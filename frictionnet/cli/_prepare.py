@@ -33,7 +33,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
                         "fields, UTF-8 BOM, CRLF accepted) or .parquet; a LOG.json beside it "
                         "is read")
     p.add_argument("--out", required=True, metavar="PATTERNS.csv",
-                   help="patterns file (.csv, or .parquet when pyarrow is installed)")
+                   help="patterns file (.csv, or .parquet)")
     p.add_argument("--mass", type=float, metavar="KG",
                    help="moving mass M [kg] (default: the log's metadata; without it, give "
                         "--mass or --estimate-mass)")

@@ -34,8 +34,7 @@ from ._diff import (
     noise_floor_cutoff_hz,
     register_differentiator,
 )
-from ._fastcsv import write_csv
-from ._log import CANONICAL_COLUMNS, LogData, read_log
+from ._log import CANONICAL_COLUMNS, EXTRA_COLUMNS, LogData, read_log
 from ._patterns import (
     DEFAULT_METHOD,
     PATTERN_COLUMNS,
@@ -57,6 +56,7 @@ from ._split import (
 __all__ = [
     "CANONICAL_COLUMNS",
     "DEFAULT_METHOD",
+    "EXTRA_COLUMNS",
     "EXTRAPOLATION_WARNING_FRACTION",
     "PATTERN_COLUMNS",
     "Differentiator",
@@ -76,7 +76,6 @@ __all__ = [
     "read_log",
     "read_patterns",
     "register_differentiator",
-    "write_csv",
 ]
 
 

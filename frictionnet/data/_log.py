@@ -2,12 +2,8 @@
 
 from __future__ import annotations
 
-import csv
 import math
-import mmap
-import os
-import stat
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -15,18 +11,21 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from .._csv import column_label, open_parquet, read_csv_file
 from .._io import LOG_FORMAT, read_json, sidecar_json
 from ..bounds import check_bounds
 from ..errors import InputError
 from ._units import DIMENSIONS, QUANTITIES, to_si_factor
 
-__all__ = ["LogData", "read_log", "CANONICAL_COLUMNS", "TRUTH_COLUMNS"]
+__all__ = ["LogData", "read_log", "CANONICAL_COLUMNS", "TRUTH_COLUMNS", "EXTRA_COLUMNS"]
 
 CANONICAL_COLUMNS = tuple(DIMENSIONS)
 #: Truth columns a simulated log carries that the patterns keep beside the measurements.
 TRUTH_COLUMNS = ("true_friction", "true_v")
+#: Columns read only when a caller asks for them (`read_log`'s ``extra``): the controller's
+#: output u [V], the valve command uc [V], the reference yd [m] and the fault flag.
+EXTRA_COLUMNS = ("u", "uc", "yd", "fault")
 _DEFAULT_SAMPLING_TOLERANCE = 0.01
-_MAP_MIN_BYTES = 1 << 20  # CSV logs from this size on are memory-mapped, not copied
 
 
 @dataclass(frozen=True)
@@ -66,13 +65,16 @@ class LogData:
         return "pressures" if "pa" in self.frame.columns else "force"
 
 
-def _resolve_columns(path: str, header: list[str], columns: Mapping[str, str]
-                     ) -> dict[str, str]:
+def _resolve_columns(path: str, header: list[str], columns: Mapping[str, str],
+                     extra: Sequence[str] = ()) -> dict[str, str]:
     """Canonical name -> source column, for the columns that will be read."""
     for name in columns:
         if name not in CANONICAL_COLUMNS:
             raise InputError(f"{path}: --column: unknown column name {name!r} "
                              f"(known: {', '.join(CANONICAL_COLUMNS)})")
+        if name in EXTRA_COLUMNS and name not in extra:
+            raise InputError(f"{path}: --column {name}={columns[name]}: this command does not "
+                             f"read column {name!r}")
     src = {name: columns.get(name, name) for name in CANONICAL_COLUMNS}
     present = set(header)
     for name in dict.fromkeys(src.values()):
@@ -108,6 +110,11 @@ def _resolve_columns(path: str, header: list[str], columns: Mapping[str, str]
             used[k] = src[k]
         elif k in columns:
             need(k, "the truth comparison")
+    for k in extra:
+        if src[k] in present:
+            used[k] = src[k]
+        elif k in columns:
+            need(k, f"--column {k}={columns[k]}")
     seen: dict[str, str] = {}
     for name, col in used.items():
         if col in seen:
@@ -118,102 +125,16 @@ def _resolve_columns(path: str, header: list[str], columns: Mapping[str, str]
     return used
 
 
-def _label(name: str, col: str) -> str:
-    return f"column {col!r}" + (f" ({name})" if col != name else "")
+_label = column_label
+_SI_UNIT = {"time": "s", "length": "m", "pressure": "Pa", "force": "N", "velocity": "m/s",
+            "voltage": "V", "dimensionless": "1"}
 
 
-
-
-_DELIMITERS = ((";", "semicolon"), ("\t", "tab"), ("|", "vertical bar"))
-_SI_UNIT = {"time": "s", "length": "m", "pressure": "Pa", "force": "N", "velocity": "m/s"}
-
-
-def _unquote(name: str) -> str:
-    name = name.strip()
-    if len(name) >= 2 and name[0] == name[-1] == '"':
-        name = name[1:-1].replace('""', '"').strip()
-    return name
-
-
-def _csv_header(label: str, data: bytes | mmap.mmap) -> tuple[list[str], int]:
-    """Column names of the header line and the offset of the first data line.
-
-    Accepted: comma-delimited, names optionally double-quoted, whitespace around them, a
-    UTF-8 byte-order mark, LF or CR LF. Refused with a hint: another delimiter.
-    """
-    if not len(data) or (data[:4096].isspace() and bytes(data).isspace()):
-        raise InputError(f"{label}: empty file (expected a CSV header and data rows)")
-    end = data.find(b"\n")
-    start = len(data) if end < 0 else end + 1
-    raw = data[:start]
-    try:
-        text = raw.decode("utf-8-sig").rstrip("\r\n")
-    except UnicodeDecodeError:
-        raise InputError(f"{label}: line 1: not a UTF-8 text header (expected a CSV log)"
-                         ) from None
-    if any(ord(c) < 32 and c not in "\t\r" for c in text):
-        raise InputError(f"{label}: line 1: not a UTF-8 text header (control characters; "
-                         "expected a CSV log)")
-    if "," not in text:
-        for delim, word in _DELIMITERS:
-            if delim in text:
-                raise InputError(
-                    f"{label}: line 1: the header is {word}-delimited ({delim!r}); this reader "
-                    "needs comma-delimited CSV with '.' as the decimal mark (convert it, e.g. "
-                    f"pandas.read_csv(path, sep={delim!r}, decimal=',').to_csv(out, "
-                    "index=False))")
-    names = [_unquote(n) for n in next(csv.reader([text], skipinitialspace=True), [])]
-    if not names or not any(names):
-        raise InputError(f"{label}: line 1: empty header (expected column names)")
-    return names, start
-
-
-def _field_text(data: bytes | mmap.mmap, a: int, b: int) -> str:
-    return data[a:b].decode("utf-8", errors="replace")
-
-
-def _parse_csv(label: str, data: bytes | mmap.mmap, header: list[str], start: int,
-               used: dict[str, str]
-               ) -> dict[str, np.ndarray]:
-    """The used columns of a CSV buffer as float arrays (data line k is file line k + 2)."""
-    from ._fastcsv import parse_numeric_csv
-
-    names = list(used)
-    index = {col: j for j, col in enumerate(used.values())}
-    out_col = np.array([index.get(h, -1) for h in header], dtype=np.int64)
-    buf = np.frombuffer(data, dtype=np.uint8)
-    values, err = parse_numeric_csv(buf, start, len(header), out_col, len(names))
-    if err is not None:
-        code, row, fld, a, b = err
-        line = row + 2
-        if code == 1:
-            raise InputError(f"{label}: line {line}: {fld} fields, the header (line 1) has "
-                             f"{len(header)} (a decimal comma splits a number in two: this "
-                             "reader needs '.' as the decimal mark and ',' between fields)")
-        col = header[fld]
-        name = names[out_col[fld]] if out_col[fld] >= 0 else col
-        text = _field_text(data, a, b)
-        if code == 3:
-            raise InputError(f"{label}: line {line}: {_label(name, col)}: unbalanced double "
-                             f"quote in {text!r}")
-        hint = ""
-        for delim, word in _DELIMITERS:
-            if delim in text:
-                hint = f" (a {word} inside a field: this reader needs ',' between fields)"
-                break
-        else:
-            if "," in text:
-                hint = " (a decimal comma: this reader needs '.' as the decimal mark)"
-        raise InputError(f"{label}: line {line}: {_label(name, col)}: non-numeric value "
-                         f"{text!r}{hint}")
-    return {name: values[:, j] for j, name in enumerate(names)}
-
-
-def _read_source(source: Any, columns: Mapping[str, str]
-                 ) -> tuple[str, Path | None, list[str], Any, dict[str, Any], Path | None, str]:
-    """Locate the table: ``(label, path, header, loader, metadata, sidecar, row_word)``.
-
-    ``loader(used)`` returns the used columns as float arrays.
+def _read_source(source: Any) -> tuple[str, Path | None, list[str], Any, dict[str, Any],
+                                       Path | None, str, int]:
+    """Locate the table: ``(label, path, header, loader, metadata, sidecar, row_word,
+    first)``: ``loader(used)`` returns the used columns as float arrays, ``first`` is the
+    row number of the first one (a CSV file: its file line).
     """
     if isinstance(source, pd.DataFrame) or hasattr(source, "frame"):
         frame = source if isinstance(source, pd.DataFrame) else source.frame
@@ -237,7 +158,7 @@ def _read_source(source: Any, columns: Mapping[str, str]
                                      f"value {s.iloc[bad]!r}") from None
             return out
 
-        return label, None, header, load, meta, None, "row"
+        return label, None, header, load, meta, None, "row", 0
     p = Path(source)
     label = str(p)
     if p.is_dir():
@@ -259,83 +180,52 @@ def _read_source(source: Any, columns: Mapping[str, str]
         if isinstance(loaded, dict) and loaded.get("format", LOG_FORMAT) == LOG_FORMAT:
             metadata = loaded
     if p.suffix.lower() == ".parquet":
-        import importlib.util
-
-        if importlib.util.find_spec("pyarrow") is None:
-            raise InputError(f"{p}: reading Parquet needs the pyarrow package (pip install "
-                             "'frictionnet[parquet]')")
-        try:
-            import pyarrow.parquet as pq
-
-            schema = pq.read_schema(p)
-        except FileNotFoundError:
-            raise InputError(f"{p}: file not found") from None
-        except Exception as exc:  # pyarrow raises its own ArrowInvalid for a corrupt file
-            raise InputError(f"{p}: not a readable Parquet file ({type(exc).__name__})"
-                             ) from None
-        header = list(schema.names)
+        table = open_parquet(p, what="a Parquet log")
 
         def load_parquet(used: dict[str, str]) -> dict[str, np.ndarray]:
-            frame = pd.read_parquet(p, columns=list(used.values()))
+            frame = table.frame(list(dict.fromkeys(used.values())))
             for name, col in used.items():
                 if not pd.api.types.is_numeric_dtype(frame[col]):
                     raise InputError(f"{p}: {_label(name, col)}: not a numeric column "
                                      f"({frame[col].dtype})")
             return {name: frame[col].to_numpy(dtype=np.float64) for name, col in used.items()}
 
-        return label, p, header, load_parquet, metadata, side, "row"
-    try:
-        data = _file_bytes(p)
-    except FileNotFoundError:
-        raise InputError(f"{p}: file not found") from None
-    except OSError as exc:
-        raise InputError(f"{p}: cannot read the log ({exc.strerror})") from None
-    header, start = _csv_header(label, data)
-    if start >= len(data):
+        return label, p, list(table.names), load_parquet, metadata, side, "row", 1
+    csv_file = read_csv_file(p, what="a CSV log")
+    if csv_file.start >= len(csv_file.data):
         raise InputError(f"{p}: header only, no data rows")
-    return (label, p, header, lambda used: _parse_csv(label, data, header, start, used),
-            metadata, side, "line")
-
-
-def _file_bytes(p: Path) -> bytes | mmap.mmap:
-    """The file's bytes, read once (a pipe cannot be read twice); a large regular file is
-    mapped instead of copied (read-only, pre-faulted: ~15x cheaper than reading 100 MB).
-    """
-    with open(p, "rb") as fh:
-        st = os.fstat(fh.fileno())
-        if stat.S_ISREG(st.st_mode) and st.st_size >= _MAP_MIN_BYTES:
-            try:
-                return mmap.mmap(fh.fileno(), 0, flags=mmap.MAP_PRIVATE
-                                 | getattr(mmap, "MAP_POPULATE", 0), prot=mmap.PROT_READ)
-            except (OSError, ValueError, AttributeError):  # no mmap here: read it
-                pass
-        return fh.read()
+    return (label, p, list(csv_file.names), csv_file.columns, metadata, side, "line",
+            csv_file.first_line)
 
 
 def read_log(source: Any, *, columns: Mapping[str, str] | None = None,
              units: Mapping[str, str] | None = None, drop_invalid: bool = False,
              resample: bool = False,
-             sampling_tolerance: float = _DEFAULT_SAMPLING_TOLERANCE) -> LogData:
+             sampling_tolerance: float = _DEFAULT_SAMPLING_TOLERANCE,
+             extra: Sequence[str] = ()) -> LogData:
     """Read a log, map its columns to canonical names, convert to SI and validate it.
 
     Parameters
     ----------
     source : path-like, pandas.DataFrame or SimulationLog
         A CSV file (header row, one row per sample; comma-delimited, names and numbers
-        optionally double-quoted, whitespace around fields, UTF-8 with or without a BOM, LF or
-        CR LF line ends, blank lines at the end), a ``.parquet`` file (optional ``parquet``
-        extra), or a log in memory: a DataFrame, or an object with ``frame`` and ``metadata``
-        (a `frictionnet.rig.SimulationLog`). A ``LOG.json`` sidecar beside a file (SPEC §8)
-        is read when present: its ``columns`` units are the default units.
+        optionally double-quoted, whitespace around fields, UTF-8 with or without a BOM, LF,
+        CR LF or CR line ends, ``#`` comment lines above the header, blank lines at the end;
+        read once, with pandas' C parser), a ``.parquet`` file, or a log in memory: a
+        DataFrame, or an object with ``frame`` and ``metadata`` (a
+        `frictionnet.rig.SimulationLog`). A ``LOG.json`` sidecar beside a file (SPEC §8) is
+        read when present: its ``columns`` units are the default units.
     columns : mapping, optional
         Canonical name -> source column, e.g. ``{"t": "t_s", "y": "qm_m",
         "force": "force_N"}``. Canonical names: ``t, y, pa, pb, force, v, true_friction,
-        true_v``; unmapped ones are looked up under their own name. Mapping ``force`` selects
-        the (y, force) input; otherwise (y, pa, pb) is used when present. ``v`` (a measured
-        velocity) is read only when mapped.
+        true_v`` and the `EXTRA_COLUMNS` ``u, uc, yd, fault``; unmapped ones are looked up
+        under their own name. Mapping ``force`` selects the (y, force) input; otherwise
+        (y, pa, pb) is used when present. ``v`` (a measured velocity) is read only when
+        mapped.
     units : mapping, optional
         Canonical name -> unit of the source column (``m, mm, um; Pa, kPa, bar, MPa, psi;
-        N, kN; s, ms; m/s, mm/s``). Default: the sidecar's units, else SI.
+        N, kN; s, ms; m/s, mm/s; V, mV``). Default: the sidecar's units, else SI (``yd``:
+        the unit of ``y``).
     drop_invalid : bool
         Drop rows with NaN/inf or physically implausible values (`frictionnet.bounds`) in a
         used column (counted in ``info``) instead of failing. The gaps they leave in the time
@@ -345,6 +235,10 @@ def read_log(source: Any, *, columns: Mapping[str, str] | None = None,
         when the sampling is irregular.
     sampling_tolerance : float
         Largest allowed relative deviation of a time step from the median step.
+    extra : sequence of str
+        `EXTRA_COLUMNS` to read too, when the log has them (or they are mapped): ``u``,
+        ``uc`` [V], ``yd`` [m], ``fault`` (finite, any value), validated like the others;
+        e.g. ``extra=("uc", "u", "yd", "fault")`` for identification.
 
     Returns
     -------
@@ -358,9 +252,14 @@ def read_log(source: Any, *, columns: Mapping[str, str] | None = None,
     """
     columns = dict(columns or {})
     units = dict(units or {})
-    label, p, header, load, metadata, side, row_word = _read_source(source, columns)
+    extra = tuple(extra)
+    for name in extra:
+        if name not in EXTRA_COLUMNS:
+            raise InputError(f"read_log: extra: {name!r} is not one of "
+                             f"{', '.join(EXTRA_COLUMNS)}")
+    label, p, header, load, metadata, side, row_word, first = _read_source(source)
     meta_units = metadata.get("columns", {}) if isinstance(metadata.get("columns"), dict) else {}
-    used = _resolve_columns(label, header, columns)
+    used = _resolve_columns(label, header, columns, extra)
     for name in units:
         if name not in CANONICAL_COLUMNS:
             raise InputError(f"{label}: --unit: unknown column name {name!r} "
@@ -375,6 +274,9 @@ def read_log(source: Any, *, columns: Mapping[str, str] | None = None,
             unit, origin = units[name], "option"
         elif col in meta_units and isinstance(meta_units[col], str):
             unit, origin = meta_units[col], str(side) if side is not None else label
+        elif name == "yd" and "y" in unit_used:  # the reference, in the position's unit
+            factors[name], unit_used[name] = factors["y"], unit_used["y"]
+            continue
         else:
             unit, origin = None, "SI"
         if unit is None:
@@ -389,7 +291,6 @@ def read_log(source: Any, *, columns: Mapping[str, str] | None = None,
         unit_used[name] = unit
 
     arrays = load(used)
-    first = 2 if row_word == "line" else (0 if p is None else 1)
     n_read = len(next(iter(arrays.values())))
     if n_read == 0:
         raise InputError(f"{label}: header only, no data rows")
@@ -503,12 +404,16 @@ def _all_plausible(name: str, values: np.ndarray) -> bool:
     """Whether every value is within its bounds (NaN propagates through min/max: False)."""
     from ..bounds import bound_of
 
-    b = bound_of(QUANTITIES[name])
     lo, hi = float(values.min()), float(values.max())
+    if name not in QUANTITIES:  # finite is all that is asked
+        return math.isfinite(lo) and math.isfinite(hi)
+    b = bound_of(QUANTITIES[name])
     return (lo >= b.low if b.low_inclusive else lo > b.low) and hi <= b.high
 
 
 def _plausible(name: str, values: np.ndarray) -> np.ndarray:
     from ..bounds import bound_of
 
+    if name not in QUANTITIES:
+        return np.isfinite(values)
     return bound_of(QUANTITIES[name]).contains(values)

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import contextlib
-import importlib.util
 import json
 import os
 from collections.abc import Iterator, Mapping
@@ -14,12 +13,12 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from .._csv import open_parquet, read_csv_file, write_csv, write_parquet
 from .._io import atomic_paths, json_default, read_json, shown_path, sidecar_json
 from .._version import __version__
 from ..bounds import check_bounds
 from ..errors import InputError, ParameterError
 from ._diff import get_differentiator
-from ._fastcsv import write_csv
 from ._log import TRUTH_COLUMNS, LogData
 
 __all__ = ["Patterns", "make_patterns", "read_patterns", "PATTERN_COLUMNS",
@@ -77,14 +76,10 @@ class Patterns:
 
 
 def check_output_path(path: str | os.PathLike[str]) -> Path:
-    """Check the patterns file extension (and Parquet support) before any work is done."""
+    """Check the patterns file extension before any work is done."""
     p = Path(path)
-    suffix = p.suffix.lower()
-    if suffix not in (".csv", ".parquet"):
+    if p.suffix.lower() not in (".csv", ".parquet"):
         raise InputError(f"{p}: patterns output must end in .csv or .parquet")
-    if suffix == ".parquet" and importlib.util.find_spec("pyarrow") is None:
-        raise InputError(f"{p}: writing Parquet needs the pyarrow package, which is not "
-                         "installed; write a .csv file instead")
     return p
 
 
@@ -119,10 +114,11 @@ def _atomic_outputs(path: str | os.PathLike[str], plot: str | os.PathLike[str] |
 
 
 def _write_frame(frame: pd.DataFrame, tmp: Path, final: Path) -> None:
+    """Parquet, or CSV with every float as its shortest round-trip repr (read back exact)."""
     if final.suffix.lower() == ".parquet":
-        frame.to_parquet(tmp, index=False)
+        write_parquet(tmp, frame)
     else:
-        write_csv(tmp, list(frame.columns), frame.to_numpy(dtype=np.float64))
+        write_csv(tmp, frame)
 
 
 def _rig_value(metadata: Mapping[str, Any], key: str) -> float | None:
@@ -337,7 +333,6 @@ def make_patterns(log: LogData, *, method: str = DEFAULT_METHOD,
     table = np.empty((len(out["t"]), len(names)), dtype=np.float64, order="F")
     for j, k in enumerate(names):
         table[:, j] = out[k]
-    # one 2-D block: the CSV writer formats it without another copy
     patterns = pd.DataFrame(table, columns=list(names), copy=False)
     params_out = diff.params()
     metadata = {
@@ -411,15 +406,13 @@ def read_patterns(path: str | os.PathLike[str] | Patterns | pd.DataFrame, *,
         frame = (path.frame if isinstance(path, Patterns) else path).copy()
         metadata = dict(path.metadata) if isinstance(path, Patterns) else {}
         p = None
+        if frame.columns.has_duplicates:
+            dup = frame.columns[frame.columns.duplicated()][0]
+            raise InputError(f"{label}: duplicate column name {dup!r}")
     else:
         p = Path(path)
         label = str(p)
-        row_word, first = ("row", 1) if p.suffix.lower() == ".parquet" else ("line", 2)
-        frame = _read_pattern_frame(p)
-    dup = [c for c in frame.columns if isinstance(c, str) and "." in c
-           and c.rsplit(".", 1)[0] in frame.columns and c.rsplit(".", 1)[1].isdigit()]
-    if dup:
-        raise InputError(f"{label}: line 1: duplicate column name {dup[0].rsplit('.', 1)[0]!r}")
+        frame, row_word, first = _read_pattern_frame(p)
     missing = [c for c in required if c not in frame.columns]
     if missing:
         raise InputError(f"{label}: missing column {missing[0]!r} (a patterns file has "
@@ -450,26 +443,24 @@ def read_patterns(path: str | os.PathLike[str] | Patterns | pd.DataFrame, *,
     return Patterns(frame=frame, metadata=metadata if isinstance(metadata, dict) else {})
 
 
-def _read_pattern_frame(p: Path) -> pd.DataFrame:
+def _read_pattern_frame(p: Path) -> tuple[pd.DataFrame, str, int]:
+    """The patterns file as a frame (known columns as floats), the row word and the row
+    number of its first row.
+    """
     if p.is_dir():
         raise InputError(f"{p}: is a folder, expected a patterns file")
     if not p.is_file():
         raise InputError(f"{p}: file not found")
     if p.suffix.lower() == ".parquet":
-        if importlib.util.find_spec("pyarrow") is None:
-            raise InputError(f"{p}: reading Parquet needs the pyarrow package (pip install "
-                             "'frictionnet[parquet]')")
-        try:
-            return pd.read_parquet(p)
-        except Exception as exc:  # pyarrow's ArrowInvalid and friends
-            raise InputError(f"{p}: not a readable Parquet file ({type(exc).__name__})"
-                             ) from None
-    try:
-        return pd.read_csv(p, engine="c", skip_blank_lines=False, skipinitialspace=True,
-                           encoding="utf-8-sig")
-    except pd.errors.EmptyDataError:
-        raise InputError(f"{p}: empty file (expected a patterns CSV)") from None
-    except pd.errors.ParserError as exc:
-        raise InputError(f"{p}: {str(exc).strip().splitlines()[-1]}") from None
-    except UnicodeDecodeError:
-        raise InputError(f"{p}: not a UTF-8 text CSV (expected a patterns CSV)") from None
+        table = open_parquet(p, what="a patterns file")
+        names, row_word, first, where = list(table.names), "row", 1, ""
+    else:
+        csv_file = read_csv_file(p, what="a patterns CSV")
+        names, row_word, first = list(csv_file.names), "line", csv_file.first_line
+        where = f"line {csv_file.header_line}: "
+    dup = next((c for c in names if names.count(c) > 1), None)
+    if dup is not None:
+        raise InputError(f"{p}: {where}duplicate column name {dup!r}")
+    if p.suffix.lower() == ".parquet":
+        return table.frame(), row_word, first
+    return csv_file.frame([c for c in names if c in _QUANTITY]), row_word, first

@@ -23,19 +23,25 @@ UNITS: dict[str, tuple[str, float]] = {
     # velocity
     "m/s": ("velocity", 1.0), "mm/s": ("velocity", 1e-3), "um/s": ("velocity", 1e-6),
     "µm/s": ("velocity", 1e-6),
+    # voltage
+    "V": ("voltage", 1.0), "mV": ("voltage", 1e-3),
+    # a flag or a count
+    "1": ("dimensionless", 1.0),
 }
 
 # canonical log column -> dimension
 DIMENSIONS: dict[str, str] = {
     "t": "time", "y": "length", "pa": "pressure", "pb": "pressure", "force": "force",
     "v": "velocity", "true_friction": "force", "true_v": "velocity",
+    "u": "voltage", "uc": "voltage", "yd": "length", "fault": "dimensionless",
 }
 
-# canonical log column -> quantity of `frictionnet.bounds.BOUNDS`
+# canonical log column -> quantity of `frictionnet.bounds.BOUNDS` (a column without one, the
+# fault flag, needs only be finite)
 QUANTITIES: dict[str, str] = {
     "t": "time_s", "y": "position_m", "pa": "pressure_Pa", "pb": "pressure_Pa",
     "force": "force_N", "v": "velocity_m_per_s", "true_friction": "force_N",
-    "true_v": "velocity_m_per_s",
+    "true_v": "velocity_m_per_s", "u": "voltage_V", "uc": "voltage_V", "yd": "position_m",
 }
 
 

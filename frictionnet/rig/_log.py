@@ -1,5 +1,5 @@
 """Simulation logs (SPEC §8): a DataFrame of samples plus a metadata dict, written as
-``LOG.csv`` + ``LOG.json`` and read back exactly.
+``LOG.csv`` + ``LOG.json`` and read back bit-exact.
 """
 
 from __future__ import annotations
@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from .._csv import read_csv_file, write_csv
 from .._io import (
     LOG_FORMAT,
     LOG_FORMAT_VERSION,
@@ -93,13 +94,16 @@ class SimulationLog:
             raise InputError(f"{csv_path}: the log needs a .csv name (its metadata goes to .json)")
         text = json.dumps(self.metadata, indent=2, allow_nan=False) + "\n"
         with atomic_paths(csv_path, json_path) as (tmp_csv, tmp_json):
-            self.frame.to_csv(tmp_csv, index=False)
+            write_csv(tmp_csv, self.frame)
             tmp_json.write_text(text)
         return csv_path
 
 
 def read_log_file(path: str | Path) -> SimulationLog:
-    """Read a log written by `SimulationLog.write` (CSV + JSON sidecar), exactly.
+    """Read a log written by `SimulationLog.write` (CSV + JSON sidecar), bit-exact.
+
+    The CSV goes through the toolkit's one CSV reader (the dialects of
+    `frictionnet.data.read_log`: quotes, spaces, BOM, CR LF or CR line ends).
 
     Parameters
     ----------
@@ -119,19 +123,18 @@ def read_log_file(path: str | Path) -> SimulationLog:
     if meta.get("format_version") != LOG_FORMAT_VERSION:
         raise InputError(f"{sidecar_json(path)}: format_version {meta.get('format_version')!r}"
                          f" not supported (expected {LOG_FORMAT_VERSION})")
-    try:
-        frame = pd.read_csv(path)
-    except FileNotFoundError:
-        raise InputError(f"{path}: file not found") from None
-    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
-        raise InputError(f"{path}: not a readable CSV log ({exc})".splitlines()[0]) from None
+    table = read_csv_file(path, what="a CSV log")
     columns = meta.get("columns") or LOG_COLUMNS
     for name in columns:
-        if name not in frame.columns:
+        if name not in table.names:
             raise InputError(f"{path}: column {name!r} missing")
-        if not pd.api.types.is_numeric_dtype(frame[name]):
-            bad = pd.to_numeric(frame[name], errors="coerce").isna().to_numpy().argmax()
-            raise InputError(f"{path}: row {bad + 2}, column {name!r}: not a number")
+    frame = table.frame([c for c in table.names if c in columns])
     if "fault" in frame.columns:
-        frame["fault"] = frame["fault"].astype(np.int64)
+        fault = frame["fault"].to_numpy()
+        bad = ~np.isfinite(fault) | (fault != np.round(fault))
+        if bad.any():
+            i = int(np.argmax(bad))
+            raise InputError(f"{path}: line {i + table.first_line}: column 'fault': "
+                             f"{float(fault[i])!r} is not an integer flag")
+        frame["fault"] = fault.astype(np.int64)
     return SimulationLog(frame=frame, metadata=meta)
