@@ -1,9 +1,9 @@
 """Private: numeric tables on disk (CSV and Parquet), shared by every stage.
 
-CSV is read once per file with pandas' C parser (floats correctly rounded) and written with
-pyarrow (every float64 as its shortest round-trip repr), so a table written and read back is
-bit-exact. Parquet goes through pyarrow. Errors are one line naming the file and the
-1-based file line or the column.
+CSV is read with pandas' C parser (floats correctly rounded; the header is peeked at first,
+the data parsed in one pass) and written with pyarrow (every float64 as its shortest
+round-trip repr), so a table written and read back is bit-exact. Parquet goes through
+pyarrow. Errors are one line naming the file and the 1-based file line or the column.
 """
 
 from __future__ import annotations
@@ -88,28 +88,32 @@ def _is_number(text: str) -> bool:
 
 @dataclass(frozen=True)
 class CsvFile:
-    """A CSV file read once: its bytes and its header.
+    """A CSV file's header (the data are parsed by `frame` / `columns`, in one pass).
 
     Attributes
     ----------
-    label : str
-        How messages name the file (its path).
-    data : bytes
-        The whole file.
+    path : Path
+        The file (named in every message).
     names : tuple of str
         Column names (unquoted, stripped).
     header_line : int
         1-based file line of the header (comment lines above it are skipped).
     skip : int
         Lines before the first data line.
+    first_data : bytes or None
+        The first data line (None: the file ends with the header).
     """
 
-    label: str
-    data: bytes
+    path: Path
     names: tuple[str, ...]
     header_line: int
     skip: int
-    start: int  # byte offset of the first data line
+    first_data: bytes | None
+
+    @property
+    def label(self) -> str:
+        """How messages name the file."""
+        return str(self.path)
 
     @property
     def first_line(self) -> int:
@@ -145,7 +149,7 @@ class CsvFile:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", pd.errors.ParserWarning)
             warnings.simplefilter("ignore", pd.errors.DtypeWarning)
-            return pd.read_csv(io.BytesIO(self.data), engine="c", header=None,
+            return pd.read_csv(self.path, engine="c", header=None,
                                names=range(len(self.names)), index_col=False,
                                skiprows=self.skip, skipinitialspace=True,
                                skip_blank_lines=False, encoding="utf-8",
@@ -153,7 +157,7 @@ class CsvFile:
 
     def _frame(self, where: Mapping[int, str], shown: Mapping[str, str]) -> pd.DataFrame:
         n = len(self.names)
-        first, _ = _line_at(self.data, self.start)
+        first = self.first_data or b""
         if first.count(b",") >= n:  # more fields than names: pandas would drop the extra
             try:
                 k = len(_split(first.decode("utf-8", "replace")))
@@ -181,7 +185,11 @@ class CsvFile:
 
     # ------------------------------------------------------------------ diagnosis
     def _lines(self) -> list[bytes]:
-        return self.data.splitlines()
+        """The file's lines (read again: only a bad file is diagnosed)."""
+        try:
+            return self.path.read_bytes().splitlines()
+        except OSError:
+            return []
 
     def _fields(self, line: bytes) -> list[str]:
         """The raw fields of a line as written (quotes kept) where a plain split holds."""
@@ -248,22 +256,50 @@ class CsvFile:
                          f"{text!r}{hint}")
 
 
-def _header(label: str, data: bytes, what: str) -> tuple[list[str], int, int, int]:
-    """``(names, header line, lines before the data, offset of the data)``.
+class _Peek:
+    """The beginning of a file, read in chunks as far as the lines asked for."""
+
+    def __init__(self, fh: Any) -> None:
+        self.fh, self.buf, self.eof = fh, b"", False
+
+    def line(self, pos: int) -> tuple[bytes, int]:
+        """The whole line at ``pos`` (see `_line_at`), reading on as needed."""
+        while True:
+            lf = self.buf.find(b"\n", pos)
+            cr = self.buf.find(b"\r", pos, lf if lf >= 0 else len(self.buf))
+            if self.eof or lf >= 0 or 0 <= cr < len(self.buf) - 1:
+                return _line_at(self.buf, pos)
+            chunk = self.fh.read(1 << 16)
+            self.eof = not chunk
+            self.buf += chunk
+
+    def blank_from(self, pos: int) -> bool:
+        """Whether the file holds only whitespace from ``pos`` on."""
+        if self.buf[pos:].strip():
+            return False
+        while chunk := self.fh.read(1 << 20):
+            if chunk.strip():
+                return False
+        return True
+
+
+def _header(label: str, peek: _Peek, what: str) -> tuple[list[str], int, int, bytes | None]:
+    """``(names, header line, lines before the data, the first data line)``.
 
     Accepted: comma-delimited, names optionally double-quoted, whitespace around them, a
     UTF-8 byte-order mark, LF, CR LF or CR line ends, ``#`` comment lines above the header
     (the last one may be the header itself, as ``numpy.savetxt`` writes it). Refused with a
     hint: another delimiter.
     """
-    if not data.strip():
-        raise InputError(f"{label}: empty file (expected {what})")
-    pos = len(_BOM) if data.startswith(_BOM) else 0
+    peek.line(0)
+    pos = len(_BOM) if peek.buf.startswith(_BOM) else 0
     line = 0
     comment: tuple[int, str] | None = None
     while True:
-        raw, nxt = _line_at(data, pos)
+        raw, nxt = peek.line(pos)
         line += 1
+        if not raw.strip() and peek.blank_from(pos):
+            raise InputError(f"{label}: empty file (expected {what})")
         try:
             text = raw.decode("utf-8").strip("\r\n")
         except UnicodeDecodeError:
@@ -273,7 +309,7 @@ def _header(label: str, data: bytes, what: str) -> tuple[list[str], int, int, in
             break
         comment = (line, text.lstrip()[1:])
         pos = nxt
-        if pos >= len(data):
+        if pos >= len(peek.buf) and peek.eof:
             raise InputError(f"{label}: only comment lines, no header (expected {what})")
     if any(ord(c) < 32 and c not in "\t" for c in text):
         raise InputError(f"{label}: line {line}: not a UTF-8 text header (control characters; "
@@ -300,17 +336,19 @@ def _header(label: str, data: bytes, what: str) -> tuple[list[str], int, int, in
         except pd.errors.ParserError:
             commented = []
         if len(commented) == len(names) and not any(_is_number(n) for n in commented):
-            return commented, comment[0], line - 1, pos
-    return names, line, line, nxt
+            return commented, comment[0], line - 1, raw
+    if nxt >= len(peek.buf) and peek.eof:
+        return names, line, line, None
+    return names, line, line, peek.line(nxt)[0]
 
 
 def read_csv_file(path: str | os.PathLike[str], *, what: str = "a CSV log") -> CsvFile:
-    """Read a CSV file once and parse its header (see `CsvFile`).
+    """Check a CSV file and read its header (see `CsvFile`).
 
     Parameters
     ----------
     path : path-like
-        The file.
+        A regular file (a pipe or device is refused: the file is read twice, header first).
     what : str
         What the file should be, for the messages (``"a CSV log"``).
 
@@ -320,19 +358,16 @@ def read_csv_file(path: str | os.PathLike[str], *, what: str = "a CSV log") -> C
         Missing, unreadable or empty file, a header that is not UTF-8 text, a delimiter
         other than the comma.
     """
-    p = Path(path)
-    if p.is_dir():
-        raise InputError(f"{p}: is a folder (directory), expected {what}")
+    from ._io import check_input_file
+
+    p = check_input_file(path)
     try:
         with open(p, "rb") as fh:
-            data = fh.read()
-    except FileNotFoundError:
-        raise InputError(f"{p}: file not found") from None
+            names, header_line, skip, first = _header(str(p), _Peek(fh), what)
     except OSError as exc:
         raise InputError(f"{p}: cannot read {what} ({exc.strerror})") from None
-    names, header_line, skip, start = _header(str(p), data, what)
-    return CsvFile(label=str(p), data=data, names=tuple(names), header_line=header_line,
-                   skip=skip, start=start)
+    return CsvFile(path=p, names=tuple(names), header_line=header_line, skip=skip,
+                   first_data=first)
 
 
 def _header_text(names: Sequence[str]) -> bytes:
@@ -364,12 +399,17 @@ def write_csv(path: str | os.PathLike[str], frame: pd.DataFrame) -> None:
 
 
 def write_parquet(path: str | os.PathLike[str], frame: pd.DataFrame) -> None:
-    """Write ``frame`` as Parquet (no index; floats plainly encoded: a dictionary does not
-    pay for measured values). The caller makes the write atomic.
+    """Write ``frame`` as Parquet (no index). Float columns are byte-stream-split and zstd
+    compressed: measured values compress to about half the size of snappy's and write
+    faster; nothing is lost. The caller makes the write atomic.
     """
+    import pyarrow as pa
     import pyarrow.parquet as pq
 
-    pq.write_table(_arrow_table(frame), path, use_dictionary=False)
+    table = _arrow_table(frame)
+    floats = {f.name: "BYTE_STREAM_SPLIT" for f in table.schema if pa.types.is_floating(f.type)}
+    pq.write_table(table, path, compression="zstd", use_dictionary=False,
+                   column_encoding=floats or None)
 
 
 @dataclass(frozen=True)

@@ -75,7 +75,8 @@ def test_check_passes_when_every_listed_target_is_met(extra_stage, capsys):
 @pytest.mark.parametrize(("figure", "value", "met"), [
     ("sim_realtime_factor", 499.0, False), ("sim_realtime_factor", 500.0, True),
     ("controller_step_us", 3.6, False), ("controller_step_us", 3.5, True),
-    ("prepare_rows_per_s", 1.9e6, False), ("train_lm_s", 0.9, True),
+    ("prepare_work_to_read_ratio", 1.01, False), ("prepare_work_to_read_ratio", 1.0, True),
+    ("prepare_parquet_rows_per_s", 2.9e6, False), ("train_lm_s", 0.9, True),
 ])
 def test_targets_of_the_issues(extra_stage, figure, value, met):
     name = extra_stage(f"t_{figure}_{int(value * 10)}".replace(".", "_"), {figure: value})
@@ -118,4 +119,8 @@ def test_prepare_stage_small():
 
     out = bench_prepare(n_rows=20_000, repeats=1)
     assert out["prepare_rows_per_s"] == pytest.approx(20_000 / out["prepare_s"])
-    assert out["prepare_rows_per_s"] > 0
+    assert out["prepare_parquet_rows_per_s"] == pytest.approx(20_000 / out["prepare_parquet_s"])
+    assert out["prepare_work_to_read_ratio"] == pytest.approx(
+        out["prepare_work_s"] / out["prepare_pandas_read_s"])
+    assert all(out[k] > 0 for k in ("prepare_pandas_read_s", "prepare_read_s",
+                                    "prepare_work_s", "prepare_write_s"))

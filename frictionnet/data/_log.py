@@ -192,7 +192,7 @@ def _read_source(source: Any) -> tuple[str, Path | None, list[str], Any, dict[st
 
         return label, p, list(table.names), load_parquet, metadata, side, "row", 1
     csv_file = read_csv_file(p, what="a CSV log")
-    if csv_file.start >= len(csv_file.data):
+    if csv_file.first_data is None:
         raise InputError(f"{p}: header only, no data rows")
     return (label, p, list(csv_file.names), csv_file.columns, metadata, side, "line",
             csv_file.first_line)
