@@ -174,9 +174,10 @@ class CsvFile:
                 self._raise_fields(int(m.group(2)), int(m.group(3)))
             raise InputError(f"{self.label}: not a readable CSV file "
                              f"({str(exc).strip().splitlines()[-1]})") from None
-        except (ValueError, TypeError, OverflowError):
+        except (ValueError, TypeError, OverflowError) as exc:
             self._raise_value(where, shown)
-            raise
+            raise InputError(f"{self.label}: not a readable CSV file ({exc})"
+                             .splitlines()[0]) from None
         frame.columns = list(self.names)
         if len(frame) and frame.iloc[-1].isna().all():  # blank lines at the end: no rows
             filled = np.flatnonzero(frame.notna().to_numpy().any(axis=1))
