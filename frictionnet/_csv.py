@@ -1,9 +1,9 @@
-"""Private: numeric tables on disk (CSV and Parquet), shared by every stage.
+"""Private: CSV tables of numbers, shared by every stage (Parquet: `frictionnet._parquet`).
 
-CSV is read with pandas' C parser (floats correctly rounded; the header is peeked at first,
-the data parsed in one pass) and written with pyarrow (every float64 as its shortest
-round-trip repr), so a table written and read back is bit-exact. Parquet goes through
-pyarrow. Errors are one line naming the file and the 1-based file line or the column.
+Read with pandas' C parser (floats correctly rounded; the header is peeked at first, the data
+parsed in one pass) and written with pyarrow (every float64 as its shortest round-trip repr),
+so a table written and read back is bit-exact. Errors are one line naming the file and the
+1-based file line or the column.
 """
 
 from __future__ import annotations
@@ -23,8 +23,7 @@ import pandas as pd
 
 from .errors import InputError
 
-__all__ = ["CsvFile", "ParquetFile", "read_csv_file", "open_parquet", "write_csv",
-           "write_parquet", "column_label"]
+__all__ = ["CsvFile", "read_csv_file", "write_csv", "arrow_table", "column_label"]
 
 _BOM = b"\xef\xbb\xbf"
 _DELIMITERS = ((";", "semicolon"), ("\t", "tab"), ("|", "vertical bar"))
@@ -377,7 +376,7 @@ def _header_text(names: Sequence[str]) -> bytes:
     return buf.getvalue().encode()
 
 
-def _arrow_table(frame: pd.DataFrame) -> Any:
+def arrow_table(frame: pd.DataFrame) -> Any:
     """The frame's columns as an Arrow table (NaN stays NaN, not a missing value)."""
     import pyarrow as pa
 
@@ -393,71 +392,7 @@ def write_csv(path: str | os.PathLike[str], frame: pd.DataFrame) -> None:
     """
     import pyarrow.csv as pacsv
 
-    table = _arrow_table(frame)
+    table = arrow_table(frame)
     with open(path, "wb") as fh:
         fh.write(_header_text([str(c) for c in frame.columns]))
         pacsv.write_csv(table, fh, write_options=pacsv.WriteOptions(include_header=False))
-
-
-def write_parquet(path: str | os.PathLike[str], frame: pd.DataFrame) -> None:
-    """Write ``frame`` as Parquet (no index). Float columns are byte-stream-split and zstd
-    compressed: measured values compress to about half the size of snappy's and write
-    faster; nothing is lost. The caller makes the write atomic.
-    """
-    import pyarrow as pa
-    import pyarrow.parquet as pq
-
-    table = _arrow_table(frame)
-    floats = {f.name: "BYTE_STREAM_SPLIT" for f in table.schema if pa.types.is_floating(f.type)}
-    pq.write_table(table, path, compression="zstd", use_dictionary=False,
-                   column_encoding=floats or None)
-
-
-@dataclass(frozen=True)
-class ParquetFile:
-    """A Parquet file opened (its footer read): its column names; `frame` reads columns."""
-
-    label: str
-    names: tuple[str, ...]
-    handle: Any
-
-    def frame(self, columns: Sequence[str] | None = None) -> pd.DataFrame:
-        """The columns (all when None) as a DataFrame; `InputError` for an unreadable file."""
-        if columns is not None:
-            missing = [c for c in columns if c not in self.names]
-            if missing:
-                raise InputError(f"{self.label}: missing column {missing[0]!r}; columns in "
-                                 f"the file: {', '.join(self.names)}")
-        try:
-            table = self.handle.read(columns=None if columns is None else list(columns))
-            return table.to_pandas()
-        except Exception as exc:  # pyarrow's ArrowInvalid and friends
-            raise InputError(f"{self.label}: not a readable Parquet file "
-                             f"({type(exc).__name__})") from None
-
-
-def open_parquet(path: str | os.PathLike[str], *, what: str = "a Parquet file"
-                 ) -> ParquetFile:
-    """Open a Parquet file (see `ParquetFile`).
-
-    Raises
-    ------
-    InputError
-        Missing, unreadable or corrupt file.
-    """
-    import pyarrow.parquet as pq
-
-    p = Path(path)
-    if p.is_dir():
-        raise InputError(f"{p}: is a folder (directory), expected {what}")
-    try:
-        handle = pq.ParquetFile(p)
-    except FileNotFoundError:
-        raise InputError(f"{p}: file not found") from None
-    except OSError as exc:
-        if exc.errno is not None:
-            raise InputError(f"{p}: cannot read {what} ({exc.strerror})") from None
-        raise InputError(f"{p}: not a readable Parquet file ({type(exc).__name__})") from None
-    except Exception as exc:  # pyarrow's ArrowInvalid for a corrupt file
-        raise InputError(f"{p}: not a readable Parquet file ({type(exc).__name__})") from None
-    return ParquetFile(label=str(p), names=tuple(handle.schema_arrow.names), handle=handle)

@@ -90,8 +90,10 @@ HUGE_VALUES = np.array([1.7976931348623157e308, -1.7976931348623157e308, 2.0**53
                         123456789.12345679, 1e23, -6.02214076e23, 299792458.0])
 
 
-def test_patterns_round_trip_is_bit_exact(tmp_path: Path) -> None:
-    """`Patterns.write` → `read_patterns`: every value, the hard ones included, bit-exact."""
+@pytest.mark.parametrize("suffix", [".csv", ".parquet"])
+def test_patterns_round_trip_is_bit_exact(tmp_path: Path, suffix: str) -> None:
+    """`Patterns.write` → `read_patterns`, CSV and Parquet: every value, the hard ones
+    included, bit-exact."""
     rng = np.random.default_rng(8)
     n = 400
     frame = pd.DataFrame({
@@ -103,7 +105,7 @@ def test_patterns_round_trip_is_bit_exact(tmp_path: Path) -> None:
     k = len(HARD_VALUES)
     for j, col in enumerate(["force", "velocity", "acceleration", "friction", "position"]):
         frame.loc[j: j + k - 1, col] = np.roll(HARD_VALUES, j)
-    path = tmp_path / "P.csv"
+    path = tmp_path / f"P{suffix}"
     Patterns(frame=frame, metadata={"format": "frictionnet-patterns"}).write(path)
     back = read_patterns(path).frame
     assert list(back.columns) == list(frame.columns)
@@ -115,8 +117,8 @@ def test_patterns_round_trip_is_bit_exact(tmp_path: Path) -> None:
     from frictionnet.data import prepare
 
     make_log(tmp_path / "LOG.csv", n=1200)
-    made = prepare(tmp_path / "LOG.csv", tmp_path / "Q.csv")
-    np.testing.assert_array_equal(_bits(read_patterns(tmp_path / "Q.csv").frame.to_numpy()),
+    made = prepare(tmp_path / "LOG.csv", tmp_path / f"Q{suffix}")
+    np.testing.assert_array_equal(_bits(read_patterns(tmp_path / f"Q{suffix}").frame.to_numpy()),
                                   _bits(made.frame.to_numpy()))
 
 

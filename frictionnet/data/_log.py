@@ -11,8 +11,9 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from .._csv import column_label, open_parquet, read_csv_file
+from .._csv import column_label, read_csv_file
 from .._io import LOG_FORMAT, read_json, sidecar_json
+from .._parquet import open_parquet
 from ..bounds import check_bounds
 from ..errors import InputError
 from ._units import DIMENSIONS, QUANTITIES, to_si_factor

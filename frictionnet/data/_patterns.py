@@ -13,8 +13,9 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from .._csv import open_parquet, read_csv_file, write_csv, write_parquet
+from .._csv import read_csv_file, write_csv
 from .._io import atomic_paths, json_default, read_json, shown_path, sidecar_json
+from .._parquet import open_parquet, write_parquet
 from .._version import __version__
 from ..bounds import check_bounds
 from ..errors import InputError, ParameterError

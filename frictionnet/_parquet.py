@@ -1,0 +1,80 @@
+"""Private: Parquet tables (pyarrow), shared by every stage: the fast path for big records."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from ._csv import arrow_table
+from .errors import InputError
+
+__all__ = ["ParquetFile", "open_parquet", "write_parquet"]
+
+
+def write_parquet(path: str | os.PathLike[str], frame: pd.DataFrame) -> None:
+    """Write ``frame`` as Parquet (no index). Float columns are byte-stream-split and zstd
+    compressed: measured values compress to about half the size of snappy's and write
+    faster; nothing is lost. The caller makes the write atomic.
+    """
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    table = arrow_table(frame)
+    floats = {f.name: "BYTE_STREAM_SPLIT" for f in table.schema if pa.types.is_floating(f.type)}
+    pq.write_table(table, path, compression="zstd", use_dictionary=False,
+                   column_encoding=floats or None)
+
+
+@dataclass(frozen=True)
+class ParquetFile:
+    """A Parquet file opened (its footer read): its column names; `frame` reads columns."""
+
+    label: str
+    names: tuple[str, ...]
+    handle: Any
+
+    def frame(self, columns: Sequence[str] | None = None) -> pd.DataFrame:
+        """The columns (all when None) as a DataFrame; `InputError` for an unreadable file."""
+        if columns is not None:
+            missing = [c for c in columns if c not in self.names]
+            if missing:
+                raise InputError(f"{self.label}: missing column {missing[0]!r}; columns in "
+                                 f"the file: {', '.join(self.names)}")
+        try:
+            table = self.handle.read(columns=None if columns is None else list(columns))
+            return table.to_pandas()
+        except Exception as exc:  # pyarrow's ArrowInvalid and friends
+            raise InputError(f"{self.label}: not a readable Parquet file "
+                             f"({type(exc).__name__})") from None
+
+
+def open_parquet(path: str | os.PathLike[str], *, what: str = "a Parquet file"
+                 ) -> ParquetFile:
+    """Open a Parquet file (see `ParquetFile`).
+
+    Raises
+    ------
+    InputError
+        Missing, unreadable or corrupt file.
+    """
+    import pyarrow.parquet as pq
+
+    p = Path(path)
+    if p.is_dir():
+        raise InputError(f"{p}: is a folder (directory), expected {what}")
+    try:
+        handle = pq.ParquetFile(p)
+    except FileNotFoundError:
+        raise InputError(f"{p}: file not found") from None
+    except OSError as exc:
+        if exc.errno is not None:
+            raise InputError(f"{p}: cannot read {what} ({exc.strerror})") from None
+        raise InputError(f"{p}: not a readable Parquet file ({type(exc).__name__})") from None
+    except Exception as exc:  # pyarrow's ArrowInvalid for a corrupt file
+        raise InputError(f"{p}: not a readable Parquet file ({type(exc).__name__})") from None
+    return ParquetFile(label=str(p), names=tuple(handle.schema_arrow.names), handle=handle)
