@@ -1,4 +1,4 @@
-"""Private: read and validate a log (CSV) into canonical SI columns."""
+"""Private: read and validate a log (CSV or Parquet) into canonical SI columns."""
 
 from __future__ import annotations
 
@@ -126,7 +126,6 @@ def _resolve_columns(path: str, header: list[str], columns: Mapping[str, str],
     return used
 
 
-_label = column_label
 _SI_UNIT = {"time": "s", "length": "m", "pressure": "Pa", "force": "N", "velocity": "m/s",
             "voltage": "V", "dimensionless": "1"}
 
@@ -155,7 +154,7 @@ def _read_source(source: Any) -> tuple[str, Path | None, list[str], Any, dict[st
                 except (TypeError, ValueError):
                     num = pd.to_numeric(s, errors="coerce").to_numpy(dtype=float)
                     bad = int(np.argmax(np.isnan(num) & s.notna().to_numpy()))
-                    raise InputError(f"{label}: row {bad}: {_label(name, col)}: non-numeric "
+                    raise InputError(f"{label}: row {bad}: {column_label(name, col)}: non-numeric "
                                      f"value {s.iloc[bad]!r}") from None
             return out
 
@@ -187,7 +186,7 @@ def _read_source(source: Any) -> tuple[str, Path | None, list[str], Any, dict[st
             frame = table.frame(list(dict.fromkeys(used.values())))
             for name, col in used.items():
                 if not pd.api.types.is_numeric_dtype(frame[col]):
-                    raise InputError(f"{p}: {_label(name, col)}: not a numeric column "
+                    raise InputError(f"{p}: {column_label(name, col)}: not a numeric column "
                                      f"({frame[col].dtype})")
             return {name: frame[col].to_numpy(dtype=np.float64) for name, col in used.items()}
 
@@ -328,8 +327,9 @@ def read_log(source: Any, *, columns: Mapping[str, str] | None = None,
             name = next(n for n in used if not plausible[n][i])
             x = float(arrays[name][i])
             if not math.isfinite(x):
-                raise InputError(f"{label}: {row_word} {i + first}: {_label(name, used[name])}"
-                                 f": {x!r} is not a finite number (use drop_invalid / "
+                raise InputError(f"{label}: {row_word} {i + first}: "
+                                 f"{column_label(name, used[name])}: {x!r} is not a finite "
+                                 "number (use drop_invalid / "
                                  "--drop-invalid to drop such rows)")
             check_bounds(QUANTITIES[name], arrays[name][i:i + 1], source=label,
                          column=used[name], first_row=i + first, row_word=row_word)
@@ -350,7 +350,7 @@ def read_log(source: Any, *, columns: Mapping[str, str] | None = None,
         ln = int(line[k]) if line is not None else k + first
         prev = int(line[k - 1]) if line is not None else k - 1 + first
         what = "duplicate time stamp" if dt[k - 1] == 0 else "time goes backwards"
-        raise InputError(f"{label}: {row_word} {ln}: {_label('t', used['t'])}: {what} "
+        raise InputError(f"{label}: {row_word} {ln}: {column_label('t', used['t'])}: {what} "
                          f"({float(t[k])!r} s after {float(t[k - 1])!r} s on {row_word} "
                          f"{prev}); time must strictly increase")
     period = float(np.median(dt))
@@ -367,7 +367,7 @@ def read_log(source: Any, *, columns: Mapping[str, str] | None = None,
             <= sampling_tolerance * np.round(dt[dev] / period)))
         if not (resample or (drop_invalid and gaps_only)):
             ln = int(line[k]) if line is not None else k + first
-            raise InputError(f"{label}: {row_word} {ln}: {_label('t', used['t'])}: irregular "
+            raise InputError(f"{label}: {row_word} {ln}: {column_label('t', used['t'])}: irregular "
                              f"sampling (step {dt[k - 1]:.6g} s, median {period:.6g} s, "
                              f"tolerance {sampling_tolerance:.3g} relative); use resample / "
                              "--resample")
