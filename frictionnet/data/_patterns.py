@@ -304,8 +304,11 @@ def make_patterns(log: LogData, *, method: str = DEFAULT_METHOD,
     else:
         vel_src = "differentiated position"
     sl = slice(edge, n - edge)
-    out = {"t": frame["t"].to_numpy()[sl], "force": force[sl], "velocity": vel[sl],
-           "acceleration": acc[sl], "position": pos[sl]}
+    # the patterns own their arrays (t, a logged force and the truth are copied, not views
+    # of the log's columns)
+    out = {"t": frame["t"].to_numpy()[sl].copy(),
+           "force": force[sl] if filter_force or pressures else force[sl].copy(),
+           "velocity": vel[sl], "acceleration": acc[sl], "position": pos[sl]}
     mass_std = None
     mass_q = None
     if mass is None:
@@ -316,7 +319,7 @@ def make_patterns(log: LogData, *, method: str = DEFAULT_METHOD,
     out["friction"] = out["force"] - mass * out["acceleration"]
     truth = [k for k in TRUTH_COLUMNS if k in frame.columns]
     for k in truth:
-        out[k] = frame[k].to_numpy()[sl]
+        out[k] = frame[k].to_numpy()[sl].copy()
     n_edge_kept = len(out["t"])
     dec_edge = 0
     if decimate > 1:
@@ -331,10 +334,7 @@ def make_patterns(log: LogData, *, method: str = DEFAULT_METHOD,
         for k in ("t", "position", *truth):
             out[k] = out[k][::decimate][keep]
     names = (*PATTERN_COLUMNS, *truth)
-    table = np.empty((len(out["t"]), len(names)), dtype=np.float64, order="F")
-    for j, k in enumerate(names):
-        table[:, j] = out[k]
-    patterns = pd.DataFrame(table, columns=list(names), copy=False)
+    patterns = pd.DataFrame({k: out[k] for k in names}, copy=False)
     params_out = diff.params()
     metadata = {
         "format": _FORMAT, "format_version": 1, "software_version": __version__,
