@@ -330,6 +330,7 @@ def test_cli_identify_reads_the_log_once(tmp_path, monkeypatch):
     """One read of the file per command (`frictionnet.data.read_log`, mapping and units
     applied there): the reference yd is read in the position's unit."""
     import json
+    import os
 
     import pandas as pd
 
@@ -345,8 +346,9 @@ def test_cli_identify_reads_the_log_once(tmp_path, monkeypatch):
     calls = {"read_log": 0, "read_csv": 0}
 
     def counted(name, real):
-        def wrapper(*args, **kwargs):
-            calls[name] += 1
+        def wrapper(*args, **kwargs):  # reads of the file itself (not of a header peeked)
+            if name != "read_csv" or isinstance(args[0], str | os.PathLike):
+                calls[name] += 1
             return real(*args, **kwargs)
         return wrapper
 

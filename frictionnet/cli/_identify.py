@@ -74,7 +74,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
 def run(args: argparse.Namespace) -> int:
     """Execute ``identify``."""
     from .._io import atomic_paths, check_output_file
-    from ..data import read_log
+    from ..data import EXTRA_COLUMNS, read_log
     from ..identification import IdentifySettings, identify, plot_identification
     from ._rig import rig_from_args
 
@@ -96,7 +96,7 @@ def run(args: argparse.Namespace) -> int:
                                     refine_min_speed_m_per_s=args.refine_min_speed,
                                     instrumental_variables=args.iv)
         data = read_log(log, columns=name_value_pairs(args.column, "--column"),
-                        units=name_value_pairs(args.unit, "--unit"))
+                        units=name_value_pairs(args.unit, "--unit"), extra=EXTRA_COLUMNS)
         # the rig file's computation delay; without one, the log's metadata
         res = identify(data, start=start, free=args.free, validate=not args.no_validate,
                        seed=args.seed, delay_samples=start.delay_samples if args.rig else None,

@@ -35,8 +35,7 @@ from ._diff import (
     noise_floor_cutoff_hz,
     register_differentiator,
 )
-from ._fastcsv import write_csv
-from ._log import CANONICAL_COLUMNS, LogData, read_log
+from ._log import CANONICAL_COLUMNS, EXTRA_COLUMNS, LogData, read_log
 from ._patterns import (
     DEFAULT_METHOD,
     PATTERN_COLUMNS,
@@ -50,6 +49,7 @@ from ._patterns import (
 __all__ = [
     "CANONICAL_COLUMNS",
     "DEFAULT_METHOD",
+    "EXTRA_COLUMNS",
     "PATTERN_COLUMNS",
     "Differentiator",
     "LogData",
@@ -64,7 +64,6 @@ __all__ = [
     "read_log",
     "read_patterns",
     "register_differentiator",
-    "write_csv",
 ]
 
 

@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from ..control import apply_valve_deadzone
-from ..data import LogData, read_log
+from ..data import EXTRA_COLUMNS, LogData, read_log
 from ..errors import InputError, ParameterError
 from ..params import CylinderParams, ValveParams
 
@@ -94,8 +94,9 @@ def read_signals(log: Any, *, delay_samples: int | None = None,
     Parameters
     ----------
     log : path-like, LogData, SimulationLog or pandas.DataFrame
-        A log file (read by `frictionnet.data.read_log` with its defaults), a log already
-        read (a `LogData`, e.g. with a column mapping and units), or a log in memory.
+        A log file (read by `frictionnet.data.read_log` with its defaults and
+        ``extra=EXTRA_COLUMNS``), a log already read (a `LogData`, e.g. with a column mapping
+        and units, read with ``extra=EXTRA_COLUMNS``), or a log in memory.
         Columns ``t``, ``y``, ``pa``, ``pb``, ``uc`` (or ``u``), optionally ``yd`` and
         ``fault``; uniform sampling.
     delay_samples : int, optional
@@ -119,7 +120,7 @@ def read_signals(log: Any, *, delay_samples: int | None = None,
     if isinstance(log, LogData):
         data = log
     elif isinstance(log, str | os.PathLike) or hasattr(log, "frame") or hasattr(log, "columns"):
-        data = read_log(log)
+        data = read_log(log, extra=EXTRA_COLUMNS)
     else:
         raise ParameterError("log", "expected a log file, LogData, SimulationLog or DataFrame, "
                                     f"got {type(log).__name__}")
