@@ -241,9 +241,10 @@ READ_BY_ALL = ["spaces-after-commas", "spaces-around-fields", "quoted-with-space
 
 @pytest.mark.parametrize("name", READ_BY_ALL)
 def test_identify_and_the_rig_read_the_dialect(tmp_path: Path, sim_log, name: str) -> None:
-    """`identify`'s reader and the rig's `read_log_file` take every dialect `prepare` takes,
-    and read it bit for bit like the plain file."""
-    from frictionnet.cli._identify import _read
+    """`identify`'s read (`read_log` with the command, reference and fault columns) and the
+    rig's `read_log_file` take every dialect `prepare` takes, and read it bit for bit like the
+    plain file."""
+    from frictionnet.data import EXTRA_COLUMNS, read_log
     from frictionnet.rig import LOG_COLUMNS, read_log_file
 
     src, lines = sim_log
@@ -251,7 +252,8 @@ def test_identify_and_the_rig_read_the_dialect(tmp_path: Path, sim_log, name: st
     path = tmp_path / "LOG.csv"
     path.write_bytes(text if isinstance(text, bytes) else text.encode())
     (tmp_path / "LOG.json").write_bytes(src.with_suffix(".json").read_bytes())
-    ref, got = _read(src, {}, {}).frame, _read(path, {}, {}).frame
+    ref = read_log(src, extra=EXTRA_COLUMNS).frame
+    got = read_log(path, extra=EXTRA_COLUMNS).frame
     assert {"uc", "u", "yd", "fault"} <= set(got.columns)
     assert got.equals(ref)
     back, plain = read_log_file(path).frame, read_log_file(src).frame
