@@ -1,28 +1,6 @@
-"""The friction-estimator protocol and the input handling every estimator shares.
-
-An estimator gives the friction estimate F̂A [N] (Eq. 7 of the paper, docs/SPEC.md §3) from
-some of the named inputs of `INPUT_NAMES` — the applied (hydraulic) force A·(pa − pb) [N],
-the piston velocity [m/s] and the piston position [m]. Its ``inputs`` attribute says which,
-in which order.
-
-Calls
------
-``estimate(force_N, velocity_m_per_s)``
-    The paper's two-argument call, pure Python floats (control loops). An estimator that
-    reads neither input (the oracle) or only the velocity ignores the force; one that needs
-    the position refuses it (use the named forms).
-``estimate_inputs(force=…, velocity=…, position=…)``
-    Named scalar inputs; inputs the estimator does not read are ignored, so a controller can
-    always pass every measurement it has.
-``estimate_vector(x)``
-    Scalar inputs as one sequence in the order of ``inputs`` (the fastest named form).
-``estimate_array(...)``
-    Vectorised: ``estimate_array(force, velocity)`` (the paper's order), a patterns
-    DataFrame or any mapping of arrays keyed by input name (``estimate_array(frame)``), or
-    keyword arrays (``estimate_array(velocity=v)``). Arrays broadcast; extra columns are
-    ignored.
-
-NumPy and the standard library only.
+"""The friction-estimator protocol (`FrictionEstimator`) and the input handling every
+estimator shares (`EstimatorBase`: ``estimate``, ``estimate_inputs``, ``estimate_vector``,
+``estimate_array``). NumPy and the standard library only.
 """
 
 from __future__ import annotations
@@ -49,6 +27,22 @@ class FrictionEstimator(Protocol):
     `OracleEstimator` and the parametric baselines are the built-in ones. An estimator may
     also offer ``metadata() -> dict`` (written into log metadata) and ``reset()`` (called by
     ``CascadeController.reset``).
+
+    An estimator reads some of the named inputs of `INPUT_NAMES` — the applied (hydraulic)
+    force A·(pa − pb) [N], the piston velocity [m/s] and the piston position [m]; its
+    ``inputs`` attribute says which, in which order. The estimators built on `EstimatorBase`
+    also accept:
+
+    ``estimate_inputs(force=…, velocity=…, position=…)``
+        Named scalar inputs; inputs the estimator does not read are ignored, so a
+        controller can always pass every measurement it has.
+    ``estimate_vector(x)``
+        Scalar inputs as one sequence in the order of ``inputs`` (the fastest named form).
+    ``estimate_array(...)``
+        Vectorised: ``estimate_array(force, velocity)`` (the paper's order), a patterns
+        DataFrame or any mapping of arrays keyed by input name (``estimate_array(frame)``),
+        or keyword arrays (``estimate_array(velocity=v)``). Arrays broadcast; extra columns
+        are ignored.
     """
 
     #: Names (from `INPUT_NAMES`) of the inputs the estimate depends on, in order.
@@ -58,12 +52,13 @@ class FrictionEstimator(Protocol):
         """F̂A [N] from the hydraulic force A·(pa − pb) [N] and the velocity [m/s].
 
         Called once per control step with pure Python floats: it must be fast and must not
-        allocate arrays.
+        allocate arrays. An estimator that reads neither input (the oracle) or only the
+        velocity ignores the force; one that needs the position refuses this call.
         """
         ...
 
     def estimate_array(self, *args: Any, **named: Any) -> np.ndarray:
-        """Vectorised estimate [N] (see the module docstring for the accepted forms)."""
+        """Vectorised estimate [N] (the accepted forms are listed above)."""
         ...
 
 

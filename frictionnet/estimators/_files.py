@@ -1,18 +1,7 @@
 """Bounded readers for estimator files: an ``.npz`` is never trusted, a JSON file is capped.
 
-A weights file comes from outside (a colleague, a download), so reading one must cost
-memory and time bounded by what a real estimator needs, whatever the file claims:
-
-- ``.npz``: only the members the caller asks for are opened (other entries, however large
-  their compressed content, are never decompressed); the archive may hold at most
-  `MAX_MEMBERS` entries; each member's uncompressed size (zip directory) must be at most
-  `MAX_MEMBER_BYTES`; each member's ``.npy`` header (shape, dtype) is read and checked —
-  against the expected shape and dtype kinds — *before* any of its data is read, and then
-  exactly ``prod(shape) × itemsize`` bytes are read (``allow_pickle`` never arises: object
-  dtypes are refused from the header).
-- ``.json``: at most `MAX_JSON_BYTES` are read (larger networks belong in ``.npz``).
-
-Errors are `InputError` with one line naming the file and the key.
+Reading a file from outside costs memory and time bounded by what a real estimator needs,
+whatever the file claims; errors are `InputError` with one line naming the file and the key.
 NumPy and the standard library only.
 """
 
@@ -68,6 +57,12 @@ class NpzReader:
     """Read named arrays from an untrusted ``.npz`` with every size checked first.
 
     Use as a context manager: ``with NpzReader(path) as npz: npz.read("x", shape=(2,))``.
+    Only the members the caller asks for are opened (other entries, however large their
+    compressed content, are never decompressed); the archive may hold at most `MAX_MEMBERS`
+    entries, each of at most `MAX_MEMBER_BYTES` uncompressed (zip directory); a member's
+    ``.npy`` header (shape, dtype) is checked against the expected shape and dtype kinds
+    *before* any of its data is read, and then exactly ``prod(shape) × itemsize`` bytes are
+    read (object dtypes are refused from the header, so ``allow_pickle`` never arises).
     """
 
     def __init__(self, path: Path) -> None:

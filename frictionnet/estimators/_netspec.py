@@ -1,30 +1,8 @@
 """The single description of a friction network (`NetSpec`) and its one forward pass.
 
-A friction network is a fully connected feed-forward net: ``n_in`` named inputs, normalised
-as ``x_n = (x − input_offset) / input_scale``; hidden layers of the given widths with the
-hidden activation; one output neuron with the output activation; de-normalised as
-``F̂A = output_offset + output_scale · out``. The paper's network (docs/SPEC.md §6, Eq. 12)
-is ``NetSpec()``: inputs (force, velocity), one hidden layer of 4 tanh neurons, tanh output.
-
-Flat weight layout
-------------------
-Every consumer (the NumPy estimator, the torch module, the compiled closed-loop kernel and
-the C export) uses one flat float64 vector whose layout comes from the spec:
-
-1. for each layer (first hidden … output), for each neuron of that layer: its weights on
-   the previous layer's outputs, then its bias;
-2. ``input_offset`` (n_in), ``input_scale`` (n_in) [units of each input];
-3. ``output_offset`` [N], ``output_scale`` [N].
-
-For the paper's 2-4-1 net that is 23 floats: hidden rows (weight on force, weight on
-velocity, bias) ×4, output (4 weights, bias), offsets, scales, output offset, output scale.
-
 `network_forward` is written once, in plain Python over flat sequences, so that numba can
-compile it inside the rig's kernel and the C export can mirror it loop for loop.
-`scalar_forward` builds the same arithmetic, in the same order, unrolled for one weight set
-(plain Python is ~3× faster unrolled; the result is bit-identical to `network_forward`).
-
-This module imports only the standard library.
+compile it inside the rig's kernel and the C export can mirror it loop for loop;
+`scalar_forward` is the same arithmetic unrolled for one weight set. Standard library only.
 """
 
 from __future__ import annotations
@@ -65,6 +43,22 @@ class NetSpec:
     output_activation : {"tanh", "linear"}
         Activation of the output neuron (the paper's is tanh, so the estimate spans
         ``output_offset ± output_scale``).
+
+    Notes
+    -----
+    Inputs are normalised as ``x_n = (x − input_offset) / input_scale`` and the output
+    de-normalised as ``F̂A = output_offset + output_scale · out``. ``NetSpec()`` is the
+    paper's network (docs/SPEC.md §6, Eq. 12).
+
+    Every consumer (the NumPy estimator, the torch module, the compiled closed-loop kernel
+    and the C export) uses one flat float64 vector laid out by the spec (docs/SPEC.md §8.5):
+
+    1. for each layer (first hidden … output), for each neuron of that layer: its weights on
+       the previous layer's outputs, then its bias;
+    2. ``input_offset`` (n_in), ``input_scale`` (n_in) [units of each input];
+    3. ``output_offset`` [N], ``output_scale`` [N].
+
+    For the paper's 2-4-1 net that is 23 floats (`n_flat`).
     """
 
     inputs: tuple[str, ...] = ("force", "velocity")
@@ -221,7 +215,7 @@ def network_forward(x, w, arch, buf):
     x : sequence of float
         Inputs in the spec's order (e.g. force [N], velocity [m/s]).
     w : sequence of float
-        Flat weights in the spec's layout (module docstring).
+        Flat weights in the spec's layout (`NetSpec`).
     arch : sequence of int
         `NetSpec.arch`.
     buf : mutable sequence of float

@@ -1,45 +1,8 @@
 """NumPy-only friction estimator: a trained friction network (any `NetSpec`) as plain arrays.
 
-This module imports NumPy and the standard library only (never torch), so a controller can
-load and evaluate exported weights inside a real-time loop. The network, its normalisation
-and its flat weight layout are described in `frictionnet.estimators.NetSpec`
-(docs/SPEC.md §6, Eq. 12 for the paper's 2-4-1 net).
-
-Weights file format, version 2 (written by `NetworkEstimator.save`, the only one read)
--------------------------------------------------------------------------------------
-``.npz`` (read with the bounded reader of ``_files``; never unpickled). With
-``L = len(spec.hidden)`` hidden layers, layer ``k`` (0 … L; layer L is the output neuron)
-maps ``n_prev`` values to ``n_cur``:
-
-===================  ===================  ================================================
-key                  shape                meaning
-===================  ===================  ================================================
-``format_version``   ()                   integer, 2
-``spec``             ()                   `NetSpec` as JSON text (0-d unicode string):
-                                          ``{"inputs": [...], "hidden": [...],
-                                          "activation": "tanh", "output_activation":
-                                          "tanh"}``
-``layer{k}_weight``  (n_cur, n_prev + 1)  row j: weights of neuron j on the previous
-                                          layer's outputs, then its bias
-``input_offset``     (n_in,)              offset of each input, in ``spec.inputs`` order
-                                          (force [N], velocity [m/s], position [m])
-``input_scale``      (n_in,)              scale of each input (> 0), same units
-``output_offset``    ()                   output offset [N]
-``output_scale``     ()                   output scale [N] (> 0)
-``metadata``         ()                   JSON object as a 0-d unicode string
-===================  ===================  ================================================
-
-Normalisation: ``x_n = (x − input_offset) / input_scale``; hidden layers apply
-``spec.activation``, the output neuron ``spec.output_activation``;
-``F̂A = output_offset + output_scale · out``. Concatenating the ``layer{k}_weight`` rows
-(row-major), then the four normalisation entries, gives `NetSpec`'s flat weight layout.
-
-``.json``: one object with the same keys (arrays as nested lists, ``spec`` and ``metadata``
-as objects) plus ``"format": "frictionnet-weights"`` and ``"software_version"``.
-
-Every value must be finite and at most `MAX_ABS_VALUE` in magnitude, scales > 0; a file
-that is not a weights file, or has been tampered with, is refused with one line naming the
-file and the key.
+Imports NumPy and the standard library only (never torch), so a controller can load and
+evaluate exported weights inside a real-time loop. `NetworkEstimator` reads and writes the
+weights file (``.npz`` or ``.json``, format version 2, docs/SPEC.md §8.5).
 """
 
 from __future__ import annotations
