@@ -8,7 +8,7 @@ RigConfig, paper_rig, Provenance
     the computation delay, and where the values come from. `simulate`, the experiments
     (`frictionnet.evaluation`) and identification (`frictionnet.identification`) take one.
 load_rig, save_rig, rig_from_dict
-    The rig file (TOML; `frictionnet.rig._rigfile` documents the layout).
+    The rig file (TOML; its layout is docs/SPEC.md §8.9).
 simulate
     Run a rig in closed loop along a trajectory; returns a `SimulationLog`. The default
     controller is the rig's cascade controller; one with ``kernel_spec()``
@@ -20,7 +20,7 @@ SimulationLog, read_log_file, LOG_COLUMNS
 LuGreFriction, StribeckFriction, FrictionModel, FRICTION_MODELS
     The rig's friction models and the small interface a user-written model follows (a
     numba-compiled ``rhs(v, z, f_applied, params)`` plus ``params_array()``/``to_dict()``;
-    see `frictionnet.rig._friction` for a worked example).
+    see `FrictionModel` for a worked example).
 SensorParams
     Sensor noise, quantisation and filters.
 replay_open_loop, spool_mean_opening

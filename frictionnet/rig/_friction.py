@@ -1,42 +1,6 @@
 """Friction models of the simulated rig (SPEC §2): LuGre with a Stribeck curve, and a static
-Stribeck + viscous model with a stick rule.
-
-A friction model is a small frozen dataclass that knows its parameters and points at a
-numba-compiled *right-hand side*::
-
-    rhs(v, z, f_applied, params) -> (friction_N, dz_dt)
-
-with ``v`` the piston velocity [m/s], ``z`` the model's internal state (the LuGre bristle
-deflection [m]; unused and left at 0 by static models), ``f_applied`` the force on the piston
-other than friction, A·(pa − pb) − FL [N], and ``params`` the float64 array of
-``params_array()``. It returns the friction force FA [N] (opposing motion, entering
-``M·ÿ = f_applied − FA``) and dz/dt.
-
-Plugging in your own model
---------------------------
-Write the right-hand side as a pure function of floats and ``params[i]`` reads, compile it
-with ``numba.njit(cache=True)``, and wrap it in any object with the attributes below (a frozen
-dataclass is the natural choice)::
-
-    @numba.njit(cache=True)
-    def coulomb_rhs(v, z, f_applied, p):
-        return p[0] * math.tanh(v / p[1]), 0.0
-
-    @dataclass(frozen=True)
-    class SmoothCoulomb:
-        coulomb_N: float = 200.0
-        eps_m_per_s: float = 1e-3
-        name = "smooth-coulomb"            # for the log metadata
-        rhs = staticmethod(coulomb_rhs)    # the compiled function itself
-        def params_array(self):
-            return np.array([self.coulomb_N, self.eps_m_per_s])
-        def to_dict(self):
-            return {"model": self.name, **dataclasses.asdict(self)}
-
-The closed-loop kernel receives ``rhs`` as a first-class function of numba type
-`FRICTION_RHS_TYPE`, so the function must compile for the signature
-``(float64, float64, float64, float64[::1]) -> (float64, float64)``. ``steady_state(v)``
-(sliding friction at constant velocity) is optional and only used by tests and plots.
+Stribeck + viscous model with a stick rule, each a frozen dataclass pointing at its
+numba-compiled right-hand side; `FrictionModel` is the interface a user-written model follows.
 """
 
 from __future__ import annotations
@@ -69,7 +33,45 @@ FRICTION_RHS_TYPE = types.FunctionType(
 
 @runtime_checkable
 class FrictionModel(Protocol):
-    """What the rig needs from a friction model (see the module docstring)."""
+    """What the rig needs from a friction model: a numba-compiled right-hand side.
+
+    ::
+
+        rhs(v, z, f_applied, params) -> (friction_N, dz_dt)
+
+    with ``v`` the piston velocity [m/s], ``z`` the model's internal state (the LuGre
+    bristle deflection [m]; unused and left at 0 by static models), ``f_applied`` the force
+    on the piston other than friction, A·(pa − pb) − FL [N], and ``params`` the float64
+    array of ``params_array()``. It returns the friction force FA [N] (opposing motion,
+    entering ``M·ÿ = f_applied − FA``) and dz/dt.
+
+    Notes
+    -----
+    To plug in a model of one's own, write the right-hand side as a pure function of floats
+    and ``params[i]`` reads, compile it with ``numba.njit(cache=True)``, and wrap it in any
+    object with the attributes below (a frozen dataclass is the natural choice)::
+
+        @numba.njit(cache=True)
+        def coulomb_rhs(v, z, f_applied, p):
+            return p[0] * math.tanh(v / p[1]), 0.0
+
+        @dataclass(frozen=True)
+        class SmoothCoulomb:
+            coulomb_N: float = 200.0
+            eps_m_per_s: float = 1e-3
+            name = "smooth-coulomb"            # for the log metadata
+            rhs = staticmethod(coulomb_rhs)    # the compiled function itself
+            def params_array(self):
+                return np.array([self.coulomb_N, self.eps_m_per_s])
+            def to_dict(self):
+                return {"model": self.name, **dataclasses.asdict(self)}
+
+    The closed-loop kernel receives ``rhs`` as a first-class function of numba type
+    `FRICTION_RHS_TYPE`, so the function must compile for the signature
+    ``(float64, float64, float64, float64[::1]) -> (float64, float64)``.
+    ``steady_state(v)`` (sliding friction at constant velocity) is optional and only used
+    by tests and plots.
+    """
 
     name: str
 
@@ -181,7 +183,7 @@ class LuGreFriction:
 
     @property
     def rhs(self) -> Any:
-        """The compiled right-hand side (see the module docstring)."""
+        """The compiled right-hand side (`FrictionModel`)."""
         return _lugre_rhs
 
     def params_array(self) -> np.ndarray:
@@ -252,7 +254,7 @@ class StribeckFriction:
 
     @property
     def rhs(self) -> Any:
-        """The compiled right-hand side (see the module docstring)."""
+        """The compiled right-hand side (`FrictionModel`)."""
         return _stribeck_rhs
 
     def params_array(self) -> np.ndarray:

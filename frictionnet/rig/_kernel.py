@@ -1,17 +1,12 @@
 """The whole closed loop (sensors, cascade controller, friction feed-forward, valve, plant) in
 one numba kernel — the rig's fast path.
 
-It compiles the *same* pure functions the Python loop runs: the controller's period
-`frictionnet.control.cascade_step` (described by the controller's `KernelSpec`), the network
-forward pass `frictionnet.estimators.network_forward` (any `NetSpec`), the rig's period
-pieces of `_loop` and the plant of `_plant`; nothing of the law is re-written here. The
-kernel has an explicit signature in which the friction right-hand side is a first-class
-function (`FRICTION_RHS_TYPE`), so it is compiled once and cached on disk (``cache=True``)
-for every friction model, built-in or user-written.
-
-numba's cache is invalidated only by changes to *this* file, not to the functions it
-inlines; `kernel` therefore keeps a digest of all the sources it depends on next to the
-cache and drops a stale cache before compiling.
+It compiles the same pure functions the Python loop runs (`frictionnet.control.cascade_step`,
+`frictionnet.estimators.network_forward`, the period pieces of `_loop`, the plant of
+`_plant`); the friction right-hand side is a first-class argument (`FRICTION_RHS_TYPE`), so the
+kernel is compiled once and cached on disk for every friction model. numba's cache sees
+changes to this file only, so `kernel` keeps a digest of every source it inlines and drops a
+stale cache.
 """
 
 from __future__ import annotations

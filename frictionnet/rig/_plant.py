@@ -1,34 +1,7 @@
-"""The rig's plant (SPEC §2): mechanics, chamber pressures and valve flow, fixed-step RK4.
-
-State ``x = (y [m], ẏ [m/s], pa [Pa], pb [Pa], z, xv [V], ẋv [V/s])`` with z the friction
-model's internal state and xv the valve spool's position in volts of effective command (see
-*Valve spool* below; xv = ẋv = 0 and unused for the paper's ideal valve). Two hydraulic
-models share this layout:
-
-* ``"two-chamber"`` (default): ṗa = β/va·(Qa − A·ẏ − QL), ṗb = β/vb·(−Qb + A·ẏ + QL) with
-  the valve flows of SPEC §2 (``√2·Ks·ue·√Δp``);
-* ``"load-pressure"``: the paper's Eq. 1–4, ṗΔ = f(y)·(−A·ẏ + Ks·g(u, pΔ)·ue − QL) with
-  g = √(ps − p0 − sign(ue)·pΔ), carried as pa = (ps + p0 + pΔ)/2, pb = (ps + p0 − pΔ)/2 so
-  that pa + pb stays ps + p0. Used to check the controller against Eq. 10–11.
-
-Both agree exactly when pa + pb = ps + p0. The square root of a pressure drop Δp is signed
-(−√|Δp| for a negative drop: the flow reverses) and replaced by its secant
-``Δp/√d0`` for |Δp| < d0 = `SQRT_LINEAR_BELOW_PA`: the true √ has an infinite slope at 0,
-which would make the pressure equations infinitely stiff when a chamber approaches supply
-or return pressure. d0 = 1e4 Pa (0.1 % of ps) keeps RK4 at 0.1 ms stable at full opening.
-
-Valve spool
------------
-With ``ValveParams.spool_order`` 1 or 2 the flow sees the spool position xv instead of the
-effective command ue: ``ẋv = ωv·(ue − xv)`` or ``ẍv = ωv²·(ue − xv) − 2ζωv·ẋv``. ue is held
-over a control period, so the spool's path over each RK4 sub-step is known exactly,
-``(xv, ẋv)(t) = (ue, 0) + exp(A·t)·((xv, ẋv)(0) − (ue, 0))``; the RK4 stages read it at
-their times (0, dt/2, dt) from the matrix exponentials of `plant_params`. That is exact for
-the spool and stable at any bandwidth (a fast spool, ωv·dt ≫ 1, would make an explicit
-RK4 step on the spool state diverge).
-
-All functions are numba-compiled; the friction right-hand side is passed in as a function
-(see `frictionnet.rig._friction`).
+"""The rig's plant (SPEC §2): mechanics, chamber pressures, valve flow and the optional valve
+spool, integrated by fixed-step RK4. Two hydraulic models share one state layout: the
+two-chamber model (default) and the paper's load-pressure model (Eq. 1–4). All functions are
+numba-compiled; the friction right-hand side is passed in as a function (`FrictionModel`).
 """
 
 from __future__ import annotations
@@ -149,7 +122,7 @@ def _advance(x, ue, dt, n_sub, pp, fric, fp):
     """Advance the state array ``x`` in place by ``n_sub`` RK4 steps of ``dt`` at command ue.
 
     The valve opening the flow sees is ue itself (ideal valve) or the spool position, whose
-    exact path the stages read (module docstring).
+    exact path the stages read (docs/SPEC.md §2, *valve spool*).
     """
     spool = pp[_SPOOL] > 0.5
     y, v, pa, pb, z = x[0], x[1], x[2], x[3], x[4]

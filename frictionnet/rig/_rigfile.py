@@ -1,23 +1,7 @@
-"""The rig file: one TOML file describing an actuator, its sensors and its controller.
-
-A rig file has one table per parameter dataclass, the keys being the dataclass field names::
-
-    format_version = 1
-    [cylinder]      # CylinderParams: mass_kg, area_m2, volume_m3, bulk_modulus_Pa, ...
-    [valve]         # ValveParams: ce_V, cd_V, u_max_V, spool_order, ...
-    [friction]      # model = "lugre" | "stribeck", then that model's fields
-    [sensors]       # SensorParams
-    [controller]    # CascadeGains fields (kp_per_s, kd_N_s_per_m, lambda_per_s, ts_s, ...)
-                    # and delay_samples (computation delay, whole control periods)
-    [controller.cylinder]   # optional: what the controller believes, where it differs
-    [controller.valve]      # optional: the same for the valve
-    [identification]        # optional: identified = [...], assumed = [...], source = "..."
-    [identification.std]    # optional: "table.key" = standard deviation (same unit)
-
-An optional field whose value is None is an absent key. Every other key must be present:
-the file is complete (``frictionnet rig init`` writes one with the paper's values).
-Reading uses `tomllib` (``tomli`` on Python 3.10), writing ``tomli-w`` plus one comment line
-per key (its description and unit, from the dataclass docstring).
+"""The rig file (docs/SPEC.md §8.9): one TOML file describing an actuator, its sensors and its
+controller, one table per parameter dataclass. Read with `tomllib` (``tomli`` on Python
+3.10), written with ``tomli-w`` plus one comment line per key (its description and unit,
+from the dataclass docstring).
 """
 
 from __future__ import annotations

@@ -1,18 +1,5 @@
 """Sensor model of the simulated rig (SPEC §2): noise, quantisation and first-order filters.
 
-Every control period the rig samples the true position and chamber pressures, adds Gaussian
-noise (drawn up front from ``numpy.random.default_rng(seed)``, so a run is reproducible) and
-quantises. The log keeps these raw measurements; the controller receives
-
-* position: the raw measurement, or its first-order filtered value when
-  ``position_filter_rad_per_s`` is set;
-* velocity: the backward difference of that position over ts (0 at the first sample),
-  optionally first-order filtered (``velocity_filter_rad_per_s``);
-* load pressure pΔ = pa − pb of the pressures filtered at ``pressure_filter_rad_per_s``.
-
-Filters are the exact zero-order-hold discretisation of ωf/(s + ωf),
-``x[k] = a·x[k−1] + (1 − a)·u[k−1]`` with ``a = exp(−ωf·ts)`` (the same as
-``scipy.signal.cont2discrete(..., method="zoh")``), started at the first sample.
 The scalar helpers use only ``math`` so the same source runs in Python (generic runner)
 and compiled with numba (closed-loop kernel).
 """
@@ -55,6 +42,23 @@ class SensorParams:
         Cut-off of a first-order filter on the differentiated velocity [rad/s]; None
         (default) or 0 for none. Its lag enters the KD·s term: at 500 rad/s the CC tracking
         error roughly triples on the paper run.
+
+    Notes
+    -----
+    Every control period the rig samples the true position and chamber pressures, adds
+    Gaussian noise (drawn up front from ``numpy.random.default_rng(seed)``, so a run is
+    reproducible) and quantises. The log keeps these raw measurements; the controller
+    receives
+
+    * position: the raw measurement, or its first-order filtered value when
+      ``position_filter_rad_per_s`` is set;
+    * velocity: the backward difference of that position over ts (0 at the first sample),
+      optionally first-order filtered (``velocity_filter_rad_per_s``);
+    * load pressure pΔ = pa − pb of the pressures filtered at ``pressure_filter_rad_per_s``.
+
+    Filters are the exact zero-order-hold discretisation of ωf/(s + ωf),
+    ``x[k] = a·x[k−1] + (1 − a)·u[k−1]`` with ``a = exp(−ωf·ts)`` (the same as
+    ``scipy.signal.cont2discrete(..., method="zoh")``), started at the first sample.
     """
 
     position_noise_m: float = 5e-6
