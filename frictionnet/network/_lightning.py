@@ -1,35 +1,6 @@
-"""Lightning pieces: data module (time-block split), module (chunked manual SGD), stopping rule.
-
-How one Lightning step relates to the paper's iterations
---------------------------------------------------------
-The paper's iteration is one pass over all patterns followed by one weight update. Running
-each of those through Lightning's per-step machinery (hooks, logging, progress bar) costs more
-than the update itself for this 17-weight network, so one Lightning ``training_step`` runs a
-*chunk* of ``iterations_per_step`` paper iterations with manual optimisation: every iteration
-is a full forward/backward pass over the (local) training patterns and one ``step()`` of
-the ``torch.optim.SGD`` returned by ``configure_optimizers``. The inner loop calls the torch
-optimizer directly (``self.optimizers(use_pl_optimizer=False)``): Lightning's optimizer
-wrapper runs its hooks on every call (~100 µs, as long as the iteration itself), so with it
-10000 iterations took ~1 s longer. After each chunk the module advances Lightning's
-optimizer-step counter by the number of steps taken, so ``trainer.global_step`` still counts
-optimizer steps (= paper iterations in full-batch mode) for checkpointing. The iteration count
-is kept by the module (logged as ``iteration``, used as the TensorBoard step axis) and by
-`PaperStoppingRule`. The stopping rule is checked after every iteration inside the chunk and the
-chunk ends early when it fires; the callback then stops the trainer.
-
-Gradients: for one-hidden-layer tanh networks (any width, tanh or linear output; the
-paper's 2-4-1 included) the exact closed-form backpropagation of the mean squared error
-(`_model._loss_and_grad`, tested equal to autograd in float64); for every other `NetSpec`
-autograd, the reference path (``gradient="autograd"`` forces it for any spec). Both write
-into one flat buffer laid out as the spec's layer weights followed by Σ|err| and Σerr², so
-under DDP one all-reduce per update sums gradients and errors across processes.
-
-Speed (issue 9): inside a chunk the momentum update is applied in place to the SGD
-optimizer's own ``momentum_buffer`` state with exactly the operations of
-``torch.optim.SGD.step`` (``buf = g`` on the first step, then ``buf·μ + g``;
-``w −= lr·buf``), which is bit-identical to calling ``step()`` (tested) but skips its
-~25 µs of per-call Python machinery; lr and momentum are read from the optimizer's param
-group at every chunk, so a scheduler that edits them still works.
+"""Lightning pieces of the paper's SGD training: the data module (time-block split), the module
+(chunks of full-batch iterations, manual SGD + momentum) and the paper's stopping rule. How a
+Lightning step relates to the paper's iterations: docs/SPEC.md §6, *SGD in Lightning*.
 """
 
 from __future__ import annotations
@@ -285,7 +256,7 @@ class FrictionLightningModule(L.LightningModule):
     momentum : float
         Momentum factor (0 ≤ momentum < 1).
     iterations_per_step : int
-        Paper iterations run inside one Lightning step (see the module notes).
+        Paper iterations run inside one Lightning step (docs/SPEC.md §6).
     dtype : str
         ``"float32"`` or ``"float64"``.
     seed : int
@@ -453,7 +424,7 @@ class FrictionLightningModule(L.LightningModule):
             self._prepare(y.shape[0])
         elif self.net.weights.grad is None:
             self._attach_grads()
-        opt = self.optimizers(use_pl_optimizer=False)       # torch SGD, see the module notes
+        opt = self.optimizers(use_pl_optimizer=False)       # torch SGD, no hooks (SPEC §6)
         group = opt.param_groups[0]
         if group.get("nesterov") or group.get("dampening") or group.get("weight_decay") \
                 or group.get("maximize"):

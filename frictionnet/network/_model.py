@@ -1,15 +1,7 @@
-"""The friction network of a `NetSpec` as a torch module, and its closed-form training gradient.
-
-The module holds ONE flat parameter ``weights`` with every layer's weights and biases in the
-spec's flat layout (`frictionnet.estimators.NetSpec`: for each layer, for each neuron, its
-weights on the previous layer then its bias), and the normalisation as registered buffers.
-`FrictionNet.to_flat` is therefore a concatenation and `FrictionNet.from_flat` a copy; the
-layout is never typed by hand here.
-
-Two gradient paths train it (issue 5 notes, kept): autograd is the reference for every spec;
-`_loss_and_grad` is the exact closed-form backpropagation of the mean squared error for the
-one-hidden-layer tanh networks of any width and either output activation (tested equal to
-autograd in float64), the fast path of the paper's SGD training.
+"""The friction network of a `NetSpec` as a torch module (`FrictionNet`: one flat parameter in
+the spec's layout, the normalisation as buffers), and the exact closed-form gradient of the
+mean squared error for one-hidden-layer tanh networks, the fast path of SGD training
+(autograd is the reference for every spec).
 """
 
 from __future__ import annotations
@@ -252,8 +244,9 @@ class FrictionNet(torch.nn.Module):
 def _uniform_layer(n_cur: int, n_prev: int, dtype: torch.dtype) -> torch.Tensor:
     """One layer's (n_cur, n_prev + 1) weights, Uniform(±1/√n_prev), flattened row-major.
 
-    The paper net's first version drew the hidden block as a (4, 3) tensor and the output as
-    (5,); drawing the same number of values in the same order gives the same values.
+    Drawing the n_cur·(n_prev + 1) values in one call gives, for a seed, the same values as
+    drawing the layer as an (n_cur, n_prev + 1) tensor (the paper net's (4, 3) hidden block and
+    (5,) output), so the initialisation does not depend on the flat layout.
     """
     bound = 1.0 / np.sqrt(float(n_prev))
     return torch.empty(n_cur * (n_prev + 1), dtype=dtype).uniform_(-bound, bound)

@@ -1,16 +1,8 @@
-"""Full-batch second-order trainers: L-BFGS (torch.optim.LBFGS) and Levenberg–Marquardt.
-
-Small networks are the textbook case for Levenberg–Marquardt: the residual Jacobian of a
-17-weight net over tens of thousands of patterns is cheap, and a Gauss–Newton step with
-adaptive damping converges in tens of iterations where SGD needs thousands. Both trainers
-work in float64 on the normalised least-squares problem ``min ½ Σ (o(x_n; w) − y_n)²`` —
-the mean-squared-error objective of the paper's SGD — and leave the trained weights in the
-module. They run without the Lightning Trainer (no per-step machinery to amortise: one call
-each).
-
-The residual Jacobian is the closed form for one-hidden-layer tanh networks
-(`_closed_form_jacobian`, tested equal to ``torch.func.jacfwd``) and ``torch.func.jacfwd``
-otherwise.
+"""Full-batch second-order trainers, run without the Lightning Trainer: L-BFGS
+(``torch.optim.LBFGS``) and Levenberg–Marquardt (``scipy.optimize.least_squares`` with the
+residual Jacobian: the closed form for one-hidden-layer tanh networks, ``torch.func.jacfwd``
+otherwise). Both work in float64 on the normalised least-squares problem
+``min ½ Σ (o(x_n; w) − y_n)²`` and leave the trained weights in the module.
 """
 
 from __future__ import annotations
