@@ -1,11 +1,6 @@
-"""The paper's cascade controller (SPEC §3) with friction feed-forward, NumPy only.
-
-The control law itself lives in pure scalar functions (`cascade_law`, `cascade_step`,
-`deadzone_compensation`, `valve_deadzone`) that the real-time `CascadeController` calls with
-Python floats and the simulated rig compiles with numba; the controller
-describes itself for such a compiled loop with `CascadeController.kernel_spec` (a
-`KernelSpec`). This package never imports torch, numba, pandas or matplotlib, so it can run
-inside a real-time loop.
+"""The paper's cascade controller (SPEC §3) with friction feed-forward, NumPy only (never
+torch, numba, pandas or matplotlib), so it can run inside a real-time loop; the simulated rig
+compiles the same scalar law functions with numba.
 
 Public API
 ----------

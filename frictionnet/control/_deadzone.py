@@ -1,10 +1,7 @@
-"""Array versions of the valve dead zone and its compensation (SPEC §2–3, Eq. 23).
-
-They apply the scalar functions of `_law` element-wise through `numpy.frompyfunc`, so the
-piecewise definition exists exactly once (in `_law`, which the real-time controller and the
-rig's compiled kernel use too): a second `np.select` version would be faster but would have
-to be kept in step with the scalar one by hand. These helpers are for analysis and plots
-(≈ 0.3 µs per element), not for the control loop.
+"""Array versions of the valve dead zone and its compensation (SPEC §2–3, Eq. 23), for
+analysis and plots (≈ 0.3 µs per element), not for the control loop. They apply the scalar
+functions of `_law` element-wise (`numpy.frompyfunc`), so the piecewise definition exists
+exactly once.
 """
 
 from __future__ import annotations
