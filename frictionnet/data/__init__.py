@@ -1,8 +1,9 @@
-"""Logs → friction training patterns (SPEC §5, §8).
+"""Logs → friction training patterns (SPEC §5, §8.3, §8.4).
 
-Read a log (CSV, any column names and units, mapped to canonical SI columns), validate it,
-filter and differentiate position without phase lag, and build the patterns
-e1 = A·(pa − pb) (or the logged force), e2 = ẏ and the friction target FAc = e1 − M·ÿ::
+Read a log (any column names and units, mapped to canonical SI columns), check it against
+`frictionnet.bounds`, filter and differentiate position without phase lag (a registry of
+methods, `register_differentiator`) and build the patterns e1 = A·(pa − pb) (or the logged
+force), e2 = ẏ and the friction target FAc = e1 − M·ÿ::
 
     from frictionnet.data import prepare
     patterns = prepare("LOG.csv", "PATTERNS.csv")              # CSV + PATTERNS.json + PNG
@@ -11,13 +12,9 @@ e1 = A·(pa − pb) (or the logged force), e2 = ẏ and the friction target FAc 
     log = read_log("DATA_EMPS.csv", columns={"t": "t_s", "y": "qm_m", "force": "force_N"})
     patterns = make_patterns(log, mass_kg=95.1089)            # cut-off from the data
 
-Differentiation methods live in a registry (`register_differentiator`): ``"butter-central"``
-(Butterworth + sosfiltfilt + central differences, the IDIM-LS practice; the default, with its
-cut-off chosen from the position spectrum's noise floor) and ``"savgol"`` (Savitzky–Golay).
-Every value that enters is checked against `frictionnet.bounds`. The moving mass comes from
-the log's metadata, an option, or an inverse-dynamics estimate — never a silent default.
-Row numbers in error messages are 1-based *file lines*
-(the header is line 1, the first data row line 2).
+The moving mass comes from the log's metadata, an option, or an inverse-dynamics estimate —
+never a silent default. Row numbers in error messages are 1-based file lines (the header is
+line 1, the first data row line 2).
 """
 
 from __future__ import annotations

@@ -26,7 +26,7 @@ __all__ = ["Patterns", "make_patterns", "read_patterns", "PATTERN_COLUMNS",
            "DEFAULT_METHOD", "DEFAULT_PARAMS"]
 
 PATTERN_COLUMNS = ("t", "force", "velocity", "acceleration", "friction", "position")
-# columns a patterns file must have (files written before `position` existed still load)
+# columns a patterns file must have (`position` only a network that reads it needs)
 _REQUIRED = ("force", "velocity", "acceleration", "friction")
 DEFAULT_METHOD = "butter-central"
 DEFAULT_PARAMS: dict[str, dict[str, Any]] = {"savgol": {}, "butter-central": {}}
