@@ -1,14 +1,10 @@
 """`frictionnet bench`: the performance figures (docs/SPEC.md §8), measured side by side in one
 process, and their targets.
 
-One private module per stage measures that stage through the public API of the package it
-times: ``_simulation.py`` (``bench_simulation``), ``_controller.py``, ``_estimator.py``,
-``_training.py``, ``_prepare.py``, and — once they exist — ``_identify.py``, ``_compare.py``.
-A stage is a module ``frictionnet/bench/_NAME.py`` defining ``bench_NAME() -> dict[str, float]``
-(flat figure names). The stages in `_STAGES` run in that order; a listed module that is not
-installed is skipped, and any other ``_NAME.py`` dropped into this package with a
-``bench_NAME`` function is discovered and run after them. The package ships in the wheel, so
-``frictionnet bench`` works from an installed copy.
+One private module per stage measures it through the public API of the package it times: a
+module ``frictionnet/bench/_NAME.py`` defining ``bench_NAME() -> dict[str, float]`` (flat
+figure names). The stages in `_STAGES` run in that order (a listed module that is not
+installed is skipped), then any other such module found in this package.
 """
 
 from __future__ import annotations

@@ -1,10 +1,7 @@
-"""Optimizer benchmark: the paper network trained by Levenberg–Marquardt on the simulated rig.
-
-Issue 10's figure ``train_lm_s``: on the demo's training data (the default 40 s excitation
-log of the simulated rig, closed loop with the cascade controller, patterns decimated by 5 as
-`frictionnet.pipeline.run_demo` does), the paper's 2-4-1 network trained with
-``optimizer="lm"`` must reach the held-out error of the demo's SGD settings (17.7 N RMS
-against the true friction on the last 20 %, README) in ≤ 1 s of training.
+"""Bench stage ``optimizers``: ``train_lm_s`` (docs/SPEC.md §8.7), the paper network trained by
+Levenberg–Marquardt (and L-BFGS) on the demo's training data — the default 40 s excitation log
+of the simulated rig, patterns decimated by 5 as `frictionnet.pipeline.run_demo` does — to the
+held-out error of the demo's SGD settings (17.7 N RMS against the true friction, README).
 """
 
 from __future__ import annotations
