@@ -1,20 +1,10 @@
-"""Plausibility bounds of physical quantities, one table for every place where data enters.
-
-A finite number is not yet a plausible one: a pressure of 1e308 Pa parses, but it overflows
-the first square or product downstream (training, the baseline fit). Every value that enters
-the toolkit — a log column (CSV, Parquet or an in-memory frame), a patterns file, a mass or
-area option, a rig-file value — is checked against the table `BOUNDS` below with
+"""Plausibility bounds of physical quantities: one table, `BOUNDS`, for every place where data
+enters (a log column, a patterns file, a mass or area option, a rig-file value), checked by
 `check_bounds`, which raises `frictionnet.errors.InputError` naming the source, the row and
-the column of the first offending value.
-
-The bounds are deliberately wide: they refuse values that no actuator this toolkit could be
-used on produces (unit mistakes by a factor 10⁶ and beyond, corrupt files, sentinel values
-such as 1e308 or −9.99e37), never an unusual but real machine. Each entry says why::
-
-    from frictionnet.bounds import check_bounds
-    check_bounds("pressure_Pa", pa, source="LOG.csv", column="pa", first_row=2)
-
-NumPy only (the rig file, the CLI and the data package share it).
+the column of the first non-finite or implausible value. The bounds are wide: they refuse
+what no actuator produces (unit mistakes by 10⁶ and beyond, corrupt files, sentinels such as
+1e308, which parses and then overflows downstream), never an unusual but real machine.
+NumPy only.
 """
 
 from __future__ import annotations
