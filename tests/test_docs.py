@@ -49,6 +49,23 @@ def test_nothing_refers_outside_the_repository():
     assert not hits, hits
 
 
+# "issue N", "issue_N", "#N" with N a number: a tracker that is not in the repository (built
+# from pieces so that this file does not match itself)
+_TRACKER_REF = re.compile("(?<![a-z])" + "issues?" + r"[\s_]*(?:no\.?\s*)?#?\s*\d+"
+                          + r"|(?:^|[\s(])" + "#" + r"\d+(?![-\w])", re.IGNORECASE)
+
+
+def test_nothing_cites_an_issue_number():
+    """Code, docs and test names explain themselves: no reference to an issue tracker's
+    numbers (Markdown anchors such as ``(#1-what-the-toolkit-is-for)`` are not references)."""
+    hits = [f"{p.relative_to(ROOT)}:{k}: {line.strip()[:80]}" for p in _project_files()
+            for k, line in enumerate(p.read_text(errors="replace").splitlines(), 1)
+            if _TRACKER_REF.search(line)]
+    hits += [str(p.relative_to(ROOT)) for p in _project_files()
+             if _TRACKER_REF.search(str(p.relative_to(ROOT)))]
+    assert not hits, hits
+
+
 def test_readme_names_the_paper_and_points_to_the_spec():
     text = (ROOT / "README.md").read_text()
     assert "an ASME paper (2006)" in text

@@ -1,4 +1,4 @@
-"""Quiet, conventional output (issue 12): results on stdout, messages on stderr, progress bars
+"""Quiet, conventional output: results on stdout, messages on stderr, progress bars
 only on a terminal (or ``--progress``) and never on stdout; ``-q`` silences messages; library
 calls print nothing; commands say where every output went."""
 

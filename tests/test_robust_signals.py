@@ -1,4 +1,4 @@
-"""Signals and staged runs (issue 12), each in a real ``python -m frictionnet`` process:
+"""Signals and staged runs, each in a real ``python -m frictionnet`` process:
 Ctrl-C (SIGINT) during training exits 130 and SIGTERM 143 with nothing half-written (no
 weights after the interrupt, no RUN_DIR, no stage folder); an interrupted ``--overwrite`` run
 leaves the previous folder byte for byte; a killed run's stage folder is removed by the next
