@@ -1,5 +1,5 @@
 """Helpers of the tests/test_robust_*.py modules (not a test module): a small good input set
-and the checks every refused command must pass (issue 12): exit status 2, stderr ending in ONE
+and the checks every refused command must pass: exit status 2, stderr ending in ONE
 ``frictionnet CMD: error:`` line naming the path/option/row, no traceback, nothing left over.
 """
 

@@ -78,7 +78,7 @@ def test_check_passes_when_every_listed_target_is_met(extra_stage, capsys):
     ("prepare_work_to_read_ratio", 1.01, False), ("prepare_work_to_read_ratio", 1.0, True),
     ("prepare_parquet_rows_per_s", 2.9e6, False), ("train_lm_s", 0.9, True),
 ])
-def test_targets_of_the_issues(extra_stage, figure, value, met):
+def test_targets(extra_stage, figure, value, met):
     name = extra_stage(f"t_{figure}_{int(value * 10)}".replace(".", "_"), {figure: value})
     res = bench.run_benchmarks(only=(name,))
     assert res["targets"][figure]["met"] is met

@@ -1,4 +1,4 @@
-"""Finite but absurd values (issue 12): one table of physical bounds (frictionnet.bounds),
+"""Finite but absurd values: one table of physical bounds (frictionnet.bounds),
 checked where data enters — the CSV and Parquet readers, logs in memory, options, patterns
 files — so that every stage refuses them with exit 2 and one line naming file, row and
 column, never an overflow traceback."""

@@ -1,7 +1,7 @@
 """`frictionnet compare` / `compare_models`: the JSON contract, the protocol (selection never
 sees the held-out block nor --validate), warnings, and the selected model's file.
 
-Fast tests here; the EMPS and simulated-rig acceptance runs are in test_compare_slow.py.
+Fast tests here; the EMPS and simulated-rig acceptance runs are in test_compare_records.py.
 """
 
 from __future__ import annotations

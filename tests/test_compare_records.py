@@ -1,4 +1,4 @@
-"""Acceptance runs of `compare` (issue 10, "Must show") on real and simulated data.
+"""Acceptance runs of `compare` on real and simulated data.
 
 - EMPS (datasets/emps, patterns with the defaults, last 20 % held out): the best network's
   held-out RMS friction error ≤ 0.85 × the Coulomb–viscous baseline's, and the selected model

@@ -1,4 +1,4 @@
-"""Fuzz test of the controller's promises (issue 12, docs/SPEC.md §3).
+"""Fuzz test of the controller's promises (docs/SPEC.md §3).
 
 10⁵ random measurement vectors (t, y, v, pΔ), extreme values included (±inf, NaN, ±1e308,
 subnormals, 0, huge times), go through `CascadeController.step` for CC, the paper network

@@ -1,4 +1,4 @@
-"""The EMPS record in the repo (issue 10): package data, `frictionnet datasets path emps`, and
+"""The EMPS record in the repo: package data, `frictionnet datasets path emps`, and
 the published inverse-model table reproduced with prepare's defaults (no method flags)."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Closed-loop evaluation (issue 6): metrics, report, sweep, the paper's claim end to end."""
+"""Closed-loop evaluation: metrics, report, sweep, the paper's claim end to end."""
 
 from __future__ import annotations
 
@@ -111,7 +111,7 @@ def test_demo_writes_report_figures_and_exports(demo):
 
 
 def test_ccnn_reaches_the_paper_claim_over_five_seeds(demo):
-    """Median over 5 noise seeds: CCNN ≤ 0.35 × CC and ≤ 1.25 × oracle (issue 6)."""
+    """Median over 5 noise seeds: CCNN ≤ 0.35 × CC and ≤ 1.25 × oracle."""
     from frictionnet.estimators import NetworkEstimator
     from frictionnet.evaluation import ExperimentSettings, run_comparison
     from frictionnet.rig import paper_rig

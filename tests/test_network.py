@@ -10,7 +10,8 @@ import pytest
 
 torch = pytest.importorskip("torch")
 
-from frictionnet.bench._training import _synthetic_patterns  # noqa: E402
+from _helpers import synthetic_patterns  # noqa: E402
+
 from frictionnet.estimators import NetSpec, NetworkEstimator  # noqa: E402
 from frictionnet.network import (  # noqa: E402
     ComputeConfig,
@@ -99,7 +100,7 @@ def test_normaliser_output_can_represent_friction():
 
 
 def test_datamodule_holds_out_last_time_block():
-    df = _synthetic_patterns(1000)
+    df = synthetic_patterns(1000)
     dm = FrictionDataModule(df, validation_fraction=0.2)
     assert len(dm.val_frame) == 200 and len(dm.train_frame) == 800
     assert dm.val_frame["t"].min() > dm.train_frame["t"].max()
@@ -128,7 +129,7 @@ def test_stopping_rule_record():
 
 
 def test_stops_by_target_on_easy_problem(tmp_path):
-    df = _synthetic_patterns(2000)
+    df = synthetic_patterns(2000)
     res = _train(df, out_dir=tmp_path,
                  stopping=StoppingConfig(max_iterations=3000, target_error=0.05),
                  logging=LoggingConfig(progress_bar=False),
@@ -161,7 +162,7 @@ def test_stops_by_iteration_limit_on_hard_problem(tmp_path):
 
 
 def test_training_reduces_error_and_is_deterministic(tmp_path):
-    df = _synthetic_patterns(2000)
+    df = synthetic_patterns(2000)
     kw = dict(stopping=StoppingConfig(max_iterations=300, target_error=0.0), logging=QUIET)
     a = _train(df, out_dir=tmp_path / "a", **kw)
     b = _train(df, out_dir=tmp_path / "b", **kw)
@@ -176,7 +177,7 @@ def test_training_reduces_error_and_is_deterministic(tmp_path):
 
 def test_chunked_lightning_matches_plain_loop(tmp_path):
     """One Lightning step = K iterations; the weights equal K separate SGD updates."""
-    df = _synthetic_patterns(1000)
+    df = synthetic_patterns(1000)
     res = _train(df, out_dir=tmp_path,
                  optimizer=OptimizerConfig(lr=0.3, momentum=0.8, dtype="float64"),
                  stopping=StoppingConfig(max_iterations=25, target_error=0.0),
@@ -197,7 +198,7 @@ def test_chunked_lightning_matches_plain_loop(tmp_path):
 
 
 def test_outputs_written(tmp_path):
-    df = _synthetic_patterns(1500)
+    df = synthetic_patterns(1500)
     res = _train(df, out_dir=tmp_path,
                  stopping=StoppingConfig(max_iterations=200, target_error=0.0),
                  logging=LoggingConfig(progress_bar=False, validate_every_iterations=100))
@@ -233,7 +234,7 @@ def test_regressor_fit_equals_train_network_on_the_training_part(tmp_path, monke
     bit for bit), and writes nothing anywhere."""
     from frictionnet.selection import holdout_split
 
-    df = _synthetic_patterns(1200)
+    df = synthetic_patterns(1200)
     cfg = TrainConfig(optimizer=OptimizerConfig(name=optimizer),
                       stopping=StoppingConfig(max_iterations=iterations, target_error=0.0),
                       logging=QUIET)
@@ -259,7 +260,7 @@ def test_regressor_restarts_refuses_bad_input_and_is_not_fitted_before_fit():
     from frictionnet.errors import InputError, NotFittedError
     from frictionnet.network import ValidationConfig
 
-    df = _synthetic_patterns(800)
+    df = synthetic_patterns(800)
     reg = NetworkRegressor(NetSpec(inputs=("velocity",), hidden=(3,)),
                            TrainConfig(optimizer=OptimizerConfig(name="lm"),
                                        stopping=StoppingConfig(max_iterations=8),

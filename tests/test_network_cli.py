@@ -12,7 +12,8 @@ import pytest
 
 pytest.importorskip("lightning")
 
-from frictionnet.bench._training import _synthetic_patterns  # noqa: E402
+from _helpers import synthetic_patterns  # noqa: E402
+
 from frictionnet.cli import main  # noqa: E402
 from frictionnet.estimators import NetworkEstimator  # noqa: E402
 from frictionnet.network import (  # noqa: E402
@@ -26,7 +27,7 @@ from frictionnet.network import (  # noqa: E402
 @pytest.fixture()
 def patterns_csv(tmp_path) -> Path:
     p = tmp_path / "patterns.csv"
-    _synthetic_patterns(2000).to_csv(p, index=False)
+    synthetic_patterns(2000).to_csv(p, index=False)
     (tmp_path / "patterns.json").write_text('{"format": "frictionnet-patterns", '
                                             '"mass_kg": 20.66, "area_m2": 7.6576e-4}')
     return p
@@ -64,7 +65,7 @@ def test_cli_train_batch_size_option(tmp_path, patterns_csv):
 ])
 def test_cli_train_bad_patterns(tmp_path, capsys, edit, fragment):
     p = tmp_path / "bad.csv"
-    edit(_synthetic_patterns(300)).to_csv(p, index=False)
+    edit(synthetic_patterns(300)).to_csv(p, index=False)
     run = tmp_path / "run"
     assert main(["train", str(p), "--out", str(run), "--no-progress"]) == 2
     err = capsys.readouterr().err
@@ -117,7 +118,7 @@ def test_cli_train_other_specs(tmp_path, patterns_csv, capsys, options, spec):
     est = NetworkEstimator.load(run / "weights.npz")
     assert est.spec.to_dict() == {**spec, "activation": "tanh", "output_activation": "tanh"}
     assert est.metadata["iterations"] == 40
-    frame = _synthetic_patterns(2000)
+    frame = synthetic_patterns(2000)
     assert np.all(np.isfinite(est.estimate_array(frame)))      # reads the spec's columns
 
 

@@ -209,7 +209,7 @@ def sim_patterns(tmp_path_factory):
 
 
 def test_extrapolation_warning_force_split_vs_random_split(sim_patterns):
-    """issue 10: the warning fires on a split by force range, not on a random-in-time split."""
+    """The extrapolation warning fires on a split by force range, not on a random-in-time split."""
     df = sim_patterns
     inputs = ["force", "velocity"]
     q = df["force"].quantile(0.8)

@@ -1,5 +1,5 @@
-"""No silent mass or area (issue 10), single-rod cylinders, measured velocity, the position
-column, logs in memory (issue 9), --drop-invalid alone (issue 12)."""
+"""No silent mass or area, single-rod cylinders, measured velocity, the position
+column, logs in memory, --drop-invalid alone."""
 
 from __future__ import annotations
 

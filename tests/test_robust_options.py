@@ -1,4 +1,4 @@
-"""Options validated up front (issue 12): every numeric option of every command is refused
+"""Options validated up front: every numeric option of every command is refused
 by the parser when out of its range (negative seeds, inf, NaN, zero counts), before any work,
 with one line naming the option; a metadata sidecar nested too deeply is refused naming it.
 Global options are accepted before and after the command."""

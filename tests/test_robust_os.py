@@ -1,4 +1,4 @@
-"""OS errors are input errors (issue 12): unwritable or too long output paths, pipes given as
+"""OS errors are input errors: unwritable or too long output paths, pipes given as
 input files, special files as outputs, OS failures while writing, temporaries left by killed
 runs. Exit status 2, one line naming the user's path, nothing left behind."""
 

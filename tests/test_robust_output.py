@@ -1,4 +1,4 @@
-"""Quiet, conventional output (issue 12): results on stdout, messages on stderr, progress bars
+"""Quiet, conventional output: results on stdout, messages on stderr, progress bars
 only on a terminal (or ``--progress``) and never on stdout; ``-q`` silences messages; library
 calls print nothing; commands say where every output went."""
 
@@ -7,9 +7,8 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
+from _helpers import synthetic_patterns
 from _robust import leftovers, make_inputs, run_cli, run_main
-
-from frictionnet.bench._training import _synthetic_patterns
 
 SMALL_DEMO = ["--duration", "10", "--restarts", "1", "--max-iterations", "300", "--no-sweep"]
 
@@ -17,7 +16,7 @@ SMALL_DEMO = ["--duration", "10", "--restarts", "1", "--max-iterations", "300", 
 @pytest.fixture(scope="module")
 def inputs(tmp_path_factory: pytest.TempPathFactory) -> Path:
     d = make_inputs(tmp_path_factory.mktemp("inputs"))
-    _synthetic_patterns(1000).to_csv(d / "S.csv", index=False)
+    synthetic_patterns(1000).to_csv(d / "S.csv", index=False)
     return d
 
 

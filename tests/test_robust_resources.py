@@ -1,4 +1,4 @@
-"""Resource bounds (issue 12): what cannot fit the machine (cores, memory estimated from
+"""Resource bounds: what cannot fit the machine (cores, memory estimated from
 sizes, run time estimated from sizes) is refused up front with exit 2 naming the options;
 long but legal runs announce an estimate and show progress."""
 

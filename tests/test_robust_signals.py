@@ -1,4 +1,4 @@
-"""Signals and staged runs (issue 12), each in a real ``python -m frictionnet`` process:
+"""Signals and staged runs, each in a real ``python -m frictionnet`` process:
 Ctrl-C (SIGINT) during training exits 130 and SIGTERM 143 with nothing half-written (no
 weights after the interrupt, no RUN_DIR, no stage folder); an interrupted ``--overwrite`` run
 leaves the previous folder byte for byte; a killed run's stage folder is removed by the next
@@ -13,9 +13,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _helpers import synthetic_patterns
 from _robust import leftovers, popen_cli, run_cli, tree
-
-from frictionnet.bench._training import _synthetic_patterns
 
 LONG_TRAIN = ["--max-iterations", "100000000", "--target-error", "0"]
 
@@ -23,7 +22,7 @@ LONG_TRAIN = ["--max-iterations", "100000000", "--target-error", "0"]
 @pytest.fixture(scope="module")
 def patterns(tmp_path_factory: pytest.TempPathFactory) -> Path:
     p = tmp_path_factory.mktemp("pat") / "P.csv"
-    _synthetic_patterns(1000).to_csv(p, index=False)
+    synthetic_patterns(1000).to_csv(p, index=False)
     return p
 
 
