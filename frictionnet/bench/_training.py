@@ -8,7 +8,7 @@ import time
 import numpy as np
 import pandas as pd
 
-__all__ = ["bench_training"]
+__all__ = ["bench_training", "plain_torch_seconds"]
 
 
 def _synthetic_patterns(n: int, seed: int = 0) -> pd.DataFrame:
@@ -55,6 +55,16 @@ def _plain_torch(patterns: pd.DataFrame, *, iterations: int, lr: float, momentum
         return time.perf_counter() - t0
     finally:
         torch.set_num_threads(old)
+
+
+def plain_torch_seconds(*, iterations: int, n_patterns: int = 8000, threads: int | None = 1,
+                        dtype: str = "float32") -> float:
+    """Wall time [s] of ``iterations`` plain-PyTorch iterations on ``n_patterns`` training
+    patterns (the loop `bench_training` compares with; the host calibration uses it too).
+    """
+    patterns = _synthetic_patterns(int(round(n_patterns / 0.8)))
+    return _plain_torch(patterns, iterations=iterations, lr=0.5, momentum=0.9,
+                        target_error=0.0, seed=0, dtype=dtype, threads=threads)
 
 
 def bench_training(n_patterns: int = 8000, iterations: int = 10000, *,

@@ -1,7 +1,10 @@
-"""``frictionnet bench``: performance figures measured in one process (docs/SPEC.md §8).
+"""``frictionnet bench``: what a user waits for (each command in a fresh process), the warm
+library figures and the host's calibration (docs/SPEC.md §8.7).
 
-Exit status 3 with ``--check`` when a figure misses its target (the targets are listed in the
-output; a figure whose stage did not run is not checked).
+Every target is stated in the figure's unit on the reference host and as a ratio to one of
+this host's calibration figures; ``--check`` compares the ratio (the figure itself with
+``--no-calibration``) and exits 3 when a target is missed, naming it. A figure whose stage
+did not run is not checked.
 """
 
 from __future__ import annotations
@@ -21,7 +24,9 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p.add_argument("--json", metavar="OUT", help="write the figures as JSON")
     p.add_argument("--only", nargs="+", default=(), metavar="STAGE",
                    help="run only these stages (simulation, controller, estimator, training, "
-                        "prepare, and any other stage installed)")
+                        "prepare, cold, calibration and any other stage installed)")
+    p.add_argument("--no-calibration", action="store_true",
+                   help="skip the host calibration (targets are then checked in seconds)")
     p.add_argument("--check", action="store_true",
                    help=f"exit {EXIT_TARGET_NOT_MET} when a figure misses its target")
     return p
@@ -30,22 +35,15 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
 def run(args: argparse.Namespace) -> int:
     """Run the benchmarks, print a table; with ``--check`` exit 3 on a missed target."""
     from .._io import check_output_file, write_json
-    from ..bench import run_benchmarks, unmet_targets
+    from ..bench import format_table, run_benchmarks, unmet_targets
 
     if args.json:
         check_output_file(args.json, option="--json")
     progress = sys.stderr.isatty()
-    res = run_benchmarks(only=tuple(args.only),
+    res = run_benchmarks(only=tuple(args.only), calibrate=not args.no_calibration,
                          progress=(lambda s: print(s, file=sys.stderr, flush=True))
                          if progress else None)
-    figures = [k for k in res if k not in ("targets", "seconds", "machine")]
-    width = max((len(k) for k in figures), default=0)
-    for key in figures:
-        t = res["targets"].get(key)
-        mark = "" if t is None else (
-            f"   target {'≥' if t['comparison'] == 'ge' else '≤'} {t['target']:g}: "
-            f"{'met' if t['met'] else 'NOT MET'}")
-        print(f"{key:<{width}}  {res[key]:14.4g}{mark}")
+    print(format_table(res))
     if args.json:
         write_json(args.json, res)
         from ._common import wrote
