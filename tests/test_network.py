@@ -26,7 +26,11 @@ from frictionnet.network import (  # noqa: E402
     TrainConfig,
     train_network,
 )
-from frictionnet.network._model import _augment, _loss_and_grad  # noqa: E402
+from frictionnet.network._model import (  # noqa: E402
+    _augment,
+    _ClosedFormWorkspace,
+    _loss_and_grad,
+)
 
 QUIET = LoggingConfig(progress_bar=False, log_figures=False)
 
@@ -87,6 +91,30 @@ def test_closed_form_gradient_matches_autograd():
                                atol=1e-14)
     assert float(s) / n == pytest.approx(float(loss.detach()), rel=1e-12)
     assert float(a) / n == pytest.approx(float((out - y).detach().abs().mean()), rel=1e-12)
+
+
+@pytest.mark.parametrize("dtype", [torch.float32, torch.float64])
+@pytest.mark.parametrize("activation", ["tanh", "linear"])
+@pytest.mark.parametrize("width", [4, 6])
+def test_preallocated_closed_form_step_is_bit_identical(dtype, activation, width):
+    """The full-batch training loop's preallocated step = `_loss_and_grad`, bit for bit,
+    over repeated calls (its buffers are reused and must not leak between calls)."""
+    rng = np.random.default_rng(width)
+    n = 3001
+    xa = _augment(rng.uniform(-1, 1, (2, n)), dtype)
+    y = torch.as_tensor(rng.uniform(-0.8, 0.8, n), dtype=dtype)
+    ws = _ClosedFormWorkspace(width, xa, y, activation)
+    for k in range(3):
+        w = torch.as_tensor(rng.uniform(-1, 1, width * 4 + 1), dtype=dtype)
+        hidden, output = w[:width * 3].view(width, 3), w[width * 3:]
+        ref = [torch.zeros(width, 3, dtype=dtype), torch.zeros(width + 1, dtype=dtype)]
+        got = [torch.full((width, 3), float("nan"), dtype=dtype),
+               torch.full((width + 1,), float("nan"), dtype=dtype)]
+        a0, s0 = _loss_and_grad(hidden, output, xa, y, 2.0 / n, *ref, activation)
+        with torch.no_grad():
+            a1, s1 = ws.step(hidden, output, 2.0 / n, *got)
+        assert torch.equal(a0, a1) and torch.equal(s0, s1), k
+        assert torch.equal(ref[0], got[0]) and torch.equal(ref[1], got[1]), k
 
 
 def test_normaliser_output_can_represent_friction():

@@ -50,6 +50,7 @@ from ._model import (
     Normaliser,
     _augment,
     _closed_form_step,
+    _ClosedFormWorkspace,
     closed_form_supported,
 )
 
@@ -339,6 +340,7 @@ class FrictionLightningModule(L.LightningModule):
         self._gen: torch.Generator | None = None
         self.iteration = 0
         self._opt_steps = 0
+        self._ws: _ClosedFormWorkspace | None = None
 
     # ------------------------------------------------------------------ setup
     def setup(self, stage: str) -> None:
@@ -411,10 +413,24 @@ class FrictionLightningModule(L.LightningModule):
             buf.mul_(self._momentum).add_(p.grad)
             p.add_(buf, alpha=-self._lr)
 
+    def _workspace(self, xa: torch.Tensor, y: torch.Tensor) -> _ClosedFormWorkspace | None:
+        """The preallocated closed-form step for this full batch (None for autograd)."""
+        if not self.closed_form:
+            return None
+        ws = self._ws
+        if ws is None or ws.xa is not xa or ws.y is not y:
+            ws = self._ws = _ClosedFormWorkspace(self.spec.hidden[0], xa, y,
+                                                 self.spec.output_activation)
+        return ws
+
     def _full_batch_iteration(self, opt: Any, xa: torch.Tensor, y: torch.Tensor,
                               dist: Any) -> tuple[float, float, int]:
         buf = self._gbuf
-        a, s = self._loss_and_grad(xa, y, 2.0 / self._n_total)
+        ws = self._ws
+        if ws is not None:
+            a, s = ws.step(self._hidden, self._output, 2.0 / self._n_total, *self._grad_views)
+        else:
+            a, s = self._loss_and_grad(xa, y, 2.0 / self._n_total)
         if dist is not None:
             buf[self._nw] = a
             buf[self._nw + 1] = s
@@ -446,6 +462,50 @@ class FrictionLightningModule(L.LightningModule):
             steps += 1
         return a_sum / self._n_total, s_sum / self._n_total, steps
 
+    def _closed_form_chunk(self, opt: torch.optim.Optimizer, record: Any
+                           ) -> tuple[int, int, float, float, float]:
+        """`_full_batch_iteration` up to ``iterations_per_step`` times, in one process, with
+        the closed-form gradient: the same operations in the same order, with the loop's
+        Python overhead out of the way (locals for every attribute, one ``.item()`` per
+        iteration: the squared errors are read once at the end of the chunk).
+
+        Returns (iterations, optimizer steps, last error, Σ error, Σ mean squared error).
+        """
+        ws_step = self._ws.step
+        hidden, output = self._hidden, self._output
+        gh, go = self._grad_views
+        n = self._n_total
+        scale = 2.0 / n
+        p = self.net.weights
+        grad = p.grad
+        state = opt.state[p]
+        lr, momentum = self._lr, self._momentum
+        neg_lr = -lr
+        buf = state.get("momentum_buffer")
+        squares = []
+        err_sum = err = 0.0
+        k = 0
+        for k in range(1, self.hparams.iterations_per_step + 1):  # noqa: B007
+            a, sq = ws_step(hidden, output, scale, gh, go)
+            err = a.item() / n
+            squares.append(sq)
+            # the update of `_update`, i.e. of torch.optim.SGD.step
+            if momentum == 0.0:
+                p.add_(grad, alpha=neg_lr)
+            elif buf is None:
+                buf = state["momentum_buffer"] = torch.clone(grad).detach()
+                p.add_(buf, alpha=neg_lr)
+            else:
+                buf.mul_(momentum).add_(grad)
+                p.add_(buf, alpha=neg_lr)
+            err_sum += err
+            if record(err):
+                break
+        mse_sum = 0.0
+        for x in torch.stack(squares).tolist():
+            mse_sum += x / n
+        return k, k, err, err_sum, mse_sum
+
     def training_step(self, batch: tuple[torch.Tensor, torch.Tensor], batch_idx: int) -> None:
         """Run up to ``iterations_per_step`` paper iterations on the full (local) batch."""
         xa, y = batch
@@ -467,17 +527,21 @@ class FrictionLightningModule(L.LightningModule):
         record = rule.record if rule is not None else (lambda e: False)
         if self.closed_form:
             self._hidden, self._output = self.net.hidden, self.net.output
+        self._ws = None if mini else self._workspace(xa, y)
         err_sum = mse_sum = 0.0
         k = steps = 0
         # counters are locals inside the chunk (nn.Module.__setattr__ costs ~1 µs a call)
         with torch.no_grad():
-            for k in range(1, self.hparams.iterations_per_step + 1):  # noqa: B007
-                err, mse, n_steps = step(opt, xa, y, dist)
-                err_sum += err
-                mse_sum += mse
-                steps += n_steps
-                if record(err):
-                    break
+            if self._ws is not None and dist is None:
+                k, steps, err, err_sum, mse_sum = self._closed_form_chunk(opt, record)
+            else:
+                for k in range(1, self.hparams.iterations_per_step + 1):  # noqa: B007
+                    err, mse, n_steps = step(opt, xa, y, dist)
+                    err_sum += err
+                    mse_sum += mse
+                    steps += n_steps
+                    if record(err):
+                        break
         self.iteration += k
         self._opt_steps += steps
         self._advance_global_step(steps)

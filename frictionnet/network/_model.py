@@ -318,3 +318,51 @@ def _closed_form_step(hidden: torch.Tensor, output: torch.Tensor, xa: torch.Tens
 #: `_closed_form_step` under ``torch.no_grad()`` (the training loop enters no_grad once per
 #: chunk and calls `_closed_form_step` directly: the decorator costs a few µs per call).
 _loss_and_grad = torch.no_grad()(_closed_form_step)
+
+
+class _ClosedFormWorkspace:
+    """`_closed_form_step` for one fixed batch, with every intermediate preallocated.
+
+    The same kernels on the same operands in the same order as `_closed_form_step` (the
+    results are bit-identical, tested), but written into buffers allocated once instead of
+    ~10 new tensors per iteration; the full-batch SGD loop calls `step` thousands of times
+    on the same (n_in + 1)×n batch. Call under ``torch.no_grad()``.
+    """
+
+    def __init__(self, width: int, xa: torch.Tensor, y: torch.Tensor,
+                 output_activation: str = "tanh") -> None:
+        n = int(xa.shape[1])
+        dtype = xa.dtype
+        self.width = int(width)
+        self.xa, self.y, self.xa_t = xa, y, xa.T
+        self.tanh_output = output_activation == "tanh"
+        self.h = torch.empty(width, n, dtype=dtype)
+        self.wg = torch.empty(width, n, dtype=dtype)
+        self.z = torch.empty(n, dtype=dtype)
+        self.d = torch.empty(n, dtype=dtype)
+        self.g = torch.empty(n, dtype=dtype)
+        self.absd = torch.empty(n, dtype=dtype)
+
+    def step(self, hidden: torch.Tensor, output: torch.Tensor, scale: float,
+             grad_hidden: torch.Tensor, grad_output: torch.Tensor
+             ) -> tuple[torch.Tensor, torch.Tensor]:
+        """`_closed_form_step(hidden, output, xa, y, scale, grad_hidden, grad_output)`."""
+        width = self.width
+        h, z, d, g, wg = self.h, self.z, self.d, self.g, self.wg
+        torch.mm(hidden, self.xa, out=h)
+        torch.tanh(h, out=h)                             # W×n
+        torch.addmv(output[width:width + 1].expand(h.shape[1]), h.T, output[:width], out=z)
+        o = torch.tanh(z, out=z) if self.tanh_output else z
+        torch.sub(o, self.y, out=d)
+        abs_sum = torch.abs(d, out=self.absd).sum()
+        sq_sum = d.dot(d)
+        if self.tanh_output:
+            torch.addcmul(d, d, o.mul_(o), value=-1.0, out=g).mul_(scale)
+        else:
+            g = d.mul_(scale)
+        torch.mv(h, g, out=grad_output[:width])
+        torch.sum(g, 0, keepdim=True, out=grad_output[width:width + 1])
+        torch.outer(output[:width], g, out=wg)           # W×n
+        wg.addcmul_(wg, h.mul_(h), value=-1.0)           # (1 − H²)·(w ⊗ g)
+        torch.mm(wg, self.xa_t, out=grad_hidden)
+        return abs_sum, sq_sum
