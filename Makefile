@@ -24,10 +24,12 @@ venv: $(STAMP)
 demo: $(VENV)/.installed
 	$(VENV)/bin/frictionnet demo --out $(OUT) --overwrite
 
+# the default tier (ruff, then pytest in parallel: pyproject.toml's addopts)
 test: $(STAMP)
 	$(VENV)/bin/ruff check frictionnet tests scripts
 	$(PY) -m pytest
 
+# the tests marked slow (CI runs them after `make test`)
 test-slow: $(STAMP)
 	$(PY) -m pytest -m slow
 

@@ -297,13 +297,9 @@ def test_auto_decimation_from_patterns_metadata() -> None:
     assert auto.params_["viscous_Ns_per_m"] == pytest.approx(800.0, rel=1e-6)
 
 
-def test_fit_baseline_names_the_friction_error(tmp_path: Path, capsys) -> None:
-    from _synthlog import make_log
-
-    log = tmp_path / "log.csv"
-    make_log(log)
-    pat = tmp_path / "pat.csv"
-    assert main(["prepare", str(log), "--out", str(pat), "--no-plot"]) == 0
+def test_fit_baseline_names_the_friction_error(tmp_path: Path, synthetic_patterns_csv: Path,
+                                               capsys) -> None:
+    pat = synthetic_patterns_csv
     capsys.readouterr()
     out = tmp_path / "fit.json"
     assert main(["fit-baseline", str(pat), "--model", "lugre-static", "--json", str(out)]) == 0

@@ -368,3 +368,25 @@ def test_demo_overwrite_failing_run_restores_old_folder(tmp_path: Path,
     with pytest.raises(RuntimeError):
         main(["demo", "--out", str(new)])
     assert not new.exists()
+
+
+def test_a_second_run_on_a_folder_being_written_is_refused(base: Path, tmp_path: Path,
+                                                           capsys: pytest.CaptureFixture[str]
+                                                           ) -> None:
+    """While a run holds RUN_DIR (its stage folder and lock), ``train --out RUN_DIR
+    --overwrite`` exits 2 naming the folder and touches nothing (the in-process form of the
+    two-process test in test_robust_signals.py, slow tier)."""
+    from frictionnet._io import staged_folder
+
+    run = tmp_path / "RUN"
+    with staged_folder(run) as staged:
+        (staged.stage / "partial").write_text("the first run's work")
+        before = _tree(tmp_path)
+        capsys.readouterr()
+        status = main(["train", str(base / "P.csv"), "--out", str(run), "--overwrite",
+                       "--max-iterations", "5"])
+        err = capsys.readouterr().err.strip().splitlines()
+        assert status == 2 and len(err) == 1
+        assert str(run) in err[0] and "another frictionnet run" in err[0]
+        assert _tree(tmp_path) == before
+    assert (run / "partial").read_text() == "the first run's work"

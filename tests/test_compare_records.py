@@ -16,15 +16,6 @@ import pytest
 pytest.importorskip("torch")
 
 
-@pytest.fixture(scope="module")
-def emps_patterns():
-    from frictionnet.data import prepare
-    from frictionnet.datasets import emps
-
-    return prepare(emps(), columns={"t": "t_s", "y": "qm_m", "force": "force_N"},
-                   mass_kg=95.1089)
-
-
 def _check_emps(res, capsys, label: str) -> None:
     hold = {m.name: m.holdout["rms_friction_N"] for m in res.models}
     nets = [m for m in res.models if m.kind == "network"]

@@ -14,6 +14,9 @@ from frictionnet.trajectory import paper_trajectory
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
+# one worker runs them all: the module's demo run is made once
+pytestmark = pytest.mark.xdist_group("evaluation_demo")
+
 
 # -- metrics on a log with a known error -----------------------------------------------------
 

@@ -26,6 +26,9 @@ from frictionnet.rig import (
 )
 from frictionnet.trajectory import excitation_trajectory, paper_trajectory
 
+# one worker runs them all: the compiled replay kernels and the logs are made once
+pytestmark = pytest.mark.xdist_group("identify")
+
 P = CylinderParams()
 # three rigs that differ from the paper's: mass ±30 %, β ±30 %, Ks ±20 %, edges ±50 %,
 # friction levels ±30 %

@@ -197,15 +197,8 @@ def test_data_warnings():
 
 # ------------------------------------------------------------------ simulated rig
 @pytest.fixture(scope="module")
-def sim_patterns(tmp_path_factory):
-    from frictionnet.data import make_patterns, read_log
-    from frictionnet.rig import paper_rig, simulate
-    from frictionnet.trajectory import excitation_trajectory
-
-    traj = excitation_trajectory(20.0, seed=0)
-    log = simulate(paper_rig(), traj, seed=0)
-    path = log.write(tmp_path_factory.mktemp("sim") / "log.csv")
-    return make_patterns(read_log(path), decimate=5).frame
+def sim_patterns(sim_patterns_20s):
+    return sim_patterns_20s
 
 
 def test_extrapolation_warning_force_split_vs_random_split(sim_patterns):

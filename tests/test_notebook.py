@@ -1,6 +1,7 @@
-"""notebooks/paper_reproduction.ipynb: committed clean, in sync with its generator, and it runs.
+"""notebooks/paper_reproduction.ipynb: committed clean, in sync with its generator, calling only
+current public API, and it runs.
 
-The execution test runs the whole notebook in a fresh "python3" kernel at small settings
+The execution test (slow tier) runs the whole notebook in a fresh "python3" kernel at small settings
 (10 s training log, 1500 iterations, 1 restart) and checks the numbers it reports.
 """
 
@@ -72,6 +73,43 @@ def _outputs(nb: nbformat.NotebookNode) -> tuple[str, list[str]]:
     return "".join(streams), markdown
 
 
+def test_notebook_calls_only_current_public_api():
+    """Every ``fn.NAME`` and ``from frictionnet... import NAME`` of the notebook exists and is
+    public (the full run is in the slow tier)."""
+    import ast
+    import importlib
+
+    import frictionnet as fn
+
+    code = "\n".join(line for c in _read().cells if c.cell_type == "code"
+                     for line in c.source.splitlines() if not line.lstrip().startswith("%"))
+    tree = ast.parse(code)
+    missing = [f"fn.{n.attr}" for n in ast.walk(tree)
+               if isinstance(n, ast.Attribute) and isinstance(n.value, ast.Name)
+               and n.value.id == "fn" and n.attr not in fn.__all__]
+    # each fn.NAME(...) call passes arguments its signature accepts (keywords by name)
+    import inspect
+
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute) \
+                and isinstance(node.func.value, ast.Name) and node.func.value.id == "fn" \
+                and node.func.attr in fn.__all__:
+            sig = inspect.signature(getattr(fn, node.func.attr))
+            args = [None] * len(node.args)
+            kwargs = {k.arg: None for k in node.keywords if k.arg is not None}
+            try:
+                sig.bind(*args, **kwargs)
+            except TypeError as exc:
+                missing.append(f"fn.{node.func.attr}: {exc}")
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom) and node.module.startswith("frictionnet"):
+            module = importlib.import_module(node.module)
+            public = getattr(module, "__all__", ())
+            missing += [f"{node.module}.{a.name}" for a in node.names if a.name not in public]
+    assert not missing, missing
+
+
+@pytest.mark.slow
 def test_notebook_runs_small(tmp_path, monkeypatch):
     pytest.importorskip("ipykernel")
     nbclient = pytest.importorskip("nbclient")

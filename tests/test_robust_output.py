@@ -10,7 +10,7 @@ import pytest
 from _helpers import synthetic_patterns
 from _robust import leftovers, make_inputs, run_cli, run_main
 
-SMALL_DEMO = ["--duration", "10", "--restarts", "1", "--max-iterations", "300", "--no-sweep"]
+SMALL_DEMO = ["--duration", "4", "--restarts", "1", "--max-iterations", "30", "--no-sweep"]
 
 
 @pytest.fixture(scope="module")
@@ -20,7 +20,8 @@ def inputs(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return d
 
 
-@pytest.mark.parametrize("extra", [[], ["--progress"]], ids=["piped", "piped-progress"])
+@pytest.mark.parametrize("extra", [[], pytest.param(["--progress"], marks=pytest.mark.slow)],
+                         ids=["piped", "piped-progress"])
 def test_piped_demo_output_is_small_and_readable(extra: list[str], tmp_path: Path) -> None:
     """``frictionnet demo > out.txt 2> err.txt``: a few lines, no bar redraws on stdout."""
     proc = run_cli([*extra, "demo", "--out", str(tmp_path / "D"), *SMALL_DEMO], timeout=600)

@@ -44,9 +44,10 @@ def _one_error_line(err: str, command: str, word: str) -> None:
     assert err.strip().splitlines()[-1].startswith(f"frictionnet {command}: {word}"), err
 
 
-@pytest.mark.parametrize("sig, status, word", [(signal.SIGINT, 130, "interrupted"),
-                                               (signal.SIGTERM, 143, "terminated")],
-                         ids=["SIGINT", "SIGTERM"])
+@pytest.mark.parametrize("sig, status, word", [
+    (signal.SIGINT, 130, "interrupted"),
+    pytest.param(signal.SIGTERM, 143, "terminated", marks=pytest.mark.slow)],
+    ids=["SIGINT", "SIGTERM"])
 def test_signal_during_training_writes_nothing(sig: int, status: int, word: str,
                                                patterns: Path, tmp_path: Path) -> None:
     run = tmp_path / "new" / "RUN"
@@ -61,6 +62,7 @@ def test_signal_during_training_writes_nothing(sig: int, status: int, word: str,
     assert not leftovers(tmp_path)
 
 
+@pytest.mark.slow
 def test_interrupted_overwrite_keeps_the_previous_run(patterns: Path, tmp_path: Path) -> None:
     run = tmp_path / "RUN"
     done = run_cli(["train", str(patterns), "--out", str(run), "--max-iterations", "20"])
@@ -74,6 +76,7 @@ def test_interrupted_overwrite_keeps_the_previous_run(patterns: Path, tmp_path: 
     assert tree(run) == before and not leftovers(tmp_path)
 
 
+@pytest.mark.slow
 def test_killed_run_leaves_old_folder_and_next_run_cleans_up(patterns: Path,
                                                              tmp_path: Path) -> None:
     """SIGKILL cannot be handled: the previous RUN_DIR stays intact (the run was staged);
@@ -95,6 +98,7 @@ def test_killed_run_leaves_old_folder_and_next_run_cleans_up(patterns: Path,
     assert tree(run) != before                              # the new run replaced the old
 
 
+@pytest.mark.slow
 def test_second_run_on_the_same_folder_is_refused(patterns: Path, tmp_path: Path) -> None:
     run = tmp_path / "RUN"
     first = popen_cli(["train", str(patterns), "--out", str(run), *LONG_TRAIN])
@@ -114,6 +118,7 @@ def test_second_run_on_the_same_folder_is_refused(patterns: Path, tmp_path: Path
     assert not run.exists() and not leftovers(tmp_path)
 
 
+@pytest.mark.slow
 def test_interrupted_demo_keeps_the_previous_folder(tmp_path: Path) -> None:
     out = tmp_path / "D"
     out.mkdir()
@@ -129,6 +134,7 @@ def test_interrupted_demo_keeps_the_previous_folder(tmp_path: Path) -> None:
     assert tree(out) == {"report.md": b"old report"} and not leftovers(tmp_path)
 
 
+@pytest.mark.slow
 def test_weights_file_never_half_written_on_interrupt(patterns: Path, tmp_path: Path) -> None:
     """An interrupted run writes no weights anywhere (not even in the stage folder it drops)."""
     proc = popen_cli(["train", str(patterns), "--out", str(tmp_path / "RUN"), *LONG_TRAIN])
