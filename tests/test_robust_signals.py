@@ -13,9 +13,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _helpers import synthetic_patterns
 from _robust import leftovers, popen_cli, run_cli, tree
-
-from frictionnet.bench._training import _synthetic_patterns
 
 LONG_TRAIN = ["--max-iterations", "100000000", "--target-error", "0"]
 
@@ -23,7 +22,7 @@ LONG_TRAIN = ["--max-iterations", "100000000", "--target-error", "0"]
 @pytest.fixture(scope="module")
 def patterns(tmp_path_factory: pytest.TempPathFactory) -> Path:
     p = tmp_path_factory.mktemp("pat") / "P.csv"
-    _synthetic_patterns(1000).to_csv(p, index=False)
+    synthetic_patterns(1000).to_csv(p, index=False)
     return p
 
 
@@ -45,9 +44,10 @@ def _one_error_line(err: str, command: str, word: str) -> None:
     assert err.strip().splitlines()[-1].startswith(f"frictionnet {command}: {word}"), err
 
 
-@pytest.mark.parametrize("sig, status, word", [(signal.SIGINT, 130, "interrupted"),
-                                               (signal.SIGTERM, 143, "terminated")],
-                         ids=["SIGINT", "SIGTERM"])
+@pytest.mark.parametrize("sig, status, word", [
+    (signal.SIGINT, 130, "interrupted"),
+    pytest.param(signal.SIGTERM, 143, "terminated", marks=pytest.mark.slow)],
+    ids=["SIGINT", "SIGTERM"])
 def test_signal_during_training_writes_nothing(sig: int, status: int, word: str,
                                                patterns: Path, tmp_path: Path) -> None:
     run = tmp_path / "new" / "RUN"
@@ -62,6 +62,7 @@ def test_signal_during_training_writes_nothing(sig: int, status: int, word: str,
     assert not leftovers(tmp_path)
 
 
+@pytest.mark.slow
 def test_interrupted_overwrite_keeps_the_previous_run(patterns: Path, tmp_path: Path) -> None:
     run = tmp_path / "RUN"
     done = run_cli(["train", str(patterns), "--out", str(run), "--max-iterations", "20"])
@@ -75,6 +76,7 @@ def test_interrupted_overwrite_keeps_the_previous_run(patterns: Path, tmp_path: 
     assert tree(run) == before and not leftovers(tmp_path)
 
 
+@pytest.mark.slow
 def test_killed_run_leaves_old_folder_and_next_run_cleans_up(patterns: Path,
                                                              tmp_path: Path) -> None:
     """SIGKILL cannot be handled: the previous RUN_DIR stays intact (the run was staged);
@@ -96,6 +98,7 @@ def test_killed_run_leaves_old_folder_and_next_run_cleans_up(patterns: Path,
     assert tree(run) != before                              # the new run replaced the old
 
 
+@pytest.mark.slow
 def test_second_run_on_the_same_folder_is_refused(patterns: Path, tmp_path: Path) -> None:
     run = tmp_path / "RUN"
     first = popen_cli(["train", str(patterns), "--out", str(run), *LONG_TRAIN])
@@ -115,6 +118,7 @@ def test_second_run_on_the_same_folder_is_refused(patterns: Path, tmp_path: Path
     assert not run.exists() and not leftovers(tmp_path)
 
 
+@pytest.mark.slow
 def test_interrupted_demo_keeps_the_previous_folder(tmp_path: Path) -> None:
     out = tmp_path / "D"
     out.mkdir()
@@ -130,6 +134,7 @@ def test_interrupted_demo_keeps_the_previous_folder(tmp_path: Path) -> None:
     assert tree(out) == {"report.md": b"old report"} and not leftovers(tmp_path)
 
 
+@pytest.mark.slow
 def test_weights_file_never_half_written_on_interrupt(patterns: Path, tmp_path: Path) -> None:
     """An interrupted run writes no weights anywhere (not even in the stage folder it drops)."""
     proc = popen_cli(["train", str(patterns), "--out", str(tmp_path / "RUN"), *LONG_TRAIN])
