@@ -239,6 +239,7 @@ def test_train_reports_extrapolation_on_force_ordered_patterns(sim_patterns, tmp
     assert h["relative_error"] == pytest.approx(h["rms_friction_N"] * np.sqrt(len(f))
                                                 / np.linalg.norm(f), rel=1e-9)
     assert set(h) == {"rms_friction_N", "relative_error", "r2", "extrapolation_fraction",
+                      "extrapolation_error_share", "extrapolation_distance",
                       "rms_true_friction_N"}
 
 

@@ -17,21 +17,29 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     """Register the ``compare`` sub-command."""
     p = sub.add_parser(
         "compare", help="fit every friction model family and score each on held-out data",
+        usage="frictionnet compare PATTERNS.csv --json OUT.json [options]\n"
+              "       frictionnet compare --list",
         description="Fit the parametric baselines and several friction networks on the same "
                     "patterns, score each on the held-out last time block of PATTERNS (and on "
                     "--validate OTHER.csv), and print a leaderboard. Restarts and the choice "
-                    "of model use an inner validation block of the training part (or blocked "
-                    "K-fold, --folds), never the held-out block nor OTHER, so their scores "
-                    "stay unbiased. `frictionnet compare --list` names the models.")
+                    "of model use inner validation rows spread across the training part (or "
+                    "blocked K-fold, --folds), never the friction target of the held-out "
+                    "block nor of OTHER, so their scores stay unbiased; a model that "
+                    "extrapolates (on the inner rows, or on the inputs of the held-out block "
+                    "or OTHER) or whose fit is non-physical is chosen only by a clear margin, "
+                    "and the output says why the model was chosen. `frictionnet compare "
+                    "--list` names the models.")
     p.add_argument("patterns", nargs="?", metavar="PATTERNS.csv",
                    help="patterns file (from `frictionnet prepare`)")
+    req = p.add_argument_group("required (except with --list)")
+    req.add_argument("--json", metavar="OUT.json", help="write the comparison as JSON")
     p.add_argument("--validate", metavar="OTHER.csv",
-                   help="other patterns, scored only (never used to choose)")
+                   help="other patterns, scored only (their friction target never takes part in "
+                        "the choice; a model extrapolating on their inputs is flagged)")
     p.add_argument("--models", metavar="A,B,...",
                    help="comma list of model names (see --list; default: the models marked "
                         "'default')")
     p.add_argument("--list", action="store_true", help="list the model names and exit")
-    p.add_argument("--json", metavar="OUT.json", help="write the comparison as JSON (required)")
     p.add_argument("--plot", metavar="OUT.png",
                    help="figure: friction vs velocity, held-out error over time")
     p.add_argument("--report", metavar="OUT.md", help="write a Markdown report")
@@ -41,9 +49,11 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     p.add_argument("--holdout", type=float, default=0.2, metavar="FRACTION",
                    help="held-out last block of PATTERNS (default 0.2)")
     p.add_argument("--inner", type=float, default=0.2, metavar="FRACTION",
-                   help="inner validation block, last part of the training part (default 0.2)")
+                   help="inner validation rows, a share of the training part in blocks "
+                        "spread across it (default 0.2)")
     p.add_argument("--folds", type=int, default=None, metavar="K",
-                   help="blocked K-fold over the training part for the selection score")
+                   help="blocked K-fold over the training part for the selection score "
+                        "(each fold's blocks spread across it)")
     p.add_argument("--seed", type=int, default=0, metavar="N",
                    help="first seed of the networks' restarts (default 0)")
     p.add_argument("--restarts", type=int, default=None, metavar="N",
@@ -126,8 +136,7 @@ def run(args: argparse.Namespace) -> int:
                             folds=args.folds, seed=args.seed, restarts=args.restarts,
                             progress=_progress)
     print(result.leaderboard())
-    print(f"\nselected: {result.selected} (lowest RMS friction error on the inner validation "
-          "block; * above)")
+    print(f"\nselected (* above): {result.reason}")
     # the warnings went to stderr once, as the library logged them
     # all outputs or none: every file goes to a temporary name first, moved into place only
     # when all of them (and the selected model) have been written

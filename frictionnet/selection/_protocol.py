@@ -1,9 +1,9 @@
-"""The selection protocol: inner validation blocks, restarts chosen on them, each family's
-final model, and the choice of the model (docs/SPEC.md §7).
+"""The selection protocol: inner validation blocks, restarts chosen on them and each
+family's final model (docs/SPEC.md §7); the choice between families is in ``_policy``.
 
-Everything that is chosen — a network's seed, the model itself — is chosen on an inner block
-of the training part (its last ``inner_fraction``, or each of K blocked folds in turn); the
-held-out block and any ``validate`` data never take part, so their scores stay unbiased.
+A network's seed is chosen on the inner validation rows of the training part — ``inner_fraction``
+of it in blocks spread across the whole part (`inner_split`), or each of K blocked folds in
+turn (`blocked_folds`); the held-out block and any ``validate`` data never take part.
 """
 
 from __future__ import annotations
@@ -11,7 +11,7 @@ from __future__ import annotations
 import contextlib
 import logging
 import math
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -20,14 +20,22 @@ import pandas as pd
 
 from ..estimators import root_mean_square
 from ._families import ModelFamily
-from ._splits import blocked_folds, holdout_split
+from ._splits import INNER_BLOCKS, blocked_folds, inner_split
 
-__all__ = ["inner_splits", "fit_family", "select", "SELECTION_RULE"]
-
-#: How `select` chooses (recorded in the results).
-SELECTION_RULE = "lowest RMS friction error on the inner validation block"
+__all__ = ["inner_splits", "fit_family", "InnerFit"]
 
 Split = tuple[pd.DataFrame, pd.DataFrame]
+
+
+@dataclass(frozen=True)
+class InnerFit:
+    """What one family did on the inner splits: per split the rows its model was fitted on
+    and its error F − F̂ [N] on that split's validation rows (concatenated in split order,
+    the same rows for every family).
+    """
+
+    fitted: tuple[pd.DataFrame, ...]
+    error: np.ndarray
 
 
 @contextlib.contextmanager
@@ -44,16 +52,26 @@ def quiet(*names: str) -> Iterator[None]:
             lg.setLevel(level)
 
 
-def inner_splits(train: pd.DataFrame, inner_fraction: float, folds: int | None
-                 ) -> list[Split]:
-    """(fit rows, inner validation rows) of the training part: its last ``inner_fraction``,
-    or with ``folds=K`` each of K contiguous blocks in turn.
+#: The inputs any model may read: `inner_split` chooses its phase on them.
+MODEL_INPUTS = ("force", "velocity", "position")
+
+
+def inner_splits(train: pd.DataFrame, inner_fraction: float, folds: int | None, *,
+                 gap_rows: int = 0) -> list[Split]:
+    """(fit rows, inner validation rows) of the training part: `inner_split` (``inner_fraction``
+    of the rows in `INNER_BLOCKS` blocks spread across it, its phase chosen on the model
+    inputs present), or with ``folds=K`` each of K `blocked_folds` in turn
+    (K · `INNER_BLOCKS` blocks, fold i validating on every K-th); ``gap_rows`` are left out
+    of the fit beside each validation block.
     """
     if folds is None:
-        fit, val = holdout_split(train, fraction=inner_fraction)
-        return [(fit.reset_index(drop=True), val.reset_index(drop=True))]
-    return [(train.iloc[tr].reset_index(drop=True), train.iloc[va].reset_index(drop=True))
-            for tr, va in blocked_folds(len(train), folds)]
+        cols = [c for c in MODEL_INPUTS if c in train.columns]
+        idx = [inner_split(len(train), inner_fraction, gap_rows=gap_rows,
+                           inputs=train[cols] if cols else None)]
+    else:
+        idx = blocked_folds(len(train), folds, blocks_per_fold=INNER_BLOCKS, gap_rows=gap_rows)
+    return [(train.iloc[fit].reset_index(drop=True), train.iloc[val].reset_index(drop=True))
+            for fit, val in idx]
 
 
 def predict(estimator: Any, frame: pd.DataFrame) -> np.ndarray:
@@ -108,41 +126,51 @@ def _best_network(fam: ModelFamily, fit: pd.DataFrame, val: pd.DataFrame, *, see
 
 
 def fit_family(fam: ModelFamily, train: pd.DataFrame, splits: list[Split], *,
-               inner_fraction: float, folds: int | None, seed: int,
-               metadata: Mapping[str, Any]) -> tuple[Any, float, pd.DataFrame, dict[str, Any]]:
+               inner_fraction: float, folds: int | None, seed: int, gap_rows: int,
+               metadata: Mapping[str, Any]
+               ) -> tuple[Any, float, pd.DataFrame, dict[str, Any], InnerFit]:
     """One family through the protocol: (final model, selection score [N], the rows it was
-    fitted on, details).
+    fitted on, details, what it did on the inner splits).
 
     A baseline (nothing to choose) is scored on every inner split and refitted on the whole
     training part. A network's restarts are each trained on the fit rows of the inner split
-    and the best on its inner block is kept (with folds the family is scored over the folds,
-    and the final network is still the one chosen on the last-``inner_fraction`` block): the
-    block decided its seed, so it does not also train it.
+    and the best on its inner validation rows is kept (with folds the family is scored over
+    the folds, and the final network is still the one chosen on the default inner split):
+    those rows decided its seed, so they do not also train it. The selection score is the RMS
+    friction error on the inner validation rows (with folds, the mean over the folds).
     """
+    fold_scores: list[float] = []
+    fitted: list[pd.DataFrame] = []
+    errors: list[np.ndarray] = []
+    inputs = list(fam.inputs)
     if fam.kind == "baseline":
-        fold_scores = []
         for fit, val in splits:
             model = _fit_baseline(fam, fit, metadata)
-            fold_scores.append(root_mean_square(val["friction"].to_numpy(float)
-                                                - predict(model, val)))
+            err = val["friction"].to_numpy(float) - predict(model, val)
+            fold_scores.append(root_mean_square(err))
+            fitted.append(fit[inputs])
+            errors.append(err)
         final = _fit_baseline(fam, train, metadata)
         details = {k: v for k, v in final.to_dict().items()
                    if k not in ("format", "format_version", "description", "software_version",
                                 "inputs", "warnings")}
         if folds is not None:
             details["fold_rms_friction_N"] = fold_scores
-        return final, float(np.mean(fold_scores)), train, details
-    fold_scores = []
+        return (final, float(np.mean(fold_scores)), train, details,
+                InnerFit(tuple(fitted), np.concatenate(errors)))
     chosen: _Candidate | None = None
     seeds_scores: list[float] = []
     for fit, val in splits:
         best, scores = _best_network(fam, fit, val, seed=seed)
         fold_scores.append(best.score)
+        fitted.append(fit[inputs])
+        errors.append(val["friction"].to_numpy(float) - predict(best.estimator, val))
         if folds is None:
             chosen, seeds_scores = best, scores
     inner_fit, inner_val = (splits[0] if folds is None
-                            else inner_splits(train, inner_fraction, None)[0])
-    if chosen is None:  # K-fold scored the family; the final model uses the inner block
+                            else inner_splits(train, inner_fraction, None,
+                                              gap_rows=gap_rows)[0])
+    if chosen is None:  # K-fold scored the family; the final model uses the inner split
         chosen, seeds_scores = _best_network(fam, inner_fit, inner_val, seed=seed)
     details: dict[str, Any] = {
         "spec": fam.spec.to_dict() if fam.spec is not None else None,
@@ -152,10 +180,5 @@ def fit_family(fam: ModelFamily, train: pd.DataFrame, splits: list[Split], *,
     }
     if folds is not None:
         details["fold_rms_friction_N"] = fold_scores
-    return chosen.estimator, float(np.mean(fold_scores)), inner_fit, details
-
-
-def select(selection_scores: Mapping[str, float], order: Sequence[str]) -> str | None:
-    """The model with the lowest finite selection score (ties: the first in ``order``)."""
-    finite = [n for n in order if math.isfinite(selection_scores[n])]
-    return min(finite, key=lambda n: selection_scores[n]) if finite else None
+    return (chosen.estimator, float(np.mean(fold_scores)), inner_fit, details,
+            InnerFit(tuple(fitted), np.concatenate(errors)))

@@ -18,6 +18,20 @@ def _fmt(v: Any, scale: float = 1.0, digits: int = 4) -> str:
     return f"{v * scale:.{digits}g}"
 
 
+def _flags(m: Any) -> str:
+    """Short tags of a model's selection flags: the blocks it extrapolates on (share beyond
+    what every model shares) and a non-physical fit.
+    """
+    tags = []
+    for block in ("inner", "held-out", "validation"):
+        rep = (getattr(m, "extrapolation", None) or {}).get(block)
+        if rep and rep.get("flagged"):
+            tags.append(f"extrap. {block} {100 * rep['beyond_shared']['fraction']:.3g} %")
+    if any(f.startswith("non-physical") for f in getattr(m, "selection_flags", ())):
+        tags.append("non-physical")
+    return ", ".join(tags)
+
+
 def table(res: Any, *, markdown: bool) -> str:
     """The leaderboard of a `ComparisonResult`: best held-out RMS friction error first, the
     selected model marked (``*`` in plain text, bold in Markdown).
@@ -25,7 +39,7 @@ def table(res: Any, *, markdown: bool) -> str:
     has_true = any("rms_true_friction_N" in m.holdout for m in res.models)
     has_val = any(m.validation is not None for m in res.models)
     head = ["model", "family", "inputs", "inner RMS [N]", "held-out RMS [N]", "rel. err [%]",
-            "extrap. [%]"]
+            "extrap. [%]", "flags"]
     if has_true:
         head.append("vs true RMS [N]")
     if has_val:
@@ -39,7 +53,7 @@ def table(res: Any, *, markdown: bool) -> str:
                (f"**{m.name}** (selected)" if m.name == res.selected else m.name),
                m.kind, ",".join(m.inputs), _fmt(m.selection_rms_N),
                _fmt(h["rms_friction_N"]), _fmt(h["relative_error"], 100),
-               _fmt(h["extrapolation_fraction"], 100, 3)]
+               _fmt(h["extrapolation_fraction"], 100, 3), _flags(m) or "–"]
         if has_true:
             row.append(_fmt(h.get("rms_true_friction_N")))
         if has_val:
@@ -49,13 +63,14 @@ def table(res: Any, *, markdown: bool) -> str:
         rows.append(row)
     if markdown:
         lines = ["| " + " | ".join(head) + " |",
-                 "|" + "|".join(["---"] * 3 + ["---:"] * (len(head) - 3)) + "|"]
+                 "|" + "|".join(["---"] * 3 + ["---:"] * 4 + ["---"]
+                                + ["---:"] * (len(head) - 8)) + "|"]
         lines += ["| " + " | ".join(r) + " |" for r in rows]
         return "\n".join(lines)
     widths = [max(len(head[i]), *(len(r[i]) for r in rows)) for i in range(len(head))]
 
     def line(cells: list[str]) -> str:
-        return "  ".join(c.ljust(w) if i < 3 else c.rjust(w)
+        return "  ".join(c.ljust(w) if i < 3 or i == 7 else c.rjust(w)
                          for i, (c, w) in enumerate(zip(cells, widths, strict=True)))
 
     lines = [line(head), "  ".join("-" * w for w in widths)] + [line(r) for r in rows]
@@ -68,8 +83,9 @@ def report_markdown(res: Any, *, plot: Path | None, report: Path) -> str:
     """
     s = res.settings
     sel = res.selected_model
-    inner = (f"blocked {s['folds']}-fold over the training part" if s.get("folds") else
-             f"the last {s['inner_fraction']:.0%} of the training part")
+    inner = (f"blocked {s['folds']}-fold over the training part, each fold validating on "
+             "blocks spread across it" if s.get("folds") else
+             f"{s['inner_fraction']:.0%} of the training part in blocks spread across it")
     lines = [
         "# Friction model comparison", "",
         f"Patterns: `{s.get('patterns', '<memory>')}` — {s['n_rows']} rows; training part "
@@ -80,17 +96,21 @@ def report_markdown(res: Any, *, plot: Path | None, report: Path) -> str:
         "## Protocol", "",
         f"Restarts (seeds) and the choice of model use an inner validation block: {inner}. "
         "The held-out block"
-        + (" and the validation patterns take" if s.get("validate") else " takes")
-        + " no part in any choice, so the scores there are unbiased. Baselines are refitted "
+        + ("'s and the validation patterns' friction targets take" if s.get("validate")
+           else "'s friction target takes")
+        + " no part in any choice, so the scores there are unbiased (their inputs' range "
+          "does: a model extrapolating there is flagged). Baselines are refitted "
           "on the whole training part; a network keeps the restart chosen on the inner "
           "block. `relative_error` is ‖F − F̂‖/‖F‖ on the friction target F = e1 − M·ÿ; "
-          "`extrap.` is the share of samples with an input outside the range the model was "
-          "fitted on.", "",
+          "`extrap.` is the share of held-out samples with an input outside the range the "
+          "model was fitted on; `flags` name the blocks where a model extrapolates beyond "
+          "what every model shares (share of samples, distance, share of the error) and "
+          "non-physical fits.", "",
         "## Leaderboard", "",
         res.markdown_table(), "",
-        f"Selected: **{sel.name}** — lowest inner-validation RMS friction error "
-        f"({_fmt(sel.selection_rms_N)} N); held-out RMS {_fmt(sel.holdout['rms_friction_N'])} N.",
-        "",
+        f"Selected: **{sel.name}** — {res.reason}. Held-out RMS "
+        f"{_fmt(sel.holdout['rms_friction_N'])} N.", "",
+        f"Rule: {s.get('selection', '')}.", "",
     ]
     tau = [m for m in res.models if "force_relative_error" in m.holdout]
     if tau:

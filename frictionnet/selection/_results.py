@@ -47,6 +47,18 @@ class ModelResult:
         This model's warnings (extrapolation, unidentifiable parameters).
     fit_range : dict
         Input name -> (min, max) over the rows the final model was fitted on.
+    extrapolation : dict
+        Block (``training``, ``inner``, ``held-out``, ``validation``) -> its extrapolation
+        report: ``fraction``, ``error_share``, ``max_distance`` (training-range widths),
+        ``inputs`` (per input), ``shared_fraction`` (samples every model extrapolates on),
+        ``beyond_shared`` (the same figures without those) and ``flagged``.
+    selection_flags : tuple of str
+        Why the choice treats it as flagged (extrapolation, non-physical fit); empty if not.
+    selection_margin : float
+        The factor by which it must beat an unflagged model to be chosen (1 if unflagged).
+    selection_effective_N : float
+        The score the choice ranks by [N]: inner RMS (on the inner rows it covers, if it
+        extrapolates there) times ``selection_margin``.
     """
 
     name: str
@@ -62,6 +74,10 @@ class ModelResult:
     details: dict[str, Any] = field(default_factory=dict)
     warnings: tuple[str, ...] = ()
     fit_range: dict[str, tuple[float, float]] = field(default_factory=dict)
+    extrapolation: dict[str, dict[str, Any]] = field(default_factory=dict)
+    selection_flags: tuple[str, ...] = ()
+    selection_margin: float = 1.0
+    selection_effective_N: float = math.nan
 
     def to_dict(self) -> dict[str, Any]:
         """The model's entry of the JSON contract (plus a few descriptive keys)."""
@@ -69,9 +85,14 @@ class ModelResult:
             "name": self.name, "family": self.kind, "inputs": list(self.inputs),
             "description": self.description,
             "represents_stick": "force" in self.inputs,
-            "selection": {"rms_friction_N": _finite(self.selection_rms_N)},
+            "selection": {"rms_friction_N": _finite(self.selection_rms_N),
+                          "flags": list(self.selection_flags),
+                          "margin": _finite(self.selection_margin),
+                          "effective_rms_friction_N": _finite(self.selection_effective_N)},
             "holdout": {k: _finite(v) for k, v in self.holdout.items()},
         }
+        if self.extrapolation:
+            d["extrapolation"] = _finite(self.extrapolation)
         if self.validation is not None:
             d["validation"] = {k: _finite(v) for k, v in self.validation.items()}
         d.update({"n_fit_rows": self.n_fit_rows, "fit_seconds": round(self.fit_seconds, 3),
@@ -97,7 +118,8 @@ class ComparisonResult:
     Attributes
     ----------
     selected : str
-        Name of the model with the lowest inner-validation RMS friction error.
+        Name of the chosen model (lowest inner-validation RMS friction error, flagged models
+        only by a clear margin; ``reason`` says why).
     models : tuple of ModelResult
         Every fitted model, in registry order.
     warnings : tuple of str
@@ -108,6 +130,8 @@ class ComparisonResult:
         The held-out block (for the plot).
     train_frame : DataFrame
         The training part (for the plot).
+    reason : str
+        One sentence: why ``selected`` was chosen.
     """
 
     selected: str
@@ -116,6 +140,7 @@ class ComparisonResult:
     settings: dict[str, Any]
     holdout_frame: pd.DataFrame
     train_frame: pd.DataFrame
+    reason: str = ""
 
     def model(self, name: str) -> ModelResult:
         """The result of the model called ``name``."""
@@ -130,8 +155,11 @@ class ComparisonResult:
         return self.model(self.selected)
 
     def to_dict(self) -> dict[str, Any]:
-        """The JSON contract: ``{"selected", "warnings", "models": [...], "settings"}``."""
-        return {"selected": self.selected, "warnings": list(self.warnings),
+        """The JSON contract: ``{"selected", "selection_reason", "warnings", "models": [...],
+        "settings"}``.
+        """
+        return {"selected": self.selected, "selection_reason": self.reason,
+                "warnings": list(self.warnings),
                 "models": [m.to_dict() for m in self.models],
                 "settings": _finite(self.settings), "software_version": __version__}
 
@@ -158,7 +186,8 @@ class ComparisonResult:
         Path
             The written file.
         """
-        return _save_model(self.selected_model, Path(folder), self.settings)
+        return _save_model(self.selected_model, Path(folder),
+                           {**self.settings, "selection_reason": self.reason})
 
     def plot(self, path: str | os.PathLike[str]) -> Path:
         """Figure: every model's friction vs velocity over the data (top) and its error over
@@ -181,8 +210,8 @@ def _save_model(m: ModelResult, folder: Path, settings: Mapping[str, Any]) -> Pa
     from .._io import check_output_dir
 
     check_output_dir(folder, option="--save-selected")
-    note = {"selected_by": "frictionnet compare: lowest RMS friction error on the inner "
-                           "validation block", "compare_name": m.name,
+    note = {"selected_by": "frictionnet compare: " + str(settings.get("selection", "")),
+            "selection_reason": settings.get("selection_reason"), "compare_name": m.name,
             "training_data": settings.get("patterns"), "warnings": list(m.warnings),
             "compare_holdout": {k: _finite(v) for k, v in m.holdout.items()},
             "compare_settings": dict(settings)}
@@ -191,8 +220,8 @@ def _save_model(m: ModelResult, folder: Path, settings: Mapping[str, Any]) -> Pa
 
         est = m.estimator
         meta = {**est.metadata, **note,
-                "validation": "inner validation block of compare (last "
-                              f"{settings['inner_fraction']:.0%} of the training part)"}
+                "validation": "inner validation rows of compare ("
+                              + str((settings.get("inner") or {}).get("scheme", "")) + ")"}
         meta["holdout"] = note["compare_holdout"]
         out = NetworkEstimator.from_flat(est.spec, est.flat_weights, metadata=meta)
         return out.save(folder / "weights.npz")

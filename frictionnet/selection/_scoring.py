@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from ..estimators import r2_score, root_mean_square
-from ._splits import extrapolation_fraction
+from ._splits import extrapolation_report
 
 __all__ = ["score_prediction"]
 
@@ -56,10 +56,13 @@ def score_prediction(friction_N: Any, estimate_N: Any, *, train_inputs: Any, tes
     est = np.asarray(estimate_N, dtype=float)
     err = f - est
     norm = float(np.linalg.norm(f))
+    ext = extrapolation_report(train_inputs, test_inputs, error=err)
     out = {"rms_friction_N": root_mean_square(err),
            "relative_error": float(np.linalg.norm(err) / norm) if norm > 0 else math.nan,
            "r2": r2_score(f, est),
-           "extrapolation_fraction": extrapolation_fraction(train_inputs, test_inputs)}
+           "extrapolation_fraction": ext["fraction"],
+           "extrapolation_error_share": ext["error_share"] or 0.0,
+           "extrapolation_distance": ext["max_distance"]}
     if true_friction_N is not None:
         true = np.asarray(true_friction_N, dtype=float)
         out["rms_true_friction_N"] = root_mean_square(true - est)
