@@ -50,7 +50,7 @@ def run_demo(
     decimate: int = 5,
     max_iterations: int = 20000,
     target_error: float = 0.002,
-    restarts: int = 1,
+    restarts: int = 4,
     sweep: bool = True,
     overwrite: bool = False,
     progress: bool | None = None,
@@ -78,9 +78,11 @@ def run_demo(
         then about twice the oracle's); 0.3 % is reached after 1000–15000 iterations, still
         1.3 × the oracle; with 20000 iterations it comes within about 5 % of the oracle.
     restarts : int
-        Independent trainings (seeds ``seed …``); with more than one, the one with the lowest
-        error on an inner validation block of the training part is kept (the held-out block
-        takes no part). One by default: the 40 s log's network from seed 0 is the demo's.
+        Independent trainings (seeds ``seed …``, 4 by default); with more than one, the one
+        with the lowest error on the inner validation rows of the training part is kept
+        (blocks spread across it, `frictionnet.selection.inner_split`, as ``train`` and
+        ``compare`` choose), each trained on the rest. The held-out block it reports takes
+        no part in the choice.
     sweep : bool
         Also run the robustness sweep.
     overwrite : bool
@@ -206,7 +208,9 @@ def _run_stages(out: Path, *, training_duration_s: float, seed: int, decimate: i
         f"Training log: `{log_path.name}` ({training_duration_s:g} s excitation, CC, seed {seed}); "
         f"{len(patterns)} patterns.",
         (f"Network: seed {seed}" if restarts == 1 else
-         f"Network: best of {restarts} restarts on an inner block of the training part")
+         f"Network: seed {result.estimator.metadata.get('seed', seed)}, the best of "
+         f"{restarts} restarts on the inner validation rows of the training part (blocks "
+         "spread across it; the held-out block took no part)")
         + f", stopped by `{result.stop_reason}` after "
         f"{result.iterations} iterations (target {target_error:g}); "
         f"held-out error vs true friction {network_rms_true:.1f} N RMS "

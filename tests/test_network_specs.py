@@ -12,7 +12,6 @@ torch = pytest.importorskip("torch")
 from frictionnet.data import data_warnings  # noqa: E402
 from frictionnet.estimators import NetSpec, network_forward  # noqa: E402
 from frictionnet.network import (  # noqa: E402
-    FrictionDataModule,
     FrictionNet,
     LoggingConfig,
     Normaliser,
@@ -29,6 +28,7 @@ from frictionnet.selection import (  # noqa: E402
     extrapolation_fraction,
     extrapolation_warning,
     holdout_split,
+    inner_split,
 )
 
 QUIET = LoggingConfig(progress_bar=False, log_figures=False)
@@ -281,11 +281,15 @@ def test_restarts_choose_by_inner_validation_never_the_holdout(sim_patterns, tmp
     assert m["selected_restart"] == int(np.argmin(inner))
     assert int(np.argmin(on_holdout)) != m["selected_restart"]        # the test has teeth
     assert "inner validation" in m["selection"] and "holdout_score_biased" not in m
-    # the model was fitted on the training part minus the inner block
-    assert m["n_train_patterns"] == len(train_part) - round(0.2 * len(train_part))
-    # and the inner block is the end of the training part: same rows, same scores
-    dm = FrictionDataModule(train_part, validation_fraction=0.2)
-    assert dm.val_frame["t"].max() < held["t"].min()
+    # the model was fitted on the training part minus the inner validation rows, which are
+    # blocks spread across the whole training part (the same split compare uses)
+    fit, val = inner_split(len(train_part), 0.2, inputs=train_part[["force", "velocity"]])
+    assert m["n_train_patterns"] == len(fit) == len(train_part) - len(val)
+    assert abs(len(val) - 0.2 * len(train_part)) <= 8
+    t = train_part["t"].to_numpy()
+    span = t[-1] - t[0]
+    assert t[val].min() < t[0] + 0.1 * span and t[val].max() > t[-1] - 0.1 * span
+    assert t[val].max() < held["t"].min()
 
 
 def test_lm_trains_a_two_layer_net_with_the_jacfwd_jacobian(tmp_path):

@@ -25,9 +25,10 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
                    help="iteration limit of the stopping rule (20000)")
     p.add_argument("--target-error", type=c.nonnegative_float, default=0.002,
                    help="target total output error of the stopping rule (0.002)")
-    p.add_argument("--restarts", type=c.positive_int, default=1,
+    p.add_argument("--restarts", type=c.positive_int, default=4,
                    help="independent trainings from seeds SEED, SEED+1, ...; the one with the "
-                        "lowest error on an inner validation block is kept (1)")
+                        "lowest error on inner validation rows spread across the training "
+                        "part is kept, never by the held-out block (4)")
     p.add_argument("--no-sweep", action="store_true", help="skip the robustness sweep")
     add_rig_option(p, "the training log and the evaluation")
     return p

@@ -21,6 +21,8 @@
   contract and the two scores behind it.
 - `load_estimator`: read any estimator file (network weights or parametric), dispatching
   on its content.
+- `training_domain`, `domain_of`: what an estimator was fitted on (moving mass, how the force
+  was measured, the range of every signal), read from any estimator / recorded when fitting.
 - `export_weights`, `to_c_header`, `to_table`: portable forms of a network
   (`EXPORT_FORMATS`).
 
@@ -61,6 +63,8 @@ _LAZY = {
     "BASELINE_FAMILIES": "._baselines",
     "baseline_from_dict": "._baselines",
     "load_estimator": "._load",
+    "training_domain": "._domain",
+    "domain_of": "._domain",
     "EXPORT_FORMATS": "._export",
     "export_weights": "._export",
     "to_c_header": "._export",

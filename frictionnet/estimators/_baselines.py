@@ -18,7 +18,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from ..errors import InputError, ParameterError
-from ._parametric import VELOCITY_ONLY, ParametricBaseline, parallel_decimate, undetermined
+from ._parametric import VELOCITY_ONLY, ParametricBaseline, flag, parallel_decimate, undetermined
 
 __all__ = ["CoulombViscousBaseline", "AsymmetricCoulombBaseline", "StribeckBaseline",
            "LuGreStaticBaseline", "BASELINE_FAMILIES", "baseline_from_dict"]
@@ -91,6 +91,7 @@ class CoulombViscousBaseline(ParametricBaseline):
 
     def _solve(self, X: Any, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         theta, std, resid, self._cov = _linear_solve(X, y)
+        self._sensitivity = np.sqrt(np.mean(np.asarray(X, float) ** 2, axis=0))
         return theta, std, resid
 
     def _curve(self, v: np.ndarray) -> np.ndarray:
@@ -130,6 +131,9 @@ class AsymmetricCoulombBaseline(CoulombViscousBaseline):
     def _all_params(self) -> tuple[str, ...]:
         return ("viscous_Ns_per_m", "coulomb_N", "offset_N", "coulomb_pos_N", "coulomb_neg_N")
 
+    def _coulomb_levels(self) -> tuple[str, ...]:
+        return ("coulomb_pos_N", "coulomb_neg_N")
+
     def _derived(self, values: dict[str, float], std: dict[str, float]) -> None:
         pos, neg = values["coulomb_pos_N"], values["coulomb_neg_N"]
         values["coulomb_N"] = 0.5 * (pos + neg)
@@ -159,6 +163,39 @@ class _StribeckCurveBaseline(ParametricBaseline):
 
     def _positive(self) -> tuple[str, ...]:
         return ("stribeck_velocity_m_per_s",)
+
+    def _checks(self, v: np.ndarray) -> list[dict[str, Any]]:
+        """Besides the viscous and Coulomb signs: a static level below the Coulomb level, a
+        breakaway speed below the velocity resolution, and a Stribeck region the data do not
+        reach (fewer than 1 % of the fit rows, or 20, slower than 2·vs).
+        """
+        out = super()._checks(v)
+        fc, fs = self.params_["coulomb_N"], self.params_["static_N"]
+        vs = self.params_["stribeck_velocity_m_per_s"]
+        if self._significantly_below("static_N", fc, self.std_.get("coulomb_N", 0.0)):
+            out.append(flag("static_N", fs, "non-physical",
+                            f"non-physical fit: static level Fs = {fs:.4g} N below the Coulomb "
+                            f"level Fc = {fc:.4g} N (a breakaway lower than the sliding "
+                            "friction)"))
+        res = self.velocity_resolution_m_per_s_
+        if vs < res:
+            out.append(flag("stribeck_velocity_m_per_s", vs, "non-physical",
+                            f"non-physical fit: breakaway speed vs = {1e3 * vs:.3g} mm/s below "
+                            f"the velocity resolution {1e3 * res:.3g} mm/s "
+                            f"({self._resolution_name()}): its {fs:.4g} N breakaway level on a "
+                            f"{fc:.4g} N Coulomb level is not a Stribeck effect the data "
+                            "resolve"))
+        slow = int(np.count_nonzero(np.abs(v) < 2.0 * vs))
+        if v.size and slow < max(20, 0.01 * v.size):
+            for name, val in (("static_N", fs), ("stribeck_velocity_m_per_s", vs)):
+                out.append(flag(name, val, "undetermined",
+                                f"parameter {name} = {val:.4g} is not determined by these "
+                                f"data: only {slow} of the {v.size} fit samples are slower "
+                                f"than 2·vs = {2e3 * vs:.3g} mm/s, where it acts"))
+        return out
+
+    def _resolution_name(self) -> str:
+        return "the patterns' recorded velocity resolution"
 
     def _sign_array(self, v: np.ndarray) -> np.ndarray:  # pragma: no cover - abstract
         raise NotImplementedError
@@ -203,6 +240,7 @@ class _StribeckCurveBaseline(ParametricBaseline):
         sol = least_squares(resid, np.array(x0, dtype=float), bounds=(lo, np.inf),
                             x_scale=scale, method="trf")
         r = sol.fun
+        self._sensitivity = np.sqrt(np.mean(np.asarray(sol.jac, float) ** 2, axis=0))
         dof = max(1, r.size - sol.x.size)
         sigma2 = float(r @ r) / dof
         try:
@@ -254,6 +292,15 @@ class StribeckBaseline(_StribeckCurveBaseline):
 
     def _sign_array(self, v: np.ndarray) -> np.ndarray:
         return np.tanh(v / self.smooth_velocity_m_per_s)
+
+    def _model_resolution(self) -> float:
+        return float(self.smooth_velocity_m_per_s)
+
+    def _resolution_name(self) -> str:
+        res = getattr(self, "velocity_resolution_m_per_s_", 0.0)
+        return ("the smooth-sign width ε of this model"
+                if res <= self.smooth_velocity_m_per_s else
+                "the patterns' recorded velocity resolution")
 
     def _scalar_curve(self, v: float) -> float:
         fv, fc, fs, vs, off = self._theta

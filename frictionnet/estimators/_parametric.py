@@ -103,6 +103,23 @@ def undetermined(jac: np.ndarray, rel_tol: float = 1e-8) -> np.ndarray:
     return out
 
 
+def _domain(X: Any, meta: Any, v: np.ndarray, mass: float | None) -> dict[str, Any]:
+    """The training domain of a fit (`frictionnet.estimators.training_domain`)."""
+    from ._domain import domain_of
+
+    src = getattr(X, "frame", X)
+    dom = domain_of(src if not isinstance(src, np.ndarray) else {}, meta)
+    if "velocity" not in dom["ranges"] and v.size:
+        dom["ranges"]["velocity"] = [float(v.min()), float(v.max())]
+    dom["mass_kg"] = mass
+    return dom
+
+
+def flag(parameter: str, value: float, kind: str, text: str) -> dict[str, Any]:
+    """One entry of ``plausibility_``."""
+    return {"parameter": parameter, "value": float(value), "kind": kind, "text": text}
+
+
 class ParametricBaseline(EstimatorBase, RegressorMixin):
     """Base class of the parametric friction baselines: a static friction curve F̂(ẏ) [N]
     of the velocity ẏ [m/s] fitted by least squares.
@@ -136,8 +153,17 @@ class ParametricBaseline(EstimatorBase, RegressorMixin):
         (`error_name` says what y is).
     n_samples_, decimate_used_ : int
         Samples in the fit, decimation factor applied.
+    plausibility_ : list of dict
+        What is wrong with the fitted parameters: ``{"parameter", "value", "kind", "text"}``
+        with ``kind`` ``"undetermined"`` (the data cannot determine it: infinite standard
+        deviation, one larger than its value, or too few samples where it acts) or
+        ``"non-physical"`` (a negative viscous coefficient or Coulomb level, a static level
+        below the Coulomb level, a breakaway speed below the velocity resolution).
     warnings_ : list of str
-        Doubts about the fit (a standard deviation larger than its value, or infinite).
+        The texts of ``plausibility_``, one per problem.
+    training_domain_ : dict
+        What it was fitted on (`frictionnet.estimators.training_domain`): mass, how the force
+        was measured, the range of every signal of the fit data.
     """
 
     family: ClassVar[str] = ""
@@ -257,7 +283,9 @@ class ParametricBaseline(EstimatorBase, RegressorMixin):
         if yd.size <= 2 * len(names):
             raise InputError(f"patterns: {yd.size} rows, too few to fit {len(names)} "
                              "parameters")
+        self._sensitivity = None
         theta, std, resid = self._solve(design, yd)
+        self._target_rms = float(np.sqrt(np.mean(yd ** 2)))
         values = {n: float(t) for n, t in zip(names, theta, strict=True)}
         stds = {n: float(s) for n, s in zip(names, std, strict=True)}
         self._derived(values, stds)
@@ -270,23 +298,82 @@ class ParametricBaseline(EstimatorBase, RegressorMixin):
         self.n_samples_ = int(yd.size)
         self.decimate_used_ = q
         self._set_values(values)
-        self.warnings_ = self._doubts()
+        res = meta.get("velocity_resolution_m_per_s") if isinstance(meta, dict) else None
+        self.velocity_resolution_m_per_s_ = max(
+            self._model_resolution(),
+            float(res) if isinstance(res, int | float) and not isinstance(res, bool)
+            and math.isfinite(res) and res > 0 else 0.0)
+        self.training_domain_ = _domain(X, meta, v, self.mass_kg_)
+        self.plausibility_ = self._doubts() + self._checks(self._velocity_of(design))
+        self.warnings_ = [p["text"] for p in self.plausibility_]
         for w in self.warnings_:
             _log.warning("%s fit: %s", self.family, w)
         return self
 
-    def _doubts(self) -> list[str]:
+    def _doubts(self) -> list[dict[str, Any]]:
+        """Parameters whose standard deviation says the data do not determine them: infinite,
+        or larger than the value while it moves the model by more than 0.1 % of the target's
+        RMS (σ times the RMS of the model's derivative in that parameter): an offset of
+        0.0003 ± 0.01 N on a 300 N axis is determined — as zero.
+        """
         out = []
-        for name in self.fitted_params():
+        sens = getattr(self, "_sensitivity", None)
+        for k, name in enumerate(self.fitted_params()):
             val, s = self.params_[name], self.std_.get(name, math.nan)
+            effect = s * float(sens[k]) if sens is not None and k < len(sens) else math.inf
             if s == math.inf:
-                out.append(f"parameter {name} = {val:.4g} is not determined by these data "
-                           "(the fit is insensitive to it: infinite standard deviation); its "
-                           "value is the starting guess or a bound")
-            elif math.isfinite(s) and s > abs(val):
-                out.append(f"parameter {name} = {val:.4g} has a standard deviation {s:.3g} "
-                           "larger than its value (not identifiable from these data)")
+                out.append(flag(name, val, "undetermined",
+                                f"parameter {name} = {val:.4g} is not determined by these data "
+                                "(the fit is insensitive to it: infinite standard deviation); "
+                                "its value is the starting guess or a bound"))
+            elif math.isfinite(s) and s > abs(val) \
+                    and not effect <= 1e-3 * getattr(self, "_target_rms", 0.0):
+                out.append(flag(name, val, "undetermined",
+                                f"parameter {name} = {val:.4g} has a standard deviation "
+                                f"{s:.3g} larger than its value (not identifiable from these "
+                                "data)"))
         return out
+
+    def _velocity_of(self, design: Any) -> np.ndarray:
+        """The velocities [m/s] of the fit rows (after decimation and the speed mask)."""
+        if isinstance(design, tuple):
+            return np.asarray(design[0], float)
+        return np.asarray(design, float)[:, 1 if self.estimate_mass else 0]
+
+    def _model_resolution(self) -> float:
+        """The smallest speed [m/s] the model's curve resolves (0: no limit of its own)."""
+        return 0.0
+
+    def _significantly_below(self, name: str, bound: float, std_bound: float = 0.0) -> bool:
+        """True if parameter ``name`` lies below ``bound`` by more than 2 standard deviations
+        (of the difference) and by more than 1 % of its magnitude.
+        """
+        val = self.params_[name]
+        s = math.hypot(self.std_.get(name, 0.0) or 0.0, std_bound)
+        margin = max(2.0 * s if math.isfinite(s) else 0.0, 0.01 * max(abs(val), abs(bound)))
+        return val < bound - margin
+
+    def _checks(self, v: np.ndarray) -> list[dict[str, Any]]:
+        """Non-physical parameter sets and parameters the fit rows ``v`` [m/s] cannot
+        determine (the families add their own).
+        """
+        out = []
+        if "viscous_Ns_per_m" in self.params_ and self._significantly_below(
+                "viscous_Ns_per_m", 0.0):
+            fv = self.params_["viscous_Ns_per_m"]
+            out.append(flag("viscous_Ns_per_m", fv, "non-physical",
+                            f"non-physical fit: negative viscous coefficient Fv = {fv:.4g} "
+                            "N·s/m (friction that falls with speed everywhere)"))
+        for name in self._coulomb_levels():
+            if self._significantly_below(name, 0.0):
+                fc = self.params_[name]
+                out.append(flag(name, fc, "non-physical",
+                                f"non-physical fit: negative Coulomb level {name} = {fc:.4g} N "
+                                "(friction that drives the motion)"))
+        return out
+
+    def _coulomb_levels(self) -> tuple[str, ...]:
+        return ("coulomb_N",) if "coulomb_N" in self.curve_params else ()
 
     def predict(self, X: Any) -> np.ndarray:
         """The model's target for every row of ``X`` (no decimation): the friction F̂(ẏ)
@@ -314,7 +401,12 @@ class ParametricBaseline(EstimatorBase, RegressorMixin):
                   "relative_error_percent": 100.0 * self.relative_error_,
                   "error_name": self.error_name, "target": self.target,
                   "n_samples": self.n_samples_, "decimate_used": self.decimate_used_,
-                  "warnings": list(self.warnings_), "software_version": __version__})
+                  "warnings": list(self.warnings_),
+                  "plausibility": [dict(p) for p in getattr(self, "plausibility_", [])],
+                  "velocity_resolution_m_per_s": getattr(
+                      self, "velocity_resolution_m_per_s_", None),
+                  "training_domain": getattr(self, "training_domain_", None),
+                  "software_version": __version__})
         d.update({f"{k}_std": v for k, v in self.std_.items()})
         return d
 
@@ -385,6 +477,18 @@ class ParametricBaseline(EstimatorBase, RegressorMixin):
         obj.decimate_used_ = int(q) if isinstance(q, int) and not isinstance(q, bool) else 0
         w = d.get("warnings", [])
         obj.warnings_ = [str(x) for x in w] if isinstance(w, list) else []
+        pl = d.get("plausibility", [])
+        obj.plausibility_ = [
+            flag(str(x["parameter"]), float(x["value"]), str(x["kind"]), str(x["text"]))
+            for x in (pl if isinstance(pl, list) else [])
+            if isinstance(x, dict) and {"parameter", "value", "kind", "text"} <= set(x)
+            and isinstance(x["value"], int | float) and not isinstance(x["value"], bool)]
+        from ._domain import _clean
+
+        obj.training_domain_ = _clean(d.get("training_domain"))
+        res = d.get("velocity_resolution_m_per_s")
+        obj.velocity_resolution_m_per_s_ = float(res) if isinstance(res, int | float) \
+            and not isinstance(res, bool) and math.isfinite(res) else 0.0
         obj._set_values(values)
         return obj
 

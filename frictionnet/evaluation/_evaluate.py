@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import logging
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -13,11 +14,14 @@ from .._io import write_json
 from ..errors import ParameterError
 from ..rig import RigConfig
 from ._experiment import Comparison, ExperimentSettings, run_comparison
+from ._mismatch import estimator_rig_mismatch
 from ._plots import plot_comparison, plot_lambda_comparison, plot_sweep
 from ._report import write_report
 from ._sweep import run_sweep
 
 __all__ = ["EvaluationResult", "evaluate", "second_experiment"]
+
+_log = logging.getLogger(__name__)
 
 
 def second_experiment(rig: RigConfig) -> RigConfig:
@@ -55,6 +59,9 @@ class EvaluationResult:
     report_path, json_path : Path or None
     rig_source : str or None
         The rig file the runs' rig came from (None: built in code).
+    warnings : tuple of str
+        Where the estimator's training data do not match the rig
+        (`estimator_rig_mismatch`), also logged.
     """
 
     primary: Comparison
@@ -64,11 +71,13 @@ class EvaluationResult:
     report_path: Path | None = None
     json_path: Path | None = None
     rig_source: str | None = None
+    warnings: tuple[str, ...] = ()
 
     def to_dict(self) -> dict[str, Any]:
         """The ``evaluate --json`` document."""
         out = self.primary.to_dict()
         out["settings"]["rig_file"] = self.rig_source
+        out["warnings"] = list(self.warnings)
         if self.second is not None:
             out["second_experiment"] = self.second.to_dict()
             out["second_experiment"]["settings"]["rig_file"] = self.rig_source
@@ -148,6 +157,10 @@ def evaluate(
         raise ParameterError("rig", f"expected RigConfig, got {type(rig).__name__}")
     settings = settings or ExperimentSettings()
     primary = run_comparison(rig, estimator, settings)
+    warnings = tuple(estimator_rig_mismatch(estimator, rig, run=primary.logs.get("ccnn"))
+                     if estimator is not None else ())
+    for w in warnings:
+        _log.warning("evaluate: %s", w)
     other = run_comparison(second_experiment(rig), estimator, settings) if second else None
     rows = run_sweep(rig, estimator, settings, progress=progress) if sweep and estimator else []
     if report_path is not None and plots_dir is None:
@@ -163,11 +176,12 @@ def evaluate(
         if rows:
             figures["sweep"] = plot_sweep(rows, plots_dir)
     result = EvaluationResult(primary=primary, second=other, sweep=rows, figures=figures,
-                              rig_source=rig_source)
+                              rig_source=rig_source, warnings=warnings)
     if report_path is not None:
         write_report(report_path, title="frictionnet evaluation — CC vs CCNN vs oracle",
                      primary=primary, second=other, sweep_rows=rows, figures=figures,
-                     stability=stability, notes=notes, rig_source=rig_source)
+                     stability=stability, rig_source=rig_source,
+                     notes=(*notes, *(f"**Warning**: {w}." for w in warnings)))
     if json_path is not None:
         write_json(json_path, result.to_dict())
     return dataclasses.replace(result, report_path=Path(report_path) if report_path else None,

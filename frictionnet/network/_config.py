@@ -121,10 +121,11 @@ class ValidationConfig:
         (`NetworkRegressor.fit` trains on all the rows it is given).
     restarts : int
         Independent trainings from seeds ``seed, seed + 1, …``. With more than one, each is
-        trained on the rows minus their last ``inner_fraction`` and the one with the lowest
-        RMS friction error on that inner block is kept; the held-out block never takes part.
+        trained on the rows minus their inner validation rows and the one with the lowest
+        RMS friction error on those is kept; the held-out block never takes part.
     inner_fraction : float
-        Size of the inner validation block, as a fraction of the training rows.
+        Share of the training rows held for the inner validation, in blocks spread across
+        them (`frictionnet.selection.inner_split`).
     """
 
     fraction: float = 0.2

@@ -256,8 +256,9 @@ class Run:
 def datamodule(rows: pd.DataFrame, spec: NetSpec, cfg: TrainConfig, *,
                monitor: pd.DataFrame | None) -> Any:
     """The data module of one restart: with several restarts the rows minus their inner
-    block (which it validates on), else all the rows validated on ``monitor`` (or on
-    themselves without one).
+    validation rows (`frictionnet.selection.inner_split`: blocks spread across the rows, which
+    it validates on), else all the rows validated on ``monitor`` (or on themselves without
+    one).
     """
     from ._lightning import FrictionDataModule
 
@@ -269,8 +270,12 @@ def datamodule(rows: pd.DataFrame, spec: NetSpec, cfg: TrainConfig, *,
                   steps_per_epoch=steps_per_epoch, output_margin=cfg.output_margin,
                   dtype=dtype)
     if cfg.validation.restarts > 1:
-        return FrictionDataModule(rows, validation_fraction=cfg.validation.inner_fraction,
-                                  **common)
+        from ..selection import inner_split
+
+        fit, val = inner_split(len(rows), cfg.validation.inner_fraction,
+                               inputs=rows[list(spec.inputs)])
+        return FrictionDataModule(rows.iloc[fit].reset_index(drop=True),
+                                  validation=rows.iloc[val].reset_index(drop=True), **common)
     return FrictionDataModule(rows, validation=rows if monitor is None else monitor, **common)
 
 
@@ -294,10 +299,11 @@ def fit_rows(rows: pd.DataFrame, spec: NetSpec, cfg: TrainConfig, *,
     spec's inputs and ``friction`` [N]) and choose one.
 
     With one restart the network is trained on every row (SGD validates on ``monitor``);
-    with several, each is trained on the rows minus their last ``inner_fraction`` and the
-    lowest RMS friction error on that inner block (`frictionnet.selection.score_prediction`)
-    wins. TensorBoard logs and checkpoints go to ``run_dir`` (``restart-K/`` with several
-    restarts); nothing is written without it.
+    with several, each is trained on the rows minus their inner validation rows
+    (``inner_fraction`` of them in blocks spread across the rows,
+    `frictionnet.selection.inner_split`) and the lowest RMS friction error on those
+    (`frictionnet.selection.score_prediction`) wins. TensorBoard logs and checkpoints go to
+    ``run_dir`` (``restart-K/`` with several restarts); nothing is written without it.
     """
     from ..selection import score_prediction
 
@@ -377,9 +383,9 @@ def estimator_metadata(run: Run, spec: NetSpec, cfg: TrainConfig) -> dict[str, A
     if len(run.fits) > 1:
         meta["selected_restart"] = run.best_k
         meta["selection"] = (
-            f"lowest RMS friction error [N] on the inner validation block (last "
-            f"{cfg.validation.inner_fraction:.0%} of the training rows); the held-out block "
-            "took no part")
+            f"lowest RMS friction error [N] on the inner validation rows "
+            f"({cfg.validation.inner_fraction:.0%} of the training rows in blocks spread "
+            "across them); the held-out block took no part")
     return meta
 
 

@@ -43,7 +43,8 @@ class NetworkRegressor(RegressorMixin):
     config : TrainConfig, optional
         How it is trained (default the paper's SGD + momentum and stopping rule). With
         ``config.validation.restarts > 1`` each restart is trained on the rows minus their
-        last ``inner_fraction`` and the one with the lowest RMS error on that block is kept.
+        inner validation rows (``inner_fraction`` of them in blocks spread across the rows)
+        and the one with the lowest RMS error on those is kept.
 
     Attributes
     ----------

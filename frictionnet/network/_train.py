@@ -195,6 +195,7 @@ def _train_network(patterns: Any, cfg: TrainConfig, spec: NetSpec, *, run_dir: P
     where it ends up (for the summary).
     """
     from ..data import data_warnings
+    from ..estimators import domain_of
     from ..selection import extrapolation_warning, holdout_split
     from ._convert import make_estimator
 
@@ -212,7 +213,7 @@ def _train_network(patterns: Any, cfg: TrainConfig, spec: NetSpec, *, run_dir: P
     net, dm = best.net, best.dm
     holdout, est_held = holdout_scores(run.estimators[run.best_k], dm.train_frame, held)
     warns = data_warnings(dm.train_frame)
-    ext = extrapolation_warning(holdout["extrapolation_fraction"])
+    ext = extrapolation_warning(holdout)
     if ext:
         warns.append(ext)
     for w in warns:
@@ -227,6 +228,9 @@ def _train_network(patterns: Any, cfg: TrainConfig, spec: NetSpec, *, run_dir: P
         "warnings": list(warns),
         "rig": {"mass_kg": _find_key(meta, ("mass_kg", "mass")),
                 "area_m2": _find_key(meta, ("area_m2", "area"))},
+        "training_domain": domain_of(dm.train_frame, {
+            **meta, "mass_kg": _find_key(meta, ("mass_kg", "mass")),
+            "area_m2": _find_key(meta, ("area_m2", "area"))}),
     }
     if len(run.fits) > 1:
         table = []

@@ -152,6 +152,7 @@ def compare_models(patterns: Any, *, models: Sequence[str] | None = None,
         A fraction outside (0, 1), folds < 2.
     """
     from ..data import data_warnings
+    from ..estimators import domain_of
 
     for name, val in (("holdout_fraction", holdout_fraction),
                       ("inner_fraction", inner_fraction)):
@@ -206,6 +207,8 @@ def compare_models(patterns: Any, *, models: Sequence[str] | None = None,
             warns.append(f"{fam.name}: not fitted ({reason})")
             failed.append({"name": fam.name, "reason": reason})
             continue
+        if fam.kind == "network":
+            details["training_domain"] = domain_of(fitted_on, meta)
         fits.append(_Fit(fam, est, sel, fitted_on, details, inner, time.perf_counter() - t0))
     if not fits:
         raise InputError(f"{source}: no model could be fitted"
@@ -234,9 +237,7 @@ def compare_models(patterns: Any, *, models: Sequence[str] | None = None,
             if rep is None:
                 continue
             own = rep["beyond_shared"]
-            text = extrapolation_warning(own, what=label + (
-                "" if rep["shared_fraction"] == 0 else " (beyond those every model "
-                                                       "extrapolates on)"))
+            text = extrapolation_warning(own, what=label, besides=rep["shared_fraction"])
             if text:
                 mw.append(f"{fam.name}: {text}")
             if block == "inner" and extrapolation_flagged(own):

@@ -223,6 +223,8 @@ def _save_model(m: ModelResult, folder: Path, settings: Mapping[str, Any]) -> Pa
                 "validation": "inner validation rows of compare ("
                               + str((settings.get("inner") or {}).get("scheme", "")) + ")"}
         meta["holdout"] = note["compare_holdout"]
+        if m.details.get("training_domain") is not None:
+            meta["training_domain"] = m.details["training_domain"]
         out = NetworkEstimator.from_flat(est.spec, est.flat_weights, metadata=meta)
         return out.save(folder / "weights.npz")
     return m.estimator.save(folder / "estimator.json")

@@ -364,8 +364,8 @@ def _as_report(x: float | Mapping[str, Any]) -> Mapping[str, Any]:
     return x
 
 
-def extrapolation_warning(fraction: float | Mapping[str, Any], *, what: str = "held-out"
-                          ) -> str | None:
+def extrapolation_warning(fraction: float | Mapping[str, Any], *, what: str = "held-out",
+                          besides: float = 0.0) -> str | None:
     """The warning text for a flagged extrapolation (`extrapolation_flagged`), else None.
 
     Parameters
@@ -376,12 +376,16 @@ def extrapolation_warning(fraction: float | Mapping[str, Any], *, what: str = "h
         distance count).
     what : str
         The samples it is about (``"held-out"``, ``"validation"``), named in the text.
+    besides : float
+        The share of the block on which every compared model extrapolates, left out of
+        ``fraction`` (named in the text when > 0).
     """
     rep = _as_report(fraction)
     if not extrapolation_flagged(rep):
         return None
     text = (f"the model extrapolates on {100 * rep['fraction']:.1f} % of the {what} samples "
-            "(inputs outside the training range)")
+            + (f"besides the {100 * besides:.1f} % on which every model does " if besides > 0
+               else "") + "(inputs outside the training range)")
     dist = rep.get("max_distance")
     if dist:
         text += f", up to {dist:.2f} training-range widths beyond it"
