@@ -347,6 +347,10 @@ def test_a_parameter_the_data_do_not_see_has_infinite_std(tmp_path) -> None:
     assert m.std_["stribeck_velocity_m_per_s"] == math.inf
     assert 0 < m.std_["coulomb_N"] < 1.0 and 0 < m.std_["viscous_Ns_per_m"] < 2.0
     assert m.params_["coulomb_N"] == pytest.approx(250.0, abs=2.0)
-    assert sum("not determined" in w for w in m.warnings_) == 2
+    # σ = inf, and too few samples below 2·vs: each of the two named twice, nothing else
+    assert sum("not determined" in w for w in m.warnings_) == 4
+    assert {p["parameter"] for p in m.plausibility_} == {"static_N",
+                                                          "stribeck_velocity_m_per_s"}
+    assert {p["kind"] for p in m.plausibility_} == {"undetermined"}
     saved = json.loads(m.save(tmp_path / "m.json").read_text())
     assert saved["static_N_std"] is None

@@ -128,7 +128,7 @@ def test_cli_train_optimizers_and_restarts(tmp_path, patterns_csv, capsys, optim
                "--max-iterations", "15", "--restarts", "2", "--no-progress"])
     assert rc == 0
     out = capsys.readouterr().out
-    assert f"optimizer {optimizer}" in out and "inner validation block" in out
+    assert f"optimizer {optimizer}" in out and "inner validation rows" in out
     m = NetworkEstimator.load(run / "weights.npz").metadata
     assert m["optimizer"] == optimizer and len(m["restarts"]) == 2
 

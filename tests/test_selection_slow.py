@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 from pathlib import Path
 
 import pytest
@@ -98,9 +99,9 @@ def test_readme_own_rig_log_selects_within_ten_percent_of_the_best(tmp_path, cap
     assert res.selected != "stribeck"
     d = res.to_dict()
     json.dumps(d, allow_nan=False)
-    lo, hi = d["settings"]["inner"]["range"]["velocity"]["inner_validation"]
-    tlo, thi = d["settings"]["inner"]["range"]["velocity"]["training"]
-    assert lo < 0.5 * tlo and hi > 0.5 * thi          # both directions, most of the range
+    vel = d["settings"]["inner"]["range"]["velocity"]
+    lo, hi = vel["inner_validation"]
+    assert lo < -0.2 and hi > 0.5 and vel["share_of_range"] > 0.55  # both directions
 
 
 @pytest.mark.slow
@@ -159,7 +160,9 @@ def test_a_force_reading_network_is_not_chosen_where_the_force_changes_sign(
                          models=["paper-net-lm", "velocity-net"])
     _check_move(res, capsys, f"EMPS {name}, 2 models")
     assert res.selected == "velocity-net"
-    assert "paper-net-lm" in res.reason and "held-out block's inputs" in res.reason
+    lm = res.model("paper-net-lm")
+    assert any("held-out block's inputs" in f for f in lm.selection_flags)
+    assert math.isfinite(lm.selection_margin) and lm.selection_margin > 5.0
 
 
 @pytest.mark.slow

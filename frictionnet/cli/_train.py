@@ -77,10 +77,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
                    help="Lightning strategy: auto or ddp (default auto)")
     p.add_argument("--restarts", type=c.positive_int, default=1,
                    help="independent trainings from seeds SEED, SEED+1, ...; the one with the "
-                        "lowest error on an inner validation block carved from the training "
-                        "part is kept, never by the held-out block (default 1)")
+                        "lowest error on inner validation rows (blocks spread across the "
+                        "training part) is kept, never by the held-out block (default 1)")
     p.add_argument("--inner-validation-fraction", type=c.open_unit_interval, default=0.2,
-                   help="inner validation block for --restarts, fraction of the training "
+                   help="inner validation rows for --restarts, fraction of the training "
                         "part (default 0.2)")
     return p
 

@@ -79,6 +79,11 @@ def training_domain(estimator: Any) -> dict[str, Any] | None:
     from its normalisation (mid-range offset ± half-range scale of the training block) and
     the mass of ``metadata["rig"]``. The paper's Table 1 weights and the oracle have none.
 
+    Parameters
+    ----------
+    estimator : FrictionEstimator
+        A fitted parametric baseline or a `NetworkEstimator` (anything else: None).
+
     Returns
     -------
     dict or None

@@ -4,8 +4,8 @@
   relative error, R², extrapolation fraction, RMS against the true friction), the one
   definition used by training, `compare_models` and ``fit-baseline``.
 - `holdout_split`, `inner_split`, `blocked_folds`, `correlation_rows`: time blocks of
-  time-ordered patterns (the held-out end; inner validation blocks spread across the
-  training part, with a gap of the noise correlation length).
+  time-ordered patterns (the held-out end; `INNER_BLOCKS` inner validation blocks spread
+  across the training part, with a gap of the noise correlation length).
 - `extrapolation_report`, `extrapolation_fraction`, `extrapolation_flagged`,
   `extrapolation_warning`: how much of a block lies outside the training range, how far,
   and how much error lies there; flagged above 5 % of the samples

@@ -391,9 +391,12 @@ def _inner_settings(train: pd.DataFrame, splits: list[tuple[pd.DataFrame, pd.Dat
     """The inner scheme as recorded in the JSON: what it is and the range it covers."""
     cols = [c for c in ("force", "velocity", "position") if c in train.columns]
     val = pd.concat([v for _, v in splits]) if folds else splits[0][1]
-    cover = {c: {"training": [float(train[c].min()), float(train[c].max())],
-                 "inner_validation": [float(val[c].min()), float(val[c].max())]}
-             for c in cols}
+    cover = {}
+    for c in cols:
+        lo, hi = float(train[c].min()), float(train[c].max())
+        vlo, vhi = float(val[c].min()), float(val[c].max())
+        cover[c] = {"training": [lo, hi], "inner_validation": [vlo, vhi],
+                    "share_of_range": (vhi - vlo) / (hi - lo) if hi > lo else 1.0}
     return {"scheme": ("blocked folds, each spread across the training part" if folds else
                        "blocks spread across the training part"),
             "blocks": INNER_BLOCKS * (folds or 1) if folds else None,

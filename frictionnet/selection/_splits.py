@@ -37,6 +37,9 @@ EXTRAPOLATION_WARNING_DISTANCE = 0.25
 INNER_BLOCKS = 8
 #: Fewest rows in one block of `inner_split` and `blocked_folds` (fewer blocks otherwise).
 MIN_BLOCK_ROWS = 25
+#: `inner_split` phases whose share of validation rows outside the fit range is within this
+#: of the least are equal; the one covering the most of the range is taken.
+PHASE_OUTSIDE_TOLERANCE = 0.01
 
 
 def holdout_split(frame: pd.DataFrame, fraction: float = 0.2
@@ -62,8 +65,13 @@ def holdout_split(frame: pd.DataFrame, fraction: float = 0.2
 
 def correlation_rows(metadata: Mapping[str, Any] | None) -> int:
     """Rows over which the noise of neighbouring patterns is correlated: ceil(1/(fc·Δt)) for
-    patterns differentiated with a low-pass cut-off fc [Hz] at sample period Δt [s] (the
-    patterns' metadata ``params.cutoff_hz``, ``sample_period_s``); 0 when they do not say.
+    patterns differentiated with a low-pass cut-off fc [Hz] at sample period Δt [s].
+
+    Parameters
+    ----------
+    metadata : dict or None
+        The patterns' metadata (``params.cutoff_hz``, ``sample_period_s``); 0 rows when it
+        does not say.
     """
     meta = metadata if isinstance(metadata, Mapping) else {}
     params = meta.get("params")
@@ -110,11 +118,14 @@ def inner_split(n: int, fraction: float = 0.2, *, blocks: int = INNER_BLOCKS,
     side of every validation block (capped at a quarter of a block). With fewer than
     ``blocks · MIN_BLOCK_ROWS`` validation rows there are fewer, longer blocks.
 
-    The phase p is the middle one (p = ⌊s/2⌋) unless ``inputs`` are given: then it is the
-    phase whose validation rows lie most inside the fit rows' input range (fewest rows with
-    an input outside it; ties: the phase nearest the middle), so that the extremes of the
-    record are fitted and the validation measures what the models learnt, not their
-    extrapolation. Only inputs are looked at, never the friction target.
+    The phase p is the middle one (p = ⌊s/2⌋) unless ``inputs`` are given: then, of the
+    phases whose validation rows lie most inside the fit rows' input range (the fewest rows
+    with an input outside it, within `PHASE_OUTSIDE_TOLERANCE`), the one whose validation
+    rows span the most of the training range (mean over the inputs of the share of each
+    input's range they cover) — so that the extremes of the record are fitted, the
+    validation measures what the models learnt rather than their extrapolation, and it spans
+    as much of the record's motion as the blocks allow. Only inputs are looked at, never the
+    friction target.
 
     Parameters
     ----------
@@ -155,15 +166,19 @@ def inner_split(n: int, fraction: float = 0.2, *, blocks: int = INNER_BLOCKS,
     x = _as_matrix(inputs)
     if len(x) != n:
         raise ParameterError("inputs", f"{len(x)} rows for a split of {n}")
-    best = (math.inf, math.inf)
+    width = x.max(axis=0) - x.min(axis=0)
+    width = np.where(width > 0, width, 1.0)
+    scored = []
     for p in phases:
         fit, val = _without_gaps(n, parts, [int(j * stride) + p for j in range(nv)], gap)
         lo, hi = x[fit].min(axis=0), x[fit].max(axis=0)
-        outside = int(np.sum(np.any((x[val] < lo) | (x[val] > hi), axis=1)))
-        key = (outside, abs(p - middle))
-        if key < best:
-            best, split = key, (fit, val)
-    return split
+        outside = float(np.mean(np.any((x[val] < lo) | (x[val] > hi), axis=1)))
+        span = np.minimum(x[val].max(axis=0), hi) - np.maximum(x[val].min(axis=0), lo)
+        coverage = float(np.mean(np.clip(span / width, 0.0, 1.0)))
+        scored.append((outside, -coverage, abs(p - middle), (fit, val)))
+    least = min(sc[0] for sc in scored)
+    ok = [sc for sc in scored if sc[0] <= least + PHASE_OUTSIDE_TOLERANCE]
+    return min(ok, key=lambda sc: sc[1:3])[3]
 
 
 def blocked_folds(n: int, k: int, *, blocks_per_fold: int = 1, gap_rows: int = 0
@@ -327,9 +342,17 @@ def blocks_extrapolation(pairs: Sequence[tuple[Any, Any]], *, error: Any = None,
 
 
 def extrapolation_flagged(report: Mapping[str, Any], *, use_error: bool = True) -> bool:
-    """True if an `extrapolation_report` crosses a limit: more than 5 % of the samples out of
-    range, or (``use_error``) out-of-range samples carrying more than 10 % of the squared
-    error, or a sample more than 0.25 training-range widths beyond the range.
+    """True if an extrapolation crosses a limit: more than 5 % of the samples out of range,
+    or out-of-range samples carrying more than 10 % of the squared error, or a sample more
+    than 0.25 training-range widths beyond the range.
+
+    Parameters
+    ----------
+    report : dict
+        An `extrapolation_report` or the scores of `score_prediction`.
+    use_error : bool
+        Count the error share (False: inputs only — what a choice may look at on a block
+        whose target it must not see).
     """
     report = _as_report(report)
     share = report.get("error_share")
