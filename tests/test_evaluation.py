@@ -110,6 +110,25 @@ def test_demo_writes_report_figures_and_exports(demo):
     assert f"{1e3 * metrics['cc']['rms_error_m']:.4g}" in report
 
 
+def test_demo_chooses_its_restart_on_the_inner_rows_never_the_held_out_block(demo):
+    """4 restarts by default; the kept one has the lowest inner score, and the report says
+    which seed and that the held-out block it reports took no part."""
+    from frictionnet.estimators import NetworkEstimator
+
+    m = NetworkEstimator.load(demo.weights_path).metadata
+    table = m["restarts"]
+    assert len(table) == 4
+    inner = [r["selection_score"] for r in table]
+    assert m["selected_restart"] == int(np.argmin(inner))
+    assert m["seed"] == table[m["selected_restart"]]["seed"]
+    assert "inner validation rows" in m["selection"]
+    report = demo.report_path.read_text()
+    assert (f"seed {m['seed']}, the best of 4 restarts on the inner validation rows"
+            in report)
+    assert demo.summary["network_heldout_rms_true_N"] == pytest.approx(
+        table[m["selected_restart"]]["holdout_rms_true_friction_N"])
+
+
 def test_ccnn_reaches_the_paper_claim_over_five_seeds(demo):
     """Median over 5 noise seeds: CCNN ≤ 0.35 × CC and ≤ 1.25 × oracle (issue 6)."""
     from frictionnet.estimators import NetworkEstimator

@@ -171,7 +171,7 @@ def test_inner_extrapolation_is_judged_on_the_rows_the_model_covers():
 def test_a_non_physical_fit_loses_to_a_plausible_one_within_reach():
     bad = _cand("stribeck", 1.0, implausible=["static level below the Coulomb level"])
     name, why, _ = choose([bad, _cand("cv", 1.2)])
-    assert name == "cv" and "non-physical fit (static level below the Coulomb level)" in why
+    assert name == "cv" and "non-physical fit: static level below the Coulomb level" in why
     assert choose([bad, _cand("cv", 1.3)])[0] == "stribeck"
 
 

@@ -280,7 +280,6 @@ def compare_models(patterns: Any, *, models: Sequence[str] | None = None,
                                       selection_effective_N=effective[c.name]))
     for w in warns:
         _log.warning("compare %s: %s", source, w)
-    _log.info("compare %s: selected %s", source, reason)
     inner_desc = _inner_settings(train, splits, nfolds, inner_fraction, gap)
     settings = {"patterns": source, "validate": other_source, "n_rows": len(frame),
                 "n_train": len(train), "n_holdout": len(held),

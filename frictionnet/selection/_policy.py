@@ -98,8 +98,8 @@ class Candidate:
         if self.inner_flag:
             out.append(self.inner_flag)
         out += [text for _, text in self.scored_flags.values()]
-        if self.implausible:
-            out.append("non-physical fit (" + "; ".join(self.implausible) + ")")
+        out += [t if t.startswith("non-physical") else f"non-physical fit: {t}"
+                for t in self.implausible]
         return out
 
 

@@ -108,8 +108,8 @@ def report_markdown(res: Any, *, plot: Path | None, report: Path) -> str:
           "non-physical fits.", "",
         "## Leaderboard", "",
         res.markdown_table(), "",
-        f"Selected: **{sel.name}** — {res.reason}. Held-out RMS "
-        f"{_fmt(sel.holdout['rms_friction_N'])} N.", "",
+        f"Selected: **{sel.name}**, held-out RMS {_fmt(sel.holdout['rms_friction_N'])} N. "
+        f"Why: {res.reason}.", "",
         f"Rule: {s.get('selection', '')}.", "",
     ]
     tau = [m for m in res.models if "force_relative_error" in m.holdout]
