@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import contextlib
 import sys
 from pathlib import Path
 from typing import Any
@@ -93,7 +92,6 @@ def _progress(line: str) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Execute ``compare``."""
-    from .._io import atomic_path
     from ..selection import compare_models
 
     if args.list:
@@ -129,20 +127,9 @@ def run(args: argparse.Namespace) -> int:
     print(f"\nselected: {result.selected} (lowest RMS friction error on the inner validation "
           "block; * above)")
     # the warnings went to stderr once, as the library logged them
-    # all outputs or none: every file goes to a temporary name first, moved into place only
-    # when all of them (and the selected model) have been written
-    wrote = [f"results {args.json}"]
-    with contextlib.ExitStack() as stack:
-        result.write_json(stack.enter_context(atomic_path(args.json)))
-        if args.plot:
-            result.plot(stack.enter_context(atomic_path(args.plot)))
-            wrote.append(f"figure {args.plot}")
-        if args.report:
-            result.write_report(stack.enter_context(atomic_path(args.report)),
-                                plot=args.plot)
-            wrote.append(f"report {args.report}")
-        if args.save_selected:
-            path = result.save_selected(args.save_selected)
-            wrote.append(f"selected model {path}")
-    print("\nwrote " + ", ".join(wrote))
+    # all outputs or none
+    paths = result.write(args.json, plot=args.plot, report=args.report,
+                         selected=args.save_selected)
+    what = {"json": "results", "plot": "figure", "report": "report", "selected": "selected model"}
+    print("\nwrote " + ", ".join(f"{what[k]} {p}" for k, p in paths.items()))
     return 0

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 from typing import Any
 
@@ -73,9 +72,9 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
 
 def run(args: argparse.Namespace) -> int:
     """Execute ``identify``."""
-    from .._io import atomic_paths, check_output_file
+    from .._io import check_output_file
     from ..data import read_log
-    from ..identification import IdentifySettings, identify, plot_identification
+    from ..identification import IdentifySettings, identify
     from ._rig import rig_from_args
 
     log = Path(args.log)
@@ -106,18 +105,8 @@ def run(args: argparse.Namespace) -> int:
         if option is None:
             raise
         raise InputError(f"{option} ({exc})") from None
-    twin = res.to_rig()
-    report = {"log": str(log), "start_rig": args.rig or "paper preset", "twin_rig": str(out),
-              **res.to_dict()}
     # all or none: the rig file, the report and the figure are renamed into place together
-    finals = [out, *(p for p in (js, png) if p is not None)]
-    with atomic_paths(*finals) as tmps:
-        tmp = dict(zip(map(str, finals), tmps, strict=True))
-        tmp[str(out)].write_text(twin.to_toml(), encoding="utf-8")
-        if js is not None:
-            tmp[str(js)].write_text(json.dumps(report, indent=2, default=float) + "\n")
-        if png is not None:
-            plot_identification(res, tmp[str(png)])
+    res.write(out, json_path=js, plot_path=png, log=log, start_rig=args.rig)
     for name, e in res.estimates.items():
         print(f"{name:28s} {e['value']:12.6g} ± {e['std']:.3g} {e['unit']}  "
               f"(start {e['start']:.6g})")

@@ -107,16 +107,8 @@ def run(args: argparse.Namespace) -> int:
                 raise InputError(f"--{key.replace('_', '-')} applies to --method {m}, "
                                  f"not {method}")
             params[key] = val
-    rig = None
-    from_rig: dict[str, str] = {}
-    if args.rig is not None:  # mass and area from the rig file unless given as options
-        rig = rig_from_args(args)
-        if args.mass is None and not getattr(args, "estimate_mass", False):
-            args.mass, from_rig["mass_source"] = rig.cylinder.mass_kg, f"rig file {args.rig}"
-        single_rod = getattr(args, "area_a", None) is not None or \
-            getattr(args, "area_b", None) is not None
-        if args.area is None and not single_rod:
-            args.area, from_rig["area_source"] = rig.cylinder.area_m2, f"rig file {args.rig}"
+    # mass and area from the rig file unless given as options
+    rig = rig_from_args(args) if args.rig is not None else None
     out = Path(args.out)
     log = Path(args.log)
     plot = None if args.no_plot else Path(args.plot) if args.plot else out.with_suffix(".png")
@@ -127,25 +119,22 @@ def run(args: argparse.Namespace) -> int:
                            resample=args.resample, method=method, params=params,
                            mass_kg=args.mass, area_m2=args.area, area_a_m2=args.area_a,
                            area_b_m2=args.area_b, estimate_mass=args.estimate_mass,
-                           decimate=args.decimate, plot_path=plot)
+                           decimate=args.decimate, plot_path=plot, rig=rig,
+                           rig_source=args.rig)
     except ParameterError as exc:
         option = _OPTION_OF.get(exc.name)
         if option is None:
             raise
         raise InputError(f"{option} ({exc})") from None
     md = patterns.metadata
-    if rig is not None:  # PATTERNS.json records the rig the patterns were made for
-        from .._io import sidecar_json, write_json
-
-        md.update(from_rig, rig_file=args.rig, rig_config=rig.to_dict())
-        write_json(sidecar_json(out), md)
     params_text = ", ".join(f"{k} {v:.4g}" if isinstance(v, float) else f"{k} {v}"
                             for k, v in md["params"].items())
     mass = f"M = {md['mass_kg']:.6g} kg"
     if "mass_std_kg" in md:
         mass += f" ± {md['mass_std_kg']:.2g} (estimated)"
     elif md["mass_source"] != "option":
-        mass += " (rig file)" if "mass_source" in from_rig else " (log metadata)"
+        mass += " (rig file)" if str(md["mass_source"]).startswith("rig file") \
+            else " (log metadata)"
     if "area_a_m2" in md:
         mass += f", Aa = {md['area_a_m2']:g} m², Ab = {md['area_b_m2']:g} m²"
     elif "area_m2" in md:

@@ -75,7 +75,8 @@ def prepare(log: str | os.PathLike[str] | Any, out_path: str | os.PathLike[str] 
             mass_kg: float | None = None, area_m2: float | None = None,
             area_a_m2: float | None = None, area_b_m2: float | None = None,
             estimate_mass: bool = False, decimate: int = 1,
-            plot_path: str | os.PathLike[str] | None = None) -> Patterns:
+            plot_path: str | os.PathLike[str] | None = None, rig: Any = None,
+            rig_source: str | os.PathLike[str] | None = None) -> Patterns:
     """Read a log, build its patterns and write them (CSV/Parquet + JSON [+ PNG]) atomically.
 
     Parameters
@@ -90,6 +91,13 @@ def prepare(log: str | os.PathLike[str] | Any, out_path: str | os.PathLike[str] 
         As in `make_patterns`.
     plot_path : path-like, optional
         The figure (needs ``out_path``).
+    rig : RigConfig, optional
+        The rig the patterns are made for (a twin from `frictionnet.identification`): its
+        mass and piston area are used where ``mass_kg`` / ``area_m2`` are not given (and
+        neither ``estimate_mass`` nor a single-rod area pair), and ``PATTERNS.json``
+        records the rig (``rig_config``), ``rig_file`` and where mass and area came from.
+    rig_source : path-like, optional
+        The rig file ``rig`` was read from (recorded; default ``"rig object"``).
 
     Returns
     -------
@@ -103,9 +111,19 @@ def prepare(log: str | os.PathLike[str] | Any, out_path: str | os.PathLike[str] 
         raise InputError("prepare: plot_path needs out_path")
     data = log if isinstance(log, LogData) else read_log(
         log, columns=columns, units=units, drop_invalid=drop_invalid, resample=resample)
+    from_rig: dict[str, Any] = {}
+    if rig is not None:      # mass and area from the rig unless given
+        where = f"rig file {rig_source}" if rig_source is not None else "rig object"
+        if mass_kg is None and not estimate_mass:
+            mass_kg, from_rig["mass_source"] = rig.cylinder.mass_kg, where
+        if area_m2 is None and area_a_m2 is None and area_b_m2 is None:
+            area_m2, from_rig["area_source"] = rig.cylinder.area_m2, where
     patterns = make_patterns(data, method=method, params=params, mass_kg=mass_kg,
                              area_m2=area_m2, area_a_m2=area_a_m2, area_b_m2=area_b_m2,
                              estimate_mass=estimate_mass, decimate=decimate)
+    if rig is not None:      # PATTERNS.json records the rig the patterns were made for
+        patterns.metadata.update(from_rig, rig_file=None if rig_source is None
+                                 else str(rig_source), rig_config=rig.to_dict())
     if out_path is not None:
         patterns.write(out_path, plot=plot_path)
     return patterns

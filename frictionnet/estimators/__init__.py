@@ -22,7 +22,7 @@
 - `load_estimator`: read any estimator file (network weights or parametric), dispatching
   on its content.
 - `export_weights`, `to_c_header`, `to_table`: portable forms of a network
-  (`EXPORT_FORMATS`).
+  (`EXPORT_FORMATS`); `baseline_c_header`: a fitted baseline's curve as a C header.
 
 Importing this package loads NumPy and the standard library only (never torch, numba,
 pandas or scipy; the fits import scipy when they run). The less-used modules are imported
@@ -65,6 +65,7 @@ _LAZY = {
     "export_weights": "._export",
     "to_c_header": "._export",
     "to_table": "._export",
+    "baseline_c_header": "._export_parametric",
 }
 
 __all__ = ["NetSpec", "INPUT_NAMES", "INPUT_UNITS", "ACTIVATIONS", "PAPER_INPUTS",

@@ -5,8 +5,11 @@ the validation.
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
+import os
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 from ..control import CascadeGains
@@ -159,3 +162,46 @@ class IdentificationResult:
             "validation": self.validation,
             "details": self.details,
         }
+
+    def write(self, rig_path: str | os.PathLike[str], *,
+              json_path: str | os.PathLike[str] | None = None,
+              plot_path: str | os.PathLike[str] | None = None,
+              log: str | os.PathLike[str] | None = None, start_rig: str | None = None
+              ) -> list[Path]:
+        """Write the twin's rig file, the JSON report and the validation figure, all or none
+        (what ``frictionnet identify --out --json --plot`` writes).
+
+        Parameters
+        ----------
+        rig_path : path-like
+            The twin's rig file (TOML, `to_rig`).
+        json_path : path-like, optional
+            The report: ``log``, ``start_rig``, ``twin_rig`` and `to_dict`.
+        plot_path : path-like, optional
+            The validation figure (`frictionnet.identification.plot_identification`; needs
+            the validation).
+        log, start_rig : optional
+            What the report names as the log and the starting rig (default
+            ``"paper preset"``).
+
+        Returns
+        -------
+        list of Path
+            The files written.
+        """
+        from .._io import atomic_paths
+        from ._plot import plot_identification
+
+        finals = [Path(p) for p in (rig_path, json_path, plot_path) if p is not None]
+        report = {"log": None if log is None else str(log),
+                  "start_rig": start_rig or "paper preset", "twin_rig": str(rig_path),
+                  **self.to_dict()}
+        with atomic_paths(*finals) as tmps:
+            tmp = dict(zip(map(str, finals), tmps, strict=True))
+            tmp[str(rig_path)].write_text(self.to_rig().to_toml(), encoding="utf-8")
+            if json_path is not None:
+                tmp[str(json_path)].write_text(json.dumps(report, indent=2, default=float)
+                                               + "\n")
+            if plot_path is not None:
+                plot_identification(self, tmp[str(plot_path)])
+        return finals

@@ -140,6 +140,46 @@ class ComparisonResult:
         write_json(path, self.to_dict())
         return Path(path)
 
+    def write(self, json_path: str | os.PathLike[str], *,
+              plot: str | os.PathLike[str] | None = None,
+              report: str | os.PathLike[str] | None = None,
+              selected: str | os.PathLike[str] | None = None) -> dict[str, Path]:
+        """Write the results, figure, report and selected model, all or none (what
+        ``frictionnet compare --json --plot --report --save-selected`` writes).
+
+        Parameters
+        ----------
+        json_path : path-like
+            `to_dict` as JSON.
+        plot, report : path-like, optional
+            The figure (`plot`) and the Markdown report (`write_report`, showing the figure).
+        selected : path-like, optional
+            The folder for the selected model (`save_selected`).
+
+        Returns
+        -------
+        dict
+            ``"json"``, ``"plot"``, ``"report"``, ``"selected"`` -> the path written (the
+            model file for ``"selected"``), for those given.
+        """
+        import contextlib
+
+        wrote: dict[str, Path] = {}
+        # every file goes to a temporary name first, moved into place only when all of them
+        # (and the selected model) have been written
+        with contextlib.ExitStack() as stack:
+            self.write_json(stack.enter_context(atomic_path(json_path)))
+            wrote["json"] = Path(json_path)
+            if plot is not None:
+                self.plot(stack.enter_context(atomic_path(plot)))
+                wrote["plot"] = Path(plot)
+            if report is not None:
+                self.write_report(stack.enter_context(atomic_path(report)), plot=plot)
+                wrote["report"] = Path(report)
+            if selected is not None:
+                wrote["selected"] = self.save_selected(selected)
+        return wrote
+
     def leaderboard(self) -> str:
         """A plain-text table, best held-out RMS friction error first; ``*`` = selected."""
         return table(self, markdown=False)
