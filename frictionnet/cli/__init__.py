@@ -42,6 +42,7 @@ _COMMANDS = {
     "rig": "_rig",
     "identify": "_identify",
     "datasets": "_datasets",
+    "fleet": "_fleet",
 }
 
 

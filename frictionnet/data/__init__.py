@@ -64,8 +64,28 @@ __all__ = [
     "read_log",
     "read_patterns",
     "register_differentiator",
+    "unit_factor",
     "write_csv",
 ]
+
+
+def unit_factor(column: str, unit: str) -> float:
+    """Factor turning values of canonical log column ``column`` given in ``unit`` into SI
+    (what ``--unit NAME=UNIT`` accepts).
+
+    Raises
+    ------
+    InputError
+        An unknown column name, an unknown unit or one of the wrong dimension (one line).
+    """
+    from ._units import DIMENSIONS, to_si_factor
+
+    if column not in DIMENSIONS:
+        raise InputError(f"unknown column name {column!r} (known: {', '.join(DIMENSIONS)})")
+    try:
+        return to_si_factor(column, unit)
+    except KeyError as exc:
+        raise InputError(str(exc.args[0])) from None
 
 
 def prepare(log: str | os.PathLike[str] | Any, out_path: str | os.PathLike[str] | None = None,
