@@ -51,6 +51,9 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p.add_argument("--no-second", action="store_true",
                    help="skip the paper's other experiment (λ=30, ts=0.5 ms) used for Fig. 20")
     add_rig_option(p, "the evaluation runs (e.g. a twin from `frictionnet identify`)")
+    from ._montecarlo import add_monte_carlo_options
+
+    add_monte_carlo_options(p)
     return p
 
 
@@ -95,6 +98,10 @@ def run(args: argparse.Namespace) -> int:
     if rig.gains.ts_s > MAX_TS_S:
         raise InputError(f"{args.rig}: controller.ts_s: must be ≤ {MAX_TS_S:g} s for "
                          f"evaluate, got {rig.gains.ts_s:g}")
+    if args.monte_carlo is not None:
+        from ._montecarlo import run_monte_carlo_command
+
+        return run_monte_carlo_command(args, rig)
     _check_outputs(args)
     if args.amplitude is not None and args.trajectory != "paper":
         raise InputError(f"--amplitude applies to --trajectory paper, not {args.trajectory}")
