@@ -172,8 +172,7 @@ class Engine:
         with dask.config.set({
                 "distributed.scheduler.allowed-failures": RETRIES_AFTER_WORKER_DEATH,
                 # long pure-Python tasks hold the GIL: no "event loop unresponsive" noise
-                "distributed.admin.tick.limit": "1h",
-                "distributed.worker.daemon": False}):
+                "distributed.admin.tick.limit": "1h"}):
             self.cluster = self._stack.enter_context(LocalCluster(
                 n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
                 scheduler_port=0, dashboard_address=None, worker_dashboard_address=None,

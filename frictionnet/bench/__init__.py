@@ -3,7 +3,7 @@ process, and their targets.
 
 One private module per stage measures that stage through the public API of the package it
 times: ``_simulation.py`` (``bench_simulation``), ``_controller.py``, ``_estimator.py``,
-``_training.py``, ``_prepare.py``, and — once they exist — ``_identify.py``, ``_compare.py``.
+``_training.py``, ``_prepare.py``, ``_identify.py``, ``_compare.py``, ``_fleet.py``.
 A stage is a module ``frictionnet/bench/_NAME.py`` defining ``bench_NAME() -> dict[str, float]``
 (flat figure names). The stages in `_STAGES` run in that order; a listed module that is not
 installed is skipped, and any other ``_NAME.py`` dropped into this package with a
@@ -38,6 +38,8 @@ TARGETS: dict[str, tuple[str, float]] = {
     "train_lm_s": ("le", 1.0),
     "compare_s": ("le", 60.0),
     "identify_s": ("le", 60.0),
+    "fleet_speedup_2w": ("ge", 1.7),
+    "fleet_rerun_fraction": ("le", 0.1),
 }
 
 #: The known stages in run order: label -> (module in this package, function).
@@ -49,6 +51,7 @@ _STAGES: tuple[tuple[str, str, str], ...] = (
     ("prepare", "_prepare", "bench_prepare"),
     ("identify", "_identify", "bench_identify"),
     ("compare", "_compare", "bench_compare"),
+    ("fleet", "_fleet", "bench_fleet"),
 )
 
 #: keys of a result that are not figures

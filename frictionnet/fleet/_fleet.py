@@ -184,7 +184,7 @@ def run_fleet(source: str | os.PathLike[str], out: str | os.PathLike[str], *,
         A bad manifest row (naming its line), an output folder that cannot be used, a
         scheduler that cannot be reached — before any log is processed.
     """
-    from .._dask import Engine, check_scheduler
+    from .._dask import Engine
 
     t0 = time.perf_counter()
     settings = settings or FleetSettings()
@@ -194,8 +194,8 @@ def run_fleet(source: str | os.PathLike[str], out: str | os.PathLike[str], *,
         raise InputError(f"{src}: not found (expected a manifest .csv or a fleet folder)")
     out_dir = check_output_dir(out, option="--out", inputs=(src,))
     _check_out(out_dir, src)
-    if engine is None:
-        check_scheduler(scheduler)
+    own = engine is None
+    eng = Engine(scheduler, workers) if own else engine    # options checked, nothing started
     out_dir.parent.mkdir(parents=True, exist_ok=True)
     lock = _Lock(out_dir, "--out")
     try:
@@ -225,8 +225,6 @@ def run_fleet(source: str | os.PathLike[str], out: str | os.PathLike[str], *,
         described = "nothing to compute"
         done = 0
         if todo:
-            own = engine is None
-            eng = Engine(scheduler, workers) if own else engine
             try:
                 if own:
                     eng.__enter__()
