@@ -171,6 +171,9 @@ class Engine:
         n = self.requested_workers or default_workers()
         with dask.config.set({
                 "distributed.scheduler.allowed-failures": RETRIES_AFTER_WORKER_DEATH,
+                # one task per worker thread at a time: a worker's death then counts only
+                # against the task it was running, not against one queued behind it
+                "distributed.scheduler.worker-saturation": 1.0,
                 # long pure-Python tasks hold the GIL: no "event loop unresponsive" noise
                 "distributed.admin.tick.limit": "1h"}):
             self.cluster = self._stack.enter_context(LocalCluster(

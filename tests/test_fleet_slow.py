@@ -26,6 +26,9 @@ from frictionnet.fleet import FleetSettings, compare_rows, read_table, run_fleet
 pytestmark = pytest.mark.slow
 ROOT = Path(__file__).resolve().parents[1]
 ENV = {**os.environ, "PYTHONPATH": str(ROOT)}
+#: the settings docs/SPEC.md §10 asks of an external scheduler (the embedded one has them)
+SCHEDULER_ENV = {**ENV, "DASK_DISTRIBUTED__SCHEDULER__ALLOWED_FAILURES": "1",
+                 "DASK_DISTRIBUTED__SCHEDULER__WORKER_SATURATION": "1.0"}
 FAST_SETTINGS = FleetSettings(models=("coulomb-viscous",), validate=False, refine=False,
                               second=False)
 
@@ -75,8 +78,8 @@ def external_cluster(tmp_path):
     sched_file = tmp_path / "scheduler.json"
     procs = [subprocess.Popen([str(dask), "scheduler", "--host", "127.0.0.1", "--port", "0",
                                "--no-dashboard", "--scheduler-file", str(sched_file)],
-                              env=ENV, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                              start_new_session=True)]
+                              env=SCHEDULER_ENV, stdout=subprocess.DEVNULL,
+                              stderr=subprocess.DEVNULL, start_new_session=True)]
     try:
         for _ in range(600):
             if sched_file.exists() and sched_file.stat().st_size:
@@ -131,9 +134,9 @@ def _kill_when_running(engine, key_prefix, times, killed):
     """SIGKILL the worker process running a task with ``key_prefix``, ``times`` times."""
     deadline = time.time() + 600
     while len(killed) < times and time.time() < deadline:
-        info = engine.client.scheduler_info(n_workers=-1)["workers"]
+        pids = engine.client.run(os.getpid, on_error="ignore")
         for addr, keys in engine.client.processing().items():
-            pid = info.get(addr, {}).get("pid")
+            pid = pids.get(addr)
             if pid and pid not in killed and any(str(k).startswith(key_prefix)
                                                  for k in keys):
                 time.sleep(0.3)                 # mid-task
@@ -205,12 +208,15 @@ def test_ctrl_c_exits_130_keeping_every_finished_log(tmp_path, engine):
     assert p.returncode == 130, err
     assert "interrupted; kept the" in err and "Traceback" not in err
     assert _group_alive(p.pid) == []                 # no worker left behind
-    table = read_table(out / "fleet.parquet")
-    assert 1 <= len(table) < 5 and (table["status"] == "ok").all()
+    kept = len(list((out / "logs").glob("*/*/result.json")))
+    assert 1 <= kept < 5, err
+    table = read_table(out / "fleet.parquet")       # the logs the client had received
+    assert table is None or (len(table) <= kept and (table["status"] == "ok").all()), (
+        err, None if table is None else table[["actuator", "status", "error"]].to_dict())
     assert not [q for q in out.rglob("*") if "frictionnet-tmp" in q.name]
     done = subprocess.run(cmd, env=ENV, capture_output=True, text=True, timeout=900)
     assert done.returncode == 0, done.stderr
-    assert f"reused {len(table)} unchanged" in done.stdout
+    assert f"computed {5 - kept}, reused {kept} unchanged" in done.stdout, (err, done.stdout)
     assert len(read_table(out / "fleet.parquet")) == 5
 
 

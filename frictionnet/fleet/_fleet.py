@@ -29,7 +29,14 @@ from typing import Any
 
 import pandas as pd
 
-from .._io import _Lock, atomic_paths, check_output_dir, json_default, staged_folder
+from .._io import (
+    _clean_stale,
+    _Lock,
+    atomic_paths,
+    check_output_dir,
+    json_default,
+    staged_folder,
+)
 from .._version import __version__
 from ..errors import InputError
 from ._cache import cache_key, content_seed
@@ -250,13 +257,18 @@ def run_fleet(source: str | os.PathLike[str], out: str | os.PathLike[str], *,
                         eng.close()
                     except KeyboardInterrupt:
                         interrupted = True
+                for i, job in todo:     # stage folders of tasks whose worker was stopped
+                    if rows[i] is None or rows[i]["status"] == "failed":
+                        _clean_stale(Path(job["out"]))
         finished = [r for r in rows if r is not None]
         table = merge_rows(old, finished)
         doc = analyse_drift(table, drift) if len(table) else {}
         wall = time.perf_counter() - t0
         key = _table_key(table, drift)
         previous = _previous_key(out_dir)
-        if key != previous or not (out_dir / "report.md").exists():
+        if not len(table):
+            pass                        # interrupted before the first log came back
+        elif key != previous or not (out_dir / REPORT_FILE).exists():
             doc["table_key"] = key
             _write_outputs(out_dir, table, doc, run={
                 "engine": described, "computed": done, "reused": n_reused, "wall_s": wall,
