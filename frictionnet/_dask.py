@@ -247,19 +247,17 @@ class Engine:
 
         if self.client is None:
             raise RuntimeError("Engine.run outside its `with` block")
-        names = list(keys) if keys is not None else None
-        futures = []
-        for i, job in enumerate(jobs):
-            kw = {"key": names[i]} if names is not None else {}
-            futures.append(self.client.submit(fn, job, pure=False, retries=0, **kw))
+        if not jobs:
+            return
+        kw = {"key": list(keys)} if keys is not None else {}
+        futures = self.client.map(fn, list(jobs), pure=False, retries=0, **kw)
         index = {f.key: i for i, f in enumerate(futures)}
         try:
-            for fut in as_completed(futures):
+            # results come back in batches, not one round trip per task
+            for fut, value in as_completed(futures, with_results=True, raise_errors=False):
                 i = index[fut.key]
-                try:
-                    value = fut.result()
-                except Exception as exc:     # the task's own error, or KilledWorker
-                    yield TaskOutcome(i, error=exc)
+                if fut.status == "error":    # the task's own error, or KilledWorker
+                    yield TaskOutcome(i, error=fut.exception())
                 else:
                     yield TaskOutcome(i, value=value)
                 fut.release()
