@@ -106,7 +106,8 @@ def test_train_ratio_is_derived_and_checked(extra_stage):
 def test_every_target_is_stated_in_its_unit_and_as_a_ratio():
     for name, t in bench.TARGETS.items():
         assert t.comparison in ("le", "ge"), name
-        if name in ("train_ratio", "prepare_work_to_read_ratio"):
+        if name in ("train_ratio", "prepare_work_to_read_ratio", "fleet_speedup_2w",
+                    "fleet_rerun_fraction"):
             assert t.calibration is None and t.ratio_target() is None
             continue
         assert t.calibration in bench.REFERENCE_HOST, name

@@ -46,7 +46,8 @@ class Target:
     calibration : str or None
         The host calibration figure the target scales with (``calib_python_s``,
         ``calib_numpy_s`` or ``calib_torch_s``); None for a figure that is already a ratio
-        measured on the host (``train_ratio``, ``prepare_work_to_read_ratio``).
+        measured on the host (``train_ratio``, ``prepare_work_to_read_ratio``, the fleet's
+        speed-up and rerun fraction).
     """
 
     comparison: str
@@ -106,6 +107,8 @@ TARGETS: dict[str, Target] = {
     "train_lm_s": Target("le", 1.0, _TORCH),
     "compare_s": Target("le", 60.0, _TORCH),
     "identify_s": Target("le", 60.0, _NP),
+    "fleet_speedup_2w": Target("ge", 1.7),
+    "fleet_rerun_fraction": Target("le", 0.1),
 }
 
 #: The known stages in run order: label -> (module in this package, function).
@@ -119,6 +122,7 @@ _STAGES: tuple[tuple[str, str, str], ...] = (
     ("prepare", "_prepare", "bench_prepare"),
     ("identify", "_identify", "bench_identify"),
     ("compare", "_compare", "bench_compare"),
+    ("fleet", "_fleet", "bench_fleet"),
 )
 
 #: keys of a result that are not figures

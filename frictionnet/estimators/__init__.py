@@ -24,7 +24,7 @@
 - `training_domain`, `domain_of`: what an estimator was fitted on (moving mass, how the force
   was measured, the range of every signal), read from any estimator / recorded when fitting.
 - `export_weights`, `to_c_header`, `to_table`: portable forms of a network
-  (`EXPORT_FORMATS`).
+  (`EXPORT_FORMATS`); `baseline_c_header`: a fitted baseline's curve as a C header.
 
 Importing this package loads NumPy and the standard library only (never torch, numba,
 pandas or scipy; the fits import scipy when they run). The less-used modules are imported
@@ -69,6 +69,7 @@ _LAZY = {
     "export_weights": "._export",
     "to_c_header": "._export",
     "to_table": "._export",
+    "baseline_c_header": "._export_parametric",
 }
 
 __all__ = ["NetSpec", "INPUT_NAMES", "INPUT_UNITS", "ACTIVATIONS", "PAPER_INPUTS",
