@@ -86,9 +86,11 @@ def test_mass_and_area_options_and_no_silent_default(tmp_path: Path) -> None:
         make_patterns(log)
     with pytest.raises(InputError, match=r"no piston area.*--area.*--area-a"):
         make_patterns(log, mass_kg=M_KG)
-    p = make_patterns(log, mass_kg=M_KG, area_m2=A_M2)
+    # (a fixed cut-off: the automatic one is chosen on force − M·ÿ, so it moves with M, A)
+    fixed = {"cutoff_hz": 30.0}
+    p = make_patterns(log, mass_kg=M_KG, area_m2=A_M2, params=fixed)
     assert p.metadata["mass_source"] == "option" and p.metadata["area_source"] == "option"
-    q = make_patterns(log, mass_kg=10.0, area_m2=2 * A_M2)
+    q = make_patterns(log, mass_kg=10.0, area_m2=2 * A_M2, params=fixed)
     assert q.metadata["mass_source"] == "option"
     np.testing.assert_allclose(q.frame["force"], 2 * p.frame["force"], rtol=1e-12)
     np.testing.assert_allclose(q.frame["friction"],
@@ -155,8 +157,9 @@ def test_resample_irregular_log(tmp_path: Path) -> None:
 
 def test_decimation(log_csv: Path) -> None:
     log = read_log(log_csv)
-    p1 = make_patterns(log)
-    p5 = make_patterns(log, decimate=5)
+    fixed = {"cutoff_hz": 36.0}  # (the velocity bound below is for this filter)
+    p1 = make_patterns(log, params=fixed)
+    p5 = make_patterns(log, decimate=5, params=fixed)
     assert len(p5) == -(-len(p1) // 5) - 20  # 10 decimated samples dropped at each end
     np.testing.assert_array_equal(p5.frame["t"], p1.frame["t"].to_numpy()[::5][10:-10])
     assert p5.metadata["sample_period_s"] == pytest.approx(5e-3)

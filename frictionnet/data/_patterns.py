@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import json
+import logging
 import os
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
@@ -19,7 +21,8 @@ from .._parquet import open_parquet, write_parquet
 from .._version import __version__
 from ..bounds import check_bounds
 from ..errors import InputError, ParameterError
-from ._diff import get_differentiator
+from ._cutoff import choose_cutoff
+from ._diff import ButterCentralDifferentiator, get_differentiator
 from ._log import TRUTH_COLUMNS, LogData
 
 __all__ = ["Patterns", "make_patterns", "read_patterns", "PATTERN_COLUMNS",
@@ -31,6 +34,7 @@ _REQUIRED = ("force", "velocity", "acceleration", "friction")
 DEFAULT_METHOD = "butter-central"
 DEFAULT_PARAMS: dict[str, dict[str, Any]] = {"savgol": {}, "butter-central": {}}
 _FORMAT = "frictionnet-patterns"
+_log = logging.getLogger(__name__)
 _DECIMATION_EDGE = 10  # output samples spoiled at each end by scipy.signal.decimate's FIR
 
 
@@ -165,6 +169,38 @@ def _estimate_mass(out: dict[str, np.ndarray], dt: float) -> tuple[float, float,
     return float(fit.mass_kg_), float(fit.std_["mass_kg"]), q
 
 
+def _check_length(src: str, n: int, diff: Any, method: str, decimate: int, dt: float) -> None:
+    edge = diff.edge_samples(dt)
+    need = 2 * edge + (decimate * (2 * _DECIMATION_EDGE + 2) if decimate > 1 else 2)
+    if hasattr(diff, "window"):
+        need = max(need, diff.window)
+    if n < need:
+        raise InputError(f"{src}: {n} samples, too few for method {method!r} "
+                         f"({diff.params()}): need at least {need} "
+                         f"({edge} edge samples dropped at each end)")
+
+
+def _filtered(diff: Any, force: np.ndarray, y: np.ndarray, v: np.ndarray | None, dt: float,
+              filter_force: bool, n: int) -> dict[str, np.ndarray]:
+    """Force (low-passed unless ``filter_force`` is off), position, velocity (differentiated,
+    or the measured ``v`` low-passed) and acceleration, every sample.
+    """
+    # position and force are filtered concurrently on long logs (scipy's filters and
+    # numpy release the GIL); the results are the same as one after the other
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(max_workers=2 if n > 200_000 else 1) as pool:
+        smoothed = pool.submit(diff.smooth, force, dt) if filter_force else None
+        velocity_in = pool.submit(diff.smooth, v, dt) if v is not None else None
+        pos, vel, acc = diff.differentiate(y, dt)
+        if smoothed is not None:
+            force = smoothed.result()
+        if velocity_in is not None:
+            vel = velocity_in.result()
+            acc = np.gradient(vel, dt)
+    return {"force": force, "position": pos, "velocity": vel, "acceleration": acc}
+
+
 def make_patterns(log: LogData, *, method: str = DEFAULT_METHOD,
                   params: Mapping[str, Any] | None = None, mass_kg: float | None = None,
                   area_m2: float | None = None, area_a_m2: float | None = None,
@@ -264,17 +300,6 @@ def make_patterns(log: LogData, *, method: str = DEFAULT_METHOD,
     dt = log.sample_period_s
     n = len(frame)
     y = frame["y"].to_numpy()
-    fit_to = getattr(diff, "fit_to", None)
-    if fit_to is not None:
-        diff = fit_to(y, dt)
-    edge = diff.edge_samples(dt)
-    need = 2 * edge + (decimate * (2 * _DECIMATION_EDGE + 2) if decimate > 1 else 2)
-    if hasattr(diff, "window"):
-        need = max(need, diff.window)
-    if n < need:
-        raise InputError(f"{src}: {n} samples, too few for method {method!r} "
-                         f"({diff.params()}): need at least {need} "
-                         f"({edge} edge samples dropped at each end)")
     if pressures and "area_a_m2" in areas:
         force = (areas["area_a_m2"] * frame["pa"].to_numpy()
                  - areas["area_b_m2"] * frame["pb"].to_numpy())
@@ -285,21 +310,26 @@ def make_patterns(log: LogData, *, method: str = DEFAULT_METHOD,
     else:
         force = frame["force"].to_numpy()
         force_src = "logged force"
-    # position and force are filtered concurrently on long logs (scipy's filters and
-    # numpy release the GIL); the results are the same as one after the other
-    from concurrent.futures import ThreadPoolExecutor
-
-    with ThreadPoolExecutor(max_workers=2 if n > 200_000 else 1) as pool:
-        smoothed = pool.submit(diff.smooth, force, dt) if filter_force else None
-        velocity_in = pool.submit(diff.smooth, frame["v"].to_numpy(), dt) \
-            if "v" in frame.columns else None
-        pos, vel, acc = diff.differentiate(y, dt)
-        if smoothed is not None:
-            force = smoothed.result()
-        if velocity_in is not None:
-            vel = velocity_in.result()
-    if "v" in frame.columns:
-        acc = np.gradient(vel, dt)
+    v_in = frame["v"].to_numpy() if "v" in frame.columns else None
+    choice = None
+    if isinstance(diff, ButterCentralDifferentiator) and diff.cutoff_hz is None:
+        choice_mass = mass
+        if choice_mass is None:  # a first estimate of M, on the position noise floor's filter
+            first = diff.fit_to(y, dt)
+            _check_length(src, n, first, method, decimate, dt)
+            sig = _filtered(first, force, y, v_in, dt, filter_force, n)
+            e = first.edge_samples(dt)
+            choice_mass = _estimate_mass({k: sig[k][e:n - e] for k in sig}, dt)[0]
+        choice = choose_cutoff(force, y, dt, choice_mass, velocity=v_in)
+        diff = dataclasses.replace(diff, cutoff_hz=choice.cutoff_hz)
+    fit_to = getattr(diff, "fit_to", None)
+    if fit_to is not None:
+        diff = fit_to(y, dt)
+    edge = diff.edge_samples(dt)
+    _check_length(src, n, diff, method, decimate, dt)
+    sig = _filtered(diff, force, y, v_in, dt, filter_force, n)
+    force, pos, vel, acc = sig["force"], sig["position"], sig["velocity"], sig["acceleration"]
+    if v_in is not None:
         vel_src = f"measured column {log.info['columns']['v']!r} (low-passed)"
     else:
         vel_src = "differentiated position"
@@ -335,6 +365,9 @@ def make_patterns(log: LogData, *, method: str = DEFAULT_METHOD,
             out[k] = out[k][::decimate][keep]
     names = (*PATTERN_COLUMNS, *truth)
     patterns = pd.DataFrame({k: out[k] for k in names}, copy=False)
+    warnings = [*(choice.warnings if choice is not None else ())]
+    for w in warnings:
+        _log.warning("%s: %s", shown_path(src), w)
     params_out = diff.params()
     metadata = {
         "format": _FORMAT, "format_version": 1, "software_version": __version__,
@@ -342,10 +375,9 @@ def make_patterns(log: LogData, *, method: str = DEFAULT_METHOD,
         "input": log.input_kind, "force_source": force_src, "velocity_source": vel_src,
         "columns_mapping": log.info.get("columns"), "units": log.info.get("units"),
         "method": method, "params": params_out,
-        "cutoff_source": (("chosen from the data: position spectrum's noise floor "
-                           "(noise_floor_cutoff_hz)") if "cutoff_hz" in params_out
-                          and not (params or {}).get("cutoff_hz") else
-                          "option" if "cutoff_hz" in params_out else None),
+        "cutoff_source": (f"chosen from the data: {choice.method}" if choice is not None
+                          else "option" if "cutoff_hz" in params_out else None),
+        "cutoff_choice": choice.to_dict() if choice is not None else None,
         "filter_force": bool(filter_force),
         "mass_kg": mass, "mass_source": mass_src,
         **({"mass_std_kg": mass_std} if mass_std is not None else {}),
@@ -366,6 +398,7 @@ def make_patterns(log: LogData, *, method: str = DEFAULT_METHOD,
             "t": "s", "force": "N", "velocity": "m/s", "acceleration": "m/s^2",
             "friction": "N", "position": "m",
             **{k: ("N" if k == "true_friction" else "m/s") for k in truth}},
+        "warnings": list(warnings),
     }
     return Patterns(frame=patterns, metadata=metadata)
 
