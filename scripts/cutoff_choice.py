@@ -40,8 +40,9 @@ def one_way_trajectory() -> Trajectory:
     return Trajectory((0.0, 0.3, 1.3, 1.6), (0.0, 0.0, 0.3, 0.3), name="one-way")
 
 
-def simulated_records(quick: bool = False) -> dict[str, object]:
-    """Name -> simulated log (a `SimulationLog`, with ``true_friction``)."""
+def simulated_records(quick: bool = False, names: list[str] | None = None
+                      ) -> dict[str, object]:
+    """Name -> simulated log (a `SimulationLog`, with ``true_friction``); only ``names``."""
     rig = paper_rig()
     dur = 20.0 if quick else 40.0
     exc = excitation_trajectory(dur, seed=1)
@@ -63,7 +64,7 @@ def simulated_records(quick: bool = False) -> dict[str, object]:
             "quiet sensors (0.5 µm, 0.02 bar), 2 kHz":
                 lambda: simulate(quiet.with_gains(ts_s=5e-4), exc, seed=1),
         })
-    return {name: make() for name, make in out.items()}
+    return {name: make() for name, make in out.items() if names is None or name in names}
 
 
 def resampled(log: object, factor: int) -> pd.DataFrame:

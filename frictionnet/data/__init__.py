@@ -13,7 +13,8 @@ e1 = A·(pa − pb) (or the logged force), e2 = ẏ and the friction target FAc 
 
 Differentiation methods live in a registry (`register_differentiator`): ``"butter-central"``
 (Butterworth + sosfiltfilt + central differences, the IDIM-LS practice; the default, with its
-cut-off chosen from the position spectrum's noise floor) and ``"savgol"`` (Savitzky–Golay).
+cut-off chosen on the friction target's spectrum, `choose_cutoff`) and ``"savgol"``
+(Savitzky–Golay).
 Every value that enters is checked against `frictionnet.bounds`. The moving mass comes from
 the log's metadata, an option, or an inverse-dynamics estimate — never a silent default.
 Row numbers in error messages are 1-based *file lines*
@@ -28,6 +29,7 @@ from typing import Any
 
 from ..errors import InputError
 from ._coverage import data_warnings
+from ._cutoff import CutoffChoice, choose_cutoff
 from ._diff import (
     Differentiator,
     differentiator_names,
@@ -51,10 +53,12 @@ __all__ = [
     "DEFAULT_METHOD",
     "EXTRA_COLUMNS",
     "PATTERN_COLUMNS",
+    "CutoffChoice",
     "Differentiator",
     "LogData",
     "Patterns",
     "check_output_path",
+    "choose_cutoff",
     "data_warnings",
     "differentiator_names",
     "get_differentiator",

@@ -6,8 +6,8 @@ differentiation. Its power spectrum (Welch; ÿ by the exact spectral second deri
 differentiator's own bias is not mistaken for content) falls with frequency while friction
 dominates and rises once noise does: the cut-off is the centre of the band where that
 spectrum lies within 2× of its minimum. A minimum at either end of the search range means a
-bound decided; the choice then falls back (upper end: the position spectrum's noise floor)
-and says so.
+bound decided, and the choice says so: at the lower end the cut-off is that end, at the upper
+end the band's lower edge (where friction sinks into the floor).
 """
 
 from __future__ import annotations
@@ -41,8 +41,9 @@ class CutoffChoice:
     cutoff_hz : float
         The chosen cut-off [Hz].
     method : str
-        ``"friction-target spectrum"``, ``"position noise floor"`` (fallback) or
-        ``"bound"`` (an end of the search range decided).
+        ``"friction-target spectrum"``; ``"floor band's lower end"`` (the band reached the
+        upper end of the search range), ``"bound"`` (the lower end decided) or ``"position
+        noise floor"`` (a record too short to resolve the target's spectrum).
     reason : str
         One sentence: why this value.
     search_hz : (float, float)
@@ -192,8 +193,6 @@ def choose_cutoff(force: np.ndarray, position: np.ndarray, sample_period_s: floa
     CutoffChoice
         Its ``warnings`` are set when an end of the search range decided.
     """
-    from ._diff import noise_floor_cutoff_hz
-
     dt = float(sample_period_s)
     fs = 1.0 / dt
     n = position.size
@@ -203,6 +202,8 @@ def choose_cutoff(force: np.ndarray, position: np.ndarray, sample_period_s: floa
     signal, kind = (position, "position") if velocity is None else (velocity, "velocity")
     search = (float(lo), float(hi))
     if not hi > 4.0 * lo:
+        from ._diff import noise_floor_cutoff_hz
+
         fc = noise_floor_cutoff_hz(position, dt)
         text = (f"the record ({n} samples) is too short to resolve the friction target's "
                 f"spectrum below {hi:.4g} Hz; the cut-off {fc:.4g} Hz is read off the position "
@@ -233,18 +234,12 @@ def choose_cutoff(force: np.ndarray, position: np.ndarray, sample_period_s: floa
         return CutoffChoice(cutoff_hz=float(lo), method="bound", reason=text,
                             at_bound="lower", warnings=(text,), **common)
     if b == c.size - 1:
-        fc_pos = noise_floor_cutoff_hz(position, dt)
-        if fc_pos < 0.9 * hi:
-            text = (f"{floor_text}, up to the search limit {hi:.4g} Hz (0.2·fs): no noise "
-                    "shows in the friction target below it; the cut-off is read off the "
-                    f"position spectrum's noise floor instead: {fc_pos:.4g} Hz")
-            return CutoffChoice(cutoff_hz=float(fc_pos), method="position noise floor",
-                                reason=text, at_bound="upper", warnings=(text,), **common)
-        text = (f"{floor_text}, up to the search limit {hi:.4g} Hz (0.2·fs), and the position "
-                "spectrum shows no noise floor either: the cut-off is that bound, "
-                f"{hi:.4g} Hz (noise-free or already filtered data? set --cutoff-hz)")
-        return CutoffChoice(cutoff_hz=float(hi), method="bound", reason=text,
-                            at_bound="upper", warnings=(text,), **common)
+        text = (f"{floor_text}, up to the search limit {hi:.4g} Hz (0.2·fs): the band's upper "
+                "end is not seen, so the cut-off is its lower end, where friction sinks into "
+                f"the floor: {band[0]:.4g} Hz (noise-free or already filtered data? set "
+                "--cutoff-hz)")
+        return CutoffChoice(cutoff_hz=band[0], method="floor band's lower end",
+                            reason=text, at_bound="upper", warnings=(text,), **common)
     fc = float(math.sqrt(band[0] * band[1]))
     text = (f"{floor_text}: friction dominates below, noise above; the cut-off is the "
             f"band's centre, {fc:.4g} Hz")
