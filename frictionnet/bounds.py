@@ -28,7 +28,7 @@ import numpy as np
 
 from .errors import InputError
 
-__all__ = ["Bound", "BOUNDS", "check_bounds", "bound_of"]
+__all__ = ["Bound", "BOUNDS", "check_bounds", "bound_of", "implausible"]
 
 
 @dataclass(frozen=True)
@@ -90,6 +90,12 @@ _TABLE = {
     # Piston areas: a 10 m² piston is 3.6 m in diameter, larger than any press cylinder.
     "area_m2": Bound(0.0, 10.0, "m²", "a piston area is > 0 and under 10 m² (3.6 m bore)",
                      low_inclusive=False),
+    # Chamber volumes: from 1 mm³ (micro-hydraulics) to 1000 m³, beyond any cylinder.
+    "volume_m3": Bound(1e-9, 1e3, "m³", "a chamber volume lies between 1 mm³ and 1000 m³"),
+    # Effective bulk moduli: oils and water are 1.4–2.2 GPa; entrained air and hoses lower
+    # the effective value, to ~0.1 GPa in bad cases; 1 MPa and 10 GPa bound every fluid.
+    "bulk_modulus_Pa": Bound(1e6, 1e10, "Pa",
+                             "a fluid's effective bulk modulus lies between 1 MPa and 10 GPa"),
     # Sample periods: from 1 ns (GHz acquisition) to an hour per sample.
     "time_step_s": Bound(1e-9, 3600.0, "s", "a sample period lies between 1 ns and 1 h"),
     # Time stamps: up to ~3000 years, so Unix-epoch seconds (1.7e9 s) are accepted.
@@ -101,7 +107,8 @@ _TABLE = {
 _LABELS = {"pressure_Pa": "pressure", "position_m": "position", "force_N": "force",
            "velocity_m_per_s": "velocity", "acceleration_m_per_s2": "acceleration",
            "mass_kg": "mass", "area_m2": "area", "time_step_s": "time step",
-           "time_s": "time stamp", "voltage_V": "voltage"}
+           "time_s": "time stamp", "voltage_V": "voltage", "volume_m3": "volume",
+           "bulk_modulus_Pa": "bulk modulus"}
 
 #: Quantity name -> `Bound`; read-only.
 BOUNDS: Mapping[str, Bound] = MappingProxyType(_TABLE)
@@ -113,6 +120,21 @@ def bound_of(quantity: str) -> Bound:
         return BOUNDS[quantity]
     except KeyError:
         raise KeyError(f"unknown quantity {quantity!r} (known: {', '.join(BOUNDS)})") from None
+
+
+def implausible(quantity: str, value: float) -> str | None:
+    """Why ``value`` is not a plausible ``quantity`` (one phrase), or None if it is.
+
+    ``"1e+300 kg is not a plausible mass (expected (0, 1e+07] kg: …)"``.
+    """
+    b = bound_of(quantity)
+    v = float(value)
+    if not math.isfinite(v):
+        return f"{v!r} is not a finite number"
+    if bool(b.contains(np.array([v]))[0]):
+        return None
+    name = _LABELS.get(quantity, quantity)
+    return f"{v:g} {b.unit} is not a plausible {name} (expected {b.describe()}: {b.why})"
 
 
 def check_bounds(quantity: str, values: float | np.ndarray, *, source: str,
@@ -158,8 +180,4 @@ def check_bounds(quantity: str, values: float | np.ndarray, *, source: str,
         parts.append(f"{row_word} {first_row + i}")
     if column is not None:
         parts.append(f"column {column!r}")
-    if not math.isfinite(value):
-        raise InputError(f"{': '.join(parts)}: {value!r} is not a finite number")
-    name = _LABELS.get(quantity, quantity)
-    raise InputError(f"{': '.join(parts)}: {value:g} {b.unit} is not a plausible {name} "
-                     f"(expected {b.describe()}: {b.why})")
+    raise InputError(f"{': '.join(parts)}: {implausible(quantity, value)}")

@@ -40,7 +40,8 @@ def _synthetic(n: int = 4000, *, seed: int = 0, law: str = "stribeck", noise_N: 
 
 def _write(frame: pd.DataFrame, path: Path) -> Path:
     frame.to_csv(path, index=False, float_format="%.12g")
-    path.with_suffix(".json").write_text(json.dumps({"mass_kg": M_KG,
+    path.with_suffix(".json").write_text(json.dumps({"format": "frictionnet-patterns",
+                                                     "mass_kg": M_KG,
                                                      "sample_period_s": 1e-3}))
     return path
 

@@ -14,6 +14,7 @@ import pandas as pd
 from .._csv import column_label, read_csv_file
 from .._io import LOG_FORMAT, read_json, sidecar_json
 from .._parquet import open_parquet
+from .._sidecar import check_sidecar
 from ..bounds import check_bounds
 from ..errors import InputError
 from ._units import DIMENSIONS, QUANTITIES, to_si_factor
@@ -166,19 +167,8 @@ def _read_source(source: Any) -> tuple[str, Path | None, list[str], Any, dict[st
     side = sidecar_json(p)
     metadata: dict[str, Any] = {}
     if side != p and side.is_file():
-        try:
-            loaded = read_json(side)
-        except UnicodeDecodeError:
-            raise InputError(f"{side}: not a UTF-8 JSON file (the log's metadata sidecar)"
-                             ) from None
-        except RecursionError:
-            raise InputError(f"{side}: JSON nested too deeply (the log's metadata sidecar)"
-                             ) from None
-        except OSError as exc:
-            raise InputError(f"{side}: cannot read the log's metadata sidecar "
-                             f"({exc.strerror})") from None
-        if isinstance(loaded, dict) and loaded.get("format", LOG_FORMAT) == LOG_FORMAT:
-            metadata = loaded
+        metadata = check_sidecar(read_json(side), source=side, expected=LOG_FORMAT,
+                                 what="the log's metadata")
     if p.suffix.lower() == ".parquet":
         table = open_parquet(p, what="a Parquet log")
 

@@ -16,8 +16,9 @@ import numpy as np
 import pandas as pd
 
 from .._csv import read_csv_file, write_csv
-from .._io import atomic_paths, json_default, read_json, shown_path, sidecar_json
+from .._io import atomic_paths, json_default, shown_path, sidecar_json
 from .._parquet import open_parquet, write_parquet
+from .._sidecar import PATTERNS_FORMAT, read_sidecar
 from .._version import __version__
 from ..bounds import check_bounds
 from ..errors import InputError, ParameterError
@@ -33,7 +34,7 @@ PATTERN_COLUMNS = ("t", "force", "velocity", "acceleration", "friction", "positi
 _REQUIRED = ("force", "velocity", "acceleration", "friction")
 DEFAULT_METHOD = "butter-central"
 DEFAULT_PARAMS: dict[str, dict[str, Any]] = {"savgol": {}, "butter-central": {}}
-_FORMAT = "frictionnet-patterns"
+_FORMAT = PATTERNS_FORMAT
 _log = logging.getLogger(__name__)
 _DECIMATION_EDGE = 10  # output samples spoiled at each end by scipy.signal.decimate's FIR
 
@@ -465,15 +466,8 @@ def read_patterns(path: str | os.PathLike[str] | Patterns | pd.DataFrame, *,
                      row_word=row_word)
         frame[col] = vals
     if p is not None:
-        side = sidecar_json(p)
-        try:
-            metadata = read_json(side) if side.is_file() else {}
-        except UnicodeDecodeError:
-            raise InputError(f"{side}: not a UTF-8 JSON file (the patterns' settings)"
-                             ) from None
-        except RecursionError:
-            raise InputError(f"{side}: JSON nested too deeply (the patterns' settings)"
-                             ) from None
+        metadata = read_sidecar(sidecar_json(p), expected=PATTERNS_FORMAT,
+                                what="the patterns' settings")
     return Patterns(frame=frame, metadata=metadata if isinstance(metadata, dict) else {})
 
 

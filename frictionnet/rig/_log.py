@@ -21,6 +21,7 @@ from .._io import (
     read_json,
     sidecar_json,
 )
+from .._sidecar import check_sidecar
 from ..errors import InputError
 
 __all__ = ["SimulationLog", "read_log_file", "LOG_COLUMNS", "LOG_FORMAT", "LOG_FORMAT_VERSION"]
@@ -123,6 +124,8 @@ def read_log_file(path: str | Path) -> SimulationLog:
     if meta.get("format_version") != LOG_FORMAT_VERSION:
         raise InputError(f"{sidecar_json(path)}: format_version {meta.get('format_version')!r}"
                          f" not supported (expected {LOG_FORMAT_VERSION})")
+    check_sidecar(meta, source=sidecar_json(path), expected=LOG_FORMAT,
+                  what="the log's metadata")                # types and ranges, key by key
     table = read_csv_file(path, what="a CSV log")
     columns = meta.get("columns") or LOG_COLUMNS
     for name in columns:
