@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import logging
 import sys
 from pathlib import Path
 from typing import Any
@@ -94,6 +95,7 @@ def _progress(line: str) -> None:
 def run(args: argparse.Namespace) -> int:
     """Execute ``compare``."""
     from .._io import atomic_path
+    from ..data import prepared_differently
     from ..selection import compare_models
 
     if args.list:
@@ -121,10 +123,17 @@ def run(args: argparse.Namespace) -> int:
         if value is not None and Path(value).is_dir():
             raise InputError(f"{value}: is a folder, expected a patterns file")
     _check_outputs(args)
+    mismatch = prepared_differently(args.patterns, args.validate) if args.validate else None
+    if mismatch:
+        logging.getLogger("frictionnet.cli").warning("%s", mismatch)
     result = compare_models(args.patterns, models=models, validate=args.validate,
                             holdout_fraction=args.holdout, inner_fraction=args.inner,
                             folds=args.folds, seed=args.seed, restarts=args.restarts,
                             progress=_progress)
+    if mismatch:        # kept in the JSON and the report with the comparison's own warnings
+        import dataclasses
+
+        result = dataclasses.replace(result, warnings=(*result.warnings, mismatch))
     print(result.leaderboard())
     print(f"\nselected: {result.selected} (lowest RMS friction error on the inner validation "
           "block; * above)")

@@ -102,7 +102,7 @@ def _scores(model: Any, fitted: Any, frame: Any) -> dict[str, float]:
 def run(args: argparse.Namespace) -> int:
     """Execute ``fit-baseline``."""
     from .._io import check_input_file, check_output_file, write_json
-    from ..data import data_warnings, read_patterns
+    from ..data import data_warnings, prepared_differently, read_patterns
     from ..errors import InputError, ParameterError
     from ..estimators import BASELINE_FAMILIES
     from ..selection import extrapolation_warning
@@ -149,6 +149,9 @@ def run(args: argparse.Namespace) -> int:
                          **{k: v for k, v in sc.items()
                             if k not in ("relative_error", "force_relative_error")}}
         text = extrapolation_warning(sc["extrapolation_fraction"], what="validation")
+        if text:
+            extra.append(text)
+        text = prepared_differently(args.patterns, args.validate)
         if text:
             extra.append(text)
     d["warnings"] = [*d.get("warnings", []), *extra]

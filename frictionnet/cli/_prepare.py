@@ -70,8 +70,13 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--edge", type=c.nonnegative_int,
                    help="butter-central samples dropped at each end (default 50, or one "
                         "cut-off period if longer)")
-    p.add_argument("--decimate", type=c.positive_int, default=1, metavar="N",
+    p.add_argument("--decimate", type=c.positive_int, default=None, metavar="N",
                    help="keep one sample in N after filtering (default 1)")
+    p.add_argument("--like", metavar="PATTERNS.json",
+                   help="prepare this log as another was: its PATTERNS.json (or the patterns "
+                        "file beside it) gives the method and cut-off, the mass, the area(s), "
+                        "the decimation, the column mapping and the units (--column/--unit "
+                        "override those); for a validation record")
     p.add_argument("--drop-invalid", action="store_true",
                    help="drop rows with NaN/inf or implausible values (counted) instead of "
                         "failing; the gaps are filled by interpolation")
@@ -90,6 +95,11 @@ def run(args: argparse.Namespace) -> int:
     from ..data import DEFAULT_METHOD, differentiator_names, prepare
 
     check_input_file(args.log)
+    if args.like is not None:
+        check_input_file(args.like, option="--like")
+        if args.rig is not None:
+            raise InputError(f"--rig {args.rig}: --like {args.like} gives the mass and area; "
+                             "give one or the other")
 
     method = args.method or DEFAULT_METHOD
     if method not in differentiator_names():
@@ -107,6 +117,8 @@ def run(args: argparse.Namespace) -> int:
                 raise InputError(f"--{key.replace('_', '-')} applies to --method {m}, "
                                  f"not {method}")
             params[key] = val
+    if args.like is not None:
+        method = None if args.method is None else method
     rig = None
     from_rig: dict[str, str] = {}
     if args.rig is not None:  # mass and area from the rig file unless given as options
@@ -127,7 +139,7 @@ def run(args: argparse.Namespace) -> int:
                            resample=args.resample, method=method, params=params,
                            mass_kg=args.mass, area_m2=args.area, area_a_m2=args.area_a,
                            area_b_m2=args.area_b, estimate_mass=args.estimate_mass,
-                           decimate=args.decimate, plot_path=plot)
+                           decimate=args.decimate, plot_path=plot, like=args.like)
     except ParameterError as exc:
         option = _OPTION_OF.get(exc.name)
         if option is None:
@@ -144,6 +156,8 @@ def run(args: argparse.Namespace) -> int:
     mass = f"M = {md['mass_kg']:.6g} kg"
     if "mass_std_kg" in md:
         mass += f" ± {md['mass_std_kg']:.2g} (estimated)"
+    elif md.get("like"):
+        mass += f" (--like {md['like']})"
     elif md["mass_source"] != "option":
         mass += " (rig file)" if "mass_source" in from_rig else " (log metadata)"
     if "area_a_m2" in md:

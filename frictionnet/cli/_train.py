@@ -79,6 +79,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
                    help="independent trainings from seeds SEED, SEED+1, ...; the one with the "
                         "lowest error on an inner validation block carved from the training "
                         "part is kept, never by the held-out block (default 1)")
+    p.add_argument("--validate", metavar="OTHER.csv",
+                   help="also score the trained network on other patterns (every sample; "
+                        "never used to choose); warns when they were prepared differently")
     p.add_argument("--inner-validation-fraction", type=c.open_unit_interval, default=0.2,
                    help="inner validation block for --restarts, fraction of the training "
                         "part (default 0.2)")
@@ -127,8 +130,12 @@ def run(args: argparse.Namespace) -> int:
 
     c.check_devices(args.devices)
     check_input_file(args.patterns)
+    if args.validate is not None:
+        check_input_file(args.validate, option="--validate")
     out = check_output_dir(args.out, option="--out",
-                           inputs=(args.patterns, sidecar_json(args.patterns)))
+                           inputs=(args.patterns, sidecar_json(args.patterns),
+                                   *((args.validate, sidecar_json(args.validate))
+                                     if args.validate else ())))
     if out.is_dir() and any(out.iterdir()) and not args.overwrite:
         raise InputError(f"{out}: --out: folder exists and is not empty (choose another "
                          "RUN_DIR or pass --overwrite)")
@@ -136,7 +143,7 @@ def run(args: argparse.Namespace) -> int:
 
     try:
         res = train_network(args.patterns, config, spec=spec, out_dir=args.out,
-                            overwrite=args.overwrite)
+                            overwrite=args.overwrite, validate=args.validate)
     except ParameterError as exc:
         option = _OPTION_OF.get(exc.name)
         if option is None:
@@ -157,6 +164,12 @@ def run(args: argparse.Namespace) -> int:
             line += f", rms_true_friction_N {h['rms_true_friction_N']:.2f} N"
         line += f", extrapolation {100 * h['extrapolation_fraction']:.1f} % of the samples"
         print(line)
+        if res.validation is not None:
+            v = res.validation
+            print(f"validation on {args.validate} (every sample): RMS friction error "
+                  f"{v['rms_friction_N']:.2f} N, relative error {100 * v['relative_error']:.2f}"
+                  f" %, R² {v['r2']:.4f}, extrapolation {100 * v['extrapolation_fraction']:.1f}"
+                  " % of the samples")
         world = m.get("world_size", 1)
         if world > 1:
             print(f"data-parallel: {world} processes ({args.strategy}, gloo on CPU)")

@@ -37,6 +37,7 @@ from ._diff import (
     noise_floor_cutoff_hz,
     register_differentiator,
 )
+from ._like import LikeSettings, like_settings, prepared_differently
 from ._log import CANONICAL_COLUMNS, EXTRA_COLUMNS, LogData, read_log
 from ._patterns import (
     DEFAULT_METHOD,
@@ -55,6 +56,7 @@ __all__ = [
     "PATTERN_COLUMNS",
     "CutoffChoice",
     "Differentiator",
+    "LikeSettings",
     "LogData",
     "Patterns",
     "check_output_path",
@@ -62,9 +64,11 @@ __all__ = [
     "data_warnings",
     "differentiator_names",
     "get_differentiator",
+    "like_settings",
     "make_patterns",
     "noise_floor_cutoff_hz",
     "prepare",
+    "prepared_differently",
     "read_log",
     "read_patterns",
     "register_differentiator",
@@ -74,11 +78,12 @@ __all__ = [
 def prepare(log: str | os.PathLike[str] | Any, out_path: str | os.PathLike[str] | None = None,
             *, columns: Mapping[str, str] | None = None, units: Mapping[str, str] | None = None,
             drop_invalid: bool = False, resample: bool = False,
-            method: str = DEFAULT_METHOD, params: Mapping[str, Any] | None = None,
+            method: str | None = None, params: Mapping[str, Any] | None = None,
             mass_kg: float | None = None, area_m2: float | None = None,
             area_a_m2: float | None = None, area_b_m2: float | None = None,
-            estimate_mass: bool = False, decimate: int = 1,
-            plot_path: str | os.PathLike[str] | None = None) -> Patterns:
+            estimate_mass: bool = False, decimate: int | None = None,
+            plot_path: str | os.PathLike[str] | None = None,
+            like: str | os.PathLike[str] | Patterns | None = None) -> Patterns:
     """Read a log, build its patterns and write them (CSV/Parquet + JSON [+ PNG]) atomically.
 
     Parameters
@@ -90,25 +95,69 @@ def prepare(log: str | os.PathLike[str] | Any, out_path: str | os.PathLike[str] 
     columns, units, drop_invalid, resample
         As in `read_log` (ignored for a `LogData`).
     method, params, mass_kg, area_m2, area_a_m2, area_b_m2, estimate_mass, decimate
-        As in `make_patterns`.
+        As in `make_patterns` (default method `DEFAULT_METHOD`, decimate 1).
     plot_path : path-like, optional
         The figure (needs ``out_path``).
+    like : path-like or Patterns, optional
+        Prepare this record as another one was: a ``PATTERNS.json`` (or the patterns file
+        beside it) gives the method and its resolved parameters (the cut-off chosen on the
+        first record, not re-chosen), the mass, the area(s), the decimation, the force
+        filtering, and the column mapping and units (``columns``/``units`` override those;
+        a unit the log's own sidecar declares wins over the first record's). Not with
+        ``method``, ``params``, ``mass_kg``, an area, ``estimate_mass`` or ``decimate``.
 
     Returns
     -------
     Patterns
         Nothing is written when anything fails.
     """
+    settings = None
+    filter_force = True
+    if like is not None:
+        settings = like_settings(like)
+        given = [opt for opt, v in (("--method", method), ("--mass", mass_kg),
+                                    ("--area", area_m2), ("--area-a", area_a_m2),
+                                    ("--area-b", area_b_m2), ("--decimate", decimate))
+                 if v is not None]
+        given += [{"order": "--filter-order"}.get(k, f"--{k.replace('_', '-')}")
+                  for k in (params or {})]
+        given += ["--estimate-mass"] if estimate_mass else []
+        if given:
+            raise InputError(f"{settings.path}: --like sets the method and its parameters, "
+                             f"the mass, the area(s) and the decimation; {given[0]} "
+                             "conflicts with it (give one or the other)")
+        method, params, mass_kg = settings.method, settings.params, settings.mass_kg
+        decimate, filter_force = settings.decimate, settings.filter_force
+        area_m2 = settings.areas.get("area_m2")
+        area_a_m2, area_b_m2 = settings.areas.get("area_a_m2"), settings.areas.get("area_b_m2")
+        columns = {**settings.columns, **dict(columns or {})}
+    method = DEFAULT_METHOD if method is None else method
+    decimate = 1 if decimate is None else decimate
     in_memory = isinstance(log, LogData) or not isinstance(log, str | os.PathLike)
     if out_path is not None:
         check_prepare_outputs(None if in_memory else log, out_path, plot_path)
     elif plot_path is not None:
         raise InputError("prepare: plot_path needs out_path")
     data = log if isinstance(log, LogData) else read_log(
-        log, columns=columns, units=units, drop_invalid=drop_invalid, resample=resample)
+        log, columns=columns, units=units, drop_invalid=drop_invalid, resample=resample,
+        default_units=settings.units if settings is not None else None)
+    if settings is not None and data.input_kind != settings.input:
+        kind = {"pressures": "chamber pressures", "force": "a force column"}
+        raise InputError(f"{data.source}: --like {settings.path}: that record was prepared "
+                         f"from {kind[settings.input]}, this log gives "
+                         f"{kind[data.input_kind]} (map the same input with --column)")
     patterns = make_patterns(data, method=method, params=params, mass_kg=mass_kg,
                              area_m2=area_m2, area_a_m2=area_a_m2, area_b_m2=area_b_m2,
-                             estimate_mass=estimate_mass, decimate=decimate)
+                             estimate_mass=estimate_mass, decimate=decimate,
+                             filter_force=filter_force)
+    if settings is not None:
+        md = patterns.metadata
+        md["like"] = str(settings.path)
+        md["mass_source"] = f"--like {settings.path} (there: {settings.mass_source})"
+        if "area_source" in md:
+            md["area_source"] = f"--like {settings.path}"
+        if md.get("cutoff_source") == "option":
+            md["cutoff_source"] = f"--like {settings.path}"
     if out_path is not None:
         patterns.write(out_path, plot=plot_path)
     return patterns

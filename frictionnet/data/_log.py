@@ -192,7 +192,8 @@ def read_log(source: Any, *, columns: Mapping[str, str] | None = None,
              units: Mapping[str, str] | None = None, drop_invalid: bool = False,
              resample: bool = False,
              sampling_tolerance: float = _DEFAULT_SAMPLING_TOLERANCE,
-             extra: Sequence[str] = ()) -> LogData:
+             extra: Sequence[str] = (),
+             default_units: Mapping[str, str] | None = None) -> LogData:
     """Read a log, map its columns to canonical names, convert to SI and validate it.
 
     Parameters
@@ -229,6 +230,9 @@ def read_log(source: Any, *, columns: Mapping[str, str] | None = None,
         `EXTRA_COLUMNS` to read too, when the log has them (or they are mapped): ``u``,
         ``uc`` [V], ``yd`` [m], ``fault`` (finite, any value), validated like the others;
         e.g. ``extra=("uc", "u", "yd", "fault")`` for identification.
+    default_units : mapping, optional
+        Units for the columns that neither ``units`` nor the sidecar gives (``prepare
+        --like``: those of the first record); entries for columns not read are ignored.
 
     Returns
     -------
@@ -264,6 +268,8 @@ def read_log(source: Any, *, columns: Mapping[str, str] | None = None,
             unit, origin = units[name], "option"
         elif col in meta_units and isinstance(meta_units[col], str):
             unit, origin = meta_units[col], str(side) if side is not None else label
+        elif default_units and name in default_units:
+            unit, origin = default_units[name], "--like"
         elif name == "yd" and "y" in unit_used:  # the reference, in the position's unit
             factors[name], unit_used[name] = factors["y"], unit_used["y"]
             continue

@@ -63,11 +63,14 @@ class TrainResult:
         None when not written (L-BFGS/LM for TensorBoard and checkpoints, or a DDP process
         other than rank 0).
     warnings : tuple of str
-        Data and extrapolation warnings.
+        Data and extrapolation warnings (and a ``validate`` prepared differently).
     train_time_s : float
         Wall time of the fit(s) alone [s] (no data preparation or outputs).
     config : TrainConfig
         The configuration of the run.
+    validation : dict or None
+        With ``validate``: its ``patterns`` and the same scores as ``holdout``, on every
+        sample of the other patterns.
     """
 
     estimator: Any
@@ -85,6 +88,7 @@ class TrainResult:
     warnings: tuple[str, ...] = ()
     train_time_s: float = 0.0
     config: TrainConfig | None = None
+    validation: dict[str, Any] | None = None
 
 
 def _find_key(obj: Any, names: tuple[str, ...]) -> float | None:
@@ -135,7 +139,8 @@ def holdout_scores(estimator: Any, train_frame: pd.DataFrame, test_frame: pd.Dat
 def train_network(patterns: pd.DataFrame | str | os.PathLike[str],
                   config: TrainConfig | None = None, *, out_dir: str | os.PathLike[str],
                   spec: NetSpec | None = None, patterns_metadata: dict[str, Any] | None = None,
-                  overwrite: bool = False) -> TrainResult:
+                  overwrite: bool = False,
+                  validate: str | os.PathLike[str] | None = None) -> TrainResult:
     """Train a friction network on the patterns' training part and write ``out_dir``.
 
     Parameters
@@ -162,6 +167,10 @@ def train_network(patterns: pd.DataFrame | str | os.PathLike[str],
         ``out_dir`` and renamed into place at the end (`frictionnet._io.staged_folder`): a
         failed, interrupted (KeyboardInterrupt, exit 130 in the CLI) or killed run leaves
         ``out_dir`` as it was, and a second run on the same ``out_dir`` is refused.
+    validate : path, optional
+        Other patterns, scored only (every sample, `TrainResult.validation`, never used to
+        choose); a warning says when they were prepared differently
+        (`frictionnet.data.prepared_differently`).
 
     Returns
     -------
@@ -181,7 +190,8 @@ def train_network(patterns: pd.DataFrame | str | os.PathLike[str],
                        inputs=(None if isinstance(patterns, pd.DataFrame) else patterns,)
                        ) as staged, torch_threads(cfg.compute.threads):
         res = _train_network(patterns, cfg, spec, run_dir=staged.stage,
-                             patterns_metadata=patterns_metadata, shown=staged.shown)
+                             patterns_metadata=patterns_metadata, shown=staged.shown,
+                             validate=validate)
     return dataclasses.replace(res, **{k: staged.shown(getattr(res, k)) for k in _PATH_FIELDS})
 
 
@@ -190,7 +200,8 @@ _PATH_FIELDS = ("run_dir", "weights_path", "tensorboard_dir", "checkpoint_path",
 
 
 def _train_network(patterns: Any, cfg: TrainConfig, spec: NetSpec, *, run_dir: Path,
-                   patterns_metadata: dict[str, Any] | None, shown: Any = Path) -> TrainResult:
+                   patterns_metadata: dict[str, Any] | None, shown: Any = Path,
+                   validate: Any = None) -> TrainResult:
     """`train_network` inside its (stage) folder ``run_dir``; ``shown`` maps a path in it to
     where it ends up (for the summary).
     """
@@ -199,6 +210,7 @@ def _train_network(patterns: Any, cfg: TrainConfig, spec: NetSpec, *, run_dir: P
     from ._convert import make_estimator
 
     frame, meta, source = _load(patterns, patterns_metadata, spec)
+    other = _load(validate, None, spec)[0] if validate is not None else None
     train_part, held = holdout_split(frame, fraction=cfg.validation.fraction)
     # everything that can refuse the input is checked before anything is written
     try:
@@ -215,6 +227,19 @@ def _train_network(patterns: Any, cfg: TrainConfig, spec: NetSpec, *, run_dir: P
     ext = extrapolation_warning(holdout["extrapolation_fraction"])
     if ext:
         warns.append(ext)
+    validation = None
+    if other is not None:
+        from ..data import prepared_differently
+
+        validation, _ = holdout_scores(run.estimators[run.best_k], dm.train_frame, other)
+        validation = {"patterns": str(shown_path(validate)), **validation}
+        for text in (extrapolation_warning(validation["extrapolation_fraction"],
+                                           what="validation"),
+                     prepared_differently(meta if isinstance(patterns, pd.DataFrame)
+                                          else patterns, validate,
+                                          names=(source, str(shown_path(validate))))):
+            if text:
+                warns.append(text)
     for w in warns:
         _log.warning("%s: %s", source, w)
     metadata: dict[str, Any] = {
@@ -224,6 +249,7 @@ def _train_network(patterns: Any, cfg: TrainConfig, spec: NetSpec, *, run_dir: P
         "validation": f"last {cfg.validation.fraction:.0%} of the patterns in time",
         "final_validation_error": total_output_error(net, dm, held),
         "holdout": holdout,
+        **({"validate": validation} if validation is not None else {}),
         "warnings": list(warns),
         "rig": {"mass_kg": _find_key(meta, ("mass_kg", "mass")),
                 "area_m2": _find_key(meta, ("area_m2", "area"))},
@@ -274,4 +300,4 @@ def _train_network(patterns: Any, cfg: TrainConfig, spec: NetSpec, *, run_dir: P
                        tensorboard_dir=best.tb_dir, checkpoint_path=best.ckpt_path,
                        curve_png=curve_png, friction_png=friction_png,
                        warnings=tuple(warns), train_time_s=float(metadata["train_time_s"]),
-                       config=cfg)
+                       config=cfg, validation=validation)
