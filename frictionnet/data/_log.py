@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -17,6 +18,7 @@ from .._parquet import open_parquet
 from .._sidecar import check_sidecar
 from ..bounds import check_bounds
 from ..errors import InputError
+from ._plausibility import log_plausibility
 from ._units import DIMENSIONS, QUANTITIES, to_si_factor
 
 __all__ = ["LogData", "read_log", "CANONICAL_COLUMNS", "TRUTH_COLUMNS", "EXTRA_COLUMNS"]
@@ -28,6 +30,7 @@ TRUTH_COLUMNS = ("true_friction", "true_v")
 #: output u [V], the valve command uc [V], the reference yd [m] and the fault flag.
 EXTRA_COLUMNS = ("u", "uc", "yd", "fault")
 _DEFAULT_SAMPLING_TOLERANCE = 0.01
+_log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -382,10 +385,15 @@ def read_log(source: Any, *, columns: Mapping[str, str] | None = None,
                      "rows_before": int(t.size), "rows_after": int(n_new),
                      "period_s": period}
     frame = pd.DataFrame(arrays, copy=False)
+    # what an actuator can do (stroke, speed, pressures, sampling; AXIS_LIMITS): an
+    # implausible log is refused naming the column and the likely unit mistake
+    warnings = log_plausibility(frame, period, label=label, used=used, units=unit_used)
+    for w in warnings:
+        _log.warning("%s: %s", label, w)
     info = {"source": label, "sidecar": str(side) if metadata and side is not None else None,
             "columns": used, "units": unit_used, "rows_read": int(n_rows),
             "rows_dropped_invalid": n_invalid, "resampled": resampled,
-            "sampling_tolerance": sampling_tolerance}
+            "sampling_tolerance": sampling_tolerance, "warnings": warnings}
     return LogData(path=p, frame=frame, sample_period_s=period, metadata=metadata, info=info)
 
 

@@ -25,6 +25,7 @@ from ..errors import InputError, ParameterError
 from ._cutoff import choose_cutoff
 from ._diff import ButterCentralDifferentiator, get_differentiator
 from ._log import TRUTH_COLUMNS, LogData
+from ._plausibility import inertia_check
 
 __all__ = ["Patterns", "make_patterns", "read_patterns", "PATTERN_COLUMNS",
            "DEFAULT_METHOD", "DEFAULT_PARAMS"]
@@ -366,9 +367,12 @@ def make_patterns(log: LogData, *, method: str = DEFAULT_METHOD,
             out[k] = out[k][::decimate][keep]
     names = (*PATTERN_COLUMNS, *truth)
     patterns = pd.DataFrame({k: out[k] for k in names}, copy=False)
-    warnings = [*(choice.warnings if choice is not None else ())]
+    warnings = [*(choice.warnings if choice is not None else ()),
+                *inertia_check(out["force"], out["acceleration"], mass, label=src,
+                               force_source=force_src, mass_source=mass_src)]
     for w in warnings:
         _log.warning("%s: %s", shown_path(src), w)
+    warnings = [*log.info.get("warnings", []), *warnings]   # the log's were told at reading
     params_out = diff.params()
     metadata = {
         "format": _FORMAT, "format_version": 1, "software_version": __version__,

@@ -23,6 +23,7 @@ per key (its description and unit, from the dataclass docstring).
 from __future__ import annotations
 
 import dataclasses
+import logging
 import math
 import os
 import re
@@ -35,7 +36,7 @@ from typing import Any
 
 import numpy as np
 
-from ..bounds import bound_of
+from ..bounds import AXIS_LIMITS, bound_of, implausible
 from ..control import CascadeGains
 from ..errors import InputError, ParameterError
 from ..params import CylinderParams, ValveParams
@@ -59,19 +60,76 @@ __all__ = ["load_rig", "save_rig", "rig_from_dict", "dumps_rig"]
 #: table -> key -> quantity of `frictionnet.bounds.BOUNDS` its value must lie in (beyond the
 #: dataclasses' own sign and ordering checks); a key not listed has no plausibility bound yet.
 _BOUNDED: dict[str, dict[str, str]] = {
-    "cylinder": {"mass_kg": "mass_kg", "area_m2": "area_m2",
-                 "supply_pressure_Pa": "pressure_Pa", "return_pressure_Pa": "pressure_Pa",
-                 "load_force_N": "force_N"},
-    "valve": {"ce_V": "voltage_V", "cd_V": "voltage_V", "u_max_V": "voltage_V"},
+    "cylinder": {"mass_kg": "mass_kg", "area_m2": "area_m2", "volume_m3": "volume_m3",
+                 "bulk_modulus_Pa": "bulk_modulus_Pa", "supply_pressure_Pa": "pressure_Pa",
+                 "return_pressure_Pa": "pressure_Pa", "valve_gain": "valve_gain",
+                 "leakage_m3_per_s_Pa": "leakage_m3_per_s_Pa", "load_force_N": "force_N"},
+    "valve": {"ce_V": "voltage_V", "cd_V": "voltage_V", "u_max_V": "voltage_V",
+              "spool_bandwidth_rad_per_s": "frequency_rad_per_s",
+              "spool_damping": "damping_ratio"},
     "friction": {"coulomb_N": "force_N", "static_N": "force_N",
                  "stribeck_velocity_m_per_s": "velocity_m_per_s",
                  "smooth_sign_m_per_s": "velocity_m_per_s",
-                 "stick_velocity_m_per_s": "velocity_m_per_s"},
+                 "stick_velocity_m_per_s": "velocity_m_per_s",
+                 "sigma0_N_per_m": "stiffness_N_per_m", "sigma1_N_s_per_m": "damping_N_s_per_m",
+                 "sigma2_N_s_per_m": "damping_N_s_per_m",
+                 "viscous_N_s_per_m": "damping_N_s_per_m",
+                 "stick_damping_N_s_per_m": "damping_N_s_per_m"},
     "sensors": {"position_noise_m": "position_m", "position_quantum_m": "position_m",
-                "pressure_noise_Pa": "pressure_Pa", "pressure_quantum_Pa": "pressure_Pa"},
+                "pressure_noise_Pa": "pressure_Pa", "pressure_quantum_Pa": "pressure_Pa",
+                "pressure_filter_rad_per_s": "frequency_rad_per_s",
+                "position_filter_rad_per_s": "frequency_rad_per_s",
+                "velocity_filter_rad_per_s": "frequency_rad_per_s"},
     "controller": {"ts_s": "time_step_s", "eps_p_Pa": "pressure_Pa",
-                   "v_fault_m_per_s": "velocity_m_per_s"},
+                   "v_fault_m_per_s": "velocity_m_per_s", "kp_per_s": "rate_per_s",
+                   "lambda_per_s": "rate_per_s", "kd_N_s_per_m": "damping_N_s_per_m",
+                   "lc_V": "voltage_V"},
 }
+_log = logging.getLogger(__name__)
+
+
+def _derived(rig: RigConfig, ctx: _Context) -> None:
+    """What the parameters imply, against `frictionnet.bounds.AXIS_LIMITS` (natural frequency,
+    stroke, maximum speed) and `BOUNDS` (maximum force): exit 2 for an implausible one, a
+    warning for a suspicious one; each names the keys it follows from.
+    """
+    c, v = rig.cylinder, rig.valve
+    with np.errstate(all="ignore"):
+        try:
+            f_n = c.natural_frequency_rad_per_s / (2.0 * math.pi)
+        except (OverflowError, ValueError, ZeroDivisionError):
+            f_n = math.inf
+        try:
+            speed = c.max_speed_m_per_s(v.u_max_V - v.cd_V)
+        except (OverflowError, ValueError, ZeroDivisionError):
+            speed = math.inf
+        stroke = 2.0 * c.volume_m3 / (2.0 * c.area_m2)
+        force = c.area_m2 * (c.supply_pressure_Pa - c.return_pressure_Pa)
+    keys_f = "bulk_modulus_Pa, volume_m3, area_m2 and mass_kg"
+    checks = [
+        ("natural_frequency_Hz", f_n, f"a hydraulic natural frequency of {f_n:.4g} Hz at "
+                                      f"mid-stroke (from {keys_f})"),
+        ("natural_frequency_low_Hz", f_n, f"a hydraulic natural frequency of {f_n:.4g} Hz "
+                                          f"at mid-stroke (from {keys_f})"),
+        ("stroke_m", stroke, f"a geometric stroke volume_m3/area_m2 of {stroke:.4g} m"),
+        ("speed_m_per_s", speed, f"a maximum speed Ks·(u_max − cd)·√(ps − p0)/A of "
+                                 f"{speed:.4g} m/s (from valve_gain, supply_pressure_Pa and "
+                                 "area_m2, [valve] u_max_V, cd_V)"),
+    ]
+    problem = implausible("force_N", force)
+    if problem is not None:
+        ctx.fail("cylinder", None, f"the maximum force area_m2·(supply_pressure_Pa − "
+                                   f"return_pressure_Pa): {problem}")
+    suspicious = []
+    for quantity, value, text in checks:       # every refusal before any warning
+        lim = AXIS_LIMITS[quantity]
+        level = lim.level(value) if math.isfinite(value) else "error"
+        if level == "error":
+            ctx.fail("cylinder", None, f"{text} is not plausible ({lim.why})")
+        if level == "warn":
+            suspicious.append(f"{text} is suspicious ({lim.why})")
+    for text in suspicious:
+        _log.warning("%s: [cylinder]: %s", ctx.source, text)
 
 
 # -- reading -----------------------------------------------------------------------------
@@ -190,9 +248,11 @@ def rig_from_dict(data: Mapping[str, Any], *, source: str = "<rig>",
     provenance = None
     if "identification" in data:
         provenance = ctx.provenance(data["identification"])
-    return RigConfig(cylinder=cylinder, valve=valve, friction=friction, sensors=sensors,
-                     gains=gains, delay_samples=delay, controller_cylinder=controller_cylinder,
-                     controller_valve=controller_valve, provenance=provenance)
+    rig = RigConfig(cylinder=cylinder, valve=valve, friction=friction, sensors=sensors,
+                    gains=gains, delay_samples=delay, controller_cylinder=controller_cylinder,
+                    controller_valve=controller_valve, provenance=provenance)
+    _derived(rig, ctx)
+    return rig
 
 
 class _Context:
@@ -231,7 +291,11 @@ class _Context:
         if kind == "float":
             if isinstance(value, bool) or not isinstance(value, int | float):
                 self.fail(table, key, f"must be a number, got {_show(value)}")
-            out = float(value)
+            try:
+                out = float(value)
+            except OverflowError:       # an integer of hundreds of digits
+                self.fail(table, key, f"must be finite, got an integer of "
+                                      f"{len(str(abs(value)))} digits")
             if not math.isfinite(out):
                 self.fail(table, key, f"must be finite, got {value}")
             quantity = _BOUNDED.get(table.removeprefix("controller."), {}).get(key)
