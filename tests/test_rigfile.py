@@ -113,7 +113,7 @@ def _line_of(path, needle):
     ("mass_kg = 20.66", "mass_kg = -20.66", "mass_kg", "cylinder.mass_kg",
      "not plausible (expected (0, 1e+07] kg"),
     ("volume_m3 = 0.00095583", "volume_m3 = -1.0", "volume_m3", "cylinder.volume_m3",
-     "must be > 0"),
+     "not plausible (expected [1e-09, 1000] m³"),
     ("ce_V = -0.5", "ce_V = 0.5", "ce_V", "valve.ce_V", "must be ≤ 0"),
     # plausibility bounds of frictionnet.bounds (a unit mistake: tonnes, bar written as kPa·1e6)
     ("mass_kg = 20.66", "mass_kg = 2.066e7", "mass_kg", "cylinder.mass_kg", "not plausible"),
@@ -179,7 +179,8 @@ def test_unknown_table_and_bad_provenance(paper_file):
     with pytest.raises(InputError, match=r"identification.identified: 'cylinder.mass' is not"):
         load_rig(bad)
     bad.write_text(text + '\n[controller.cylinder]\nvalve_gain = 0.0\n')
-    with pytest.raises(InputError, match=r"controller.cylinder.valve_gain: must be > 0"):
+    with pytest.raises(InputError,
+                       match=r"controller.cylinder.valve_gain: 0 m³/\(s·V·√Pa\) is not plausible"):
         load_rig(bad)
 
 

@@ -18,7 +18,7 @@ import pandas as pd
 from .._csv import read_csv_file, write_csv
 from .._io import atomic_paths, json_default, shown_path, sidecar_json
 from .._parquet import open_parquet, write_parquet
-from .._sidecar import PATTERNS_FORMAT, read_sidecar
+from .._sidecar import PATTERNS_FORMAT, check_sidecar, read_sidecar
 from .._version import __version__
 from ..bounds import check_bounds
 from ..errors import InputError, ParameterError
@@ -37,6 +37,10 @@ DEFAULT_METHOD = "butter-central"
 DEFAULT_PARAMS: dict[str, dict[str, Any]] = {"savgol": {}, "butter-central": {}}
 _FORMAT = PATTERNS_FORMAT
 _log = logging.getLogger(__name__)
+#: Fewest patterns `make_patterns` writes: fit-baseline fits up to 6 parameters on more
+#: than twice as many rows, train validates on ≥ 2 of ≥ 10.
+MIN_PATTERNS = 20
+_COMPARE_MIN = 250      # compare: 200 training + 20 held-out rows at its default 20 % split
 _DECIMATION_EDGE = 10  # output samples spoiled at each end by scipy.signal.decimate's FIR
 
 
@@ -405,6 +409,9 @@ def make_patterns(log: LogData, *, method: str = DEFAULT_METHOD,
             **{k: ("N" if k == "true_friction" else "m/s") for k in truth}},
         "warnings": list(warnings),
     }
+    for w in _check_written(patterns, metadata, src):
+        _log.warning("%s: %s", shown_path(src), w)
+        metadata["warnings"].append(w)
     return Patterns(frame=patterns, metadata=metadata)
 
 
@@ -458,6 +465,15 @@ def read_patterns(path: str | os.PathLike[str] | Patterns | pd.DataFrame, *,
                          f"{', '.join(PATTERN_COLUMNS)})")
     if len(frame) == 0:
         raise InputError(f"{label}: header only, no patterns")
+    _check_columns(frame, label, row_word, first)
+    if p is not None:
+        metadata = read_sidecar(sidecar_json(p), expected=PATTERNS_FORMAT,
+                                what="the patterns' settings")
+    return Patterns(frame=frame, metadata=metadata if isinstance(metadata, dict) else {})
+
+
+def _check_columns(frame: pd.DataFrame, label: str, row_word: str, first: int) -> None:
+    """Every known column finite and within its bounds (converted to float in place)."""
     for col in frame.columns:
         if col not in _QUANTITY:
             continue
@@ -469,10 +485,30 @@ def read_patterns(path: str | os.PathLike[str] | Patterns | pd.DataFrame, *,
         check_bounds(_QUANTITY[col], vals, source=label, column=col, first_row=first,
                      row_word=row_word)
         frame[col] = vals
-    if p is not None:
-        metadata = read_sidecar(sidecar_json(p), expected=PATTERNS_FORMAT,
-                                what="the patterns' settings")
-    return Patterns(frame=frame, metadata=metadata if isinstance(metadata, dict) else {})
+
+
+def _check_written(patterns: pd.DataFrame, metadata: dict[str, Any], src: str) -> list[str]:
+    """Refuse patterns that `read_patterns` (or every command) would refuse; warnings for
+    the commands that would (compare's minimum).
+    """
+    n = len(patterns)
+    if n < MIN_PATTERNS:
+        raise InputError(f"{src}: only {n} patterns remain after the "
+                         f"{metadata['rows_dropped_edges']} edge rows the filter spoils are "
+                         f"dropped (and decimation by {metadata['decimate']}); need at least "
+                         f"{MIN_PATTERNS} (a longer log, a higher --cutoff-hz or a smaller "
+                         "--edge / --decimate)")
+    try:
+        _check_columns(patterns.copy(deep=False), f"{src}: the patterns", "pattern", 1)
+    except InputError as exc:
+        raise InputError(f"{exc} — not written: the log's signals give no plausible training "
+                         "patterns (a unit, the mass or the filter is wrong)") from None
+    check_sidecar(metadata, source=f"{src}: the patterns' settings",
+                  expected=PATTERNS_FORMAT, what="the patterns' settings")
+    if n < _COMPARE_MIN:
+        return [f"only {n} patterns: compare needs at least {_COMPARE_MIN} (its default "
+                "split); fit-baseline and train accept them"]
+    return []
 
 
 def _read_pattern_frame(p: Path) -> tuple[pd.DataFrame, str, int]:
