@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import logging
 import sys
 from pathlib import Path
 from typing import Any
@@ -102,6 +103,7 @@ def _progress(line: str) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Execute ``compare``."""
+    from ..data import prepared_differently
     from ..selection import compare_models
 
     if args.list:
@@ -129,10 +131,17 @@ def run(args: argparse.Namespace) -> int:
         if value is not None and Path(value).is_dir():
             raise InputError(f"{value}: is a folder, expected a patterns file")
     _check_outputs(args)
+    mismatch = prepared_differently(args.patterns, args.validate) if args.validate else None
+    if mismatch:
+        logging.getLogger("frictionnet.cli").warning("%s", mismatch)
     result = compare_models(args.patterns, models=models, validate=args.validate,
                             holdout_fraction=args.holdout, inner_fraction=args.inner,
                             folds=args.folds, seed=args.seed, restarts=args.restarts,
                             progress=_progress)
+    if mismatch:        # kept in the JSON and the report with the comparison's own warnings
+        import dataclasses
+
+        result = dataclasses.replace(result, warnings=(*result.warnings, mismatch))
     print(result.leaderboard())
     print(f"\nselected (* above): {result.reason}")
     # the warnings went to stderr once, as the library logged them

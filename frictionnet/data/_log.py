@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -14,8 +15,10 @@ import pandas as pd
 from .._csv import column_label, read_csv_file
 from .._io import LOG_FORMAT, read_json, sidecar_json
 from .._parquet import open_parquet
+from .._sidecar import check_sidecar
 from ..bounds import check_bounds
 from ..errors import InputError
+from ._plausibility import log_plausibility
 from ._units import DIMENSIONS, QUANTITIES, to_si_factor
 
 __all__ = ["LogData", "read_log", "CANONICAL_COLUMNS", "TRUTH_COLUMNS", "EXTRA_COLUMNS"]
@@ -27,6 +30,7 @@ TRUTH_COLUMNS = ("true_friction", "true_v")
 #: output u [V], the valve command uc [V], the reference yd [m] and the fault flag.
 EXTRA_COLUMNS = ("u", "uc", "yd", "fault")
 _DEFAULT_SAMPLING_TOLERANCE = 0.01
+_log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -166,19 +170,8 @@ def _read_source(source: Any) -> tuple[str, Path | None, list[str], Any, dict[st
     side = sidecar_json(p)
     metadata: dict[str, Any] = {}
     if side != p and side.is_file():
-        try:
-            loaded = read_json(side)
-        except UnicodeDecodeError:
-            raise InputError(f"{side}: not a UTF-8 JSON file (the log's metadata sidecar)"
-                             ) from None
-        except RecursionError:
-            raise InputError(f"{side}: JSON nested too deeply (the log's metadata sidecar)"
-                             ) from None
-        except OSError as exc:
-            raise InputError(f"{side}: cannot read the log's metadata sidecar "
-                             f"({exc.strerror})") from None
-        if isinstance(loaded, dict) and loaded.get("format", LOG_FORMAT) == LOG_FORMAT:
-            metadata = loaded
+        metadata = check_sidecar(read_json(side), source=side, expected=LOG_FORMAT,
+                                 what="the log's metadata")
     if p.suffix.lower() == ".parquet":
         table = open_parquet(p, what="a Parquet log")
 
@@ -202,7 +195,8 @@ def read_log(source: Any, *, columns: Mapping[str, str] | None = None,
              units: Mapping[str, str] | None = None, drop_invalid: bool = False,
              resample: bool = False,
              sampling_tolerance: float = _DEFAULT_SAMPLING_TOLERANCE,
-             extra: Sequence[str] = ()) -> LogData:
+             extra: Sequence[str] = (),
+             default_units: Mapping[str, str] | None = None) -> LogData:
     """Read a log, map its columns to canonical names, convert to SI and validate it.
 
     Parameters
@@ -239,6 +233,9 @@ def read_log(source: Any, *, columns: Mapping[str, str] | None = None,
         `EXTRA_COLUMNS` to read too, when the log has them (or they are mapped): ``u``,
         ``uc`` [V], ``yd`` [m], ``fault`` (finite, any value), validated like the others;
         e.g. ``extra=("uc", "u", "yd", "fault")`` for identification.
+    default_units : mapping, optional
+        Units for the columns that neither ``units`` nor the sidecar gives (``prepare
+        --like``: those of the first record); entries for columns not read are ignored.
 
     Returns
     -------
@@ -274,6 +271,8 @@ def read_log(source: Any, *, columns: Mapping[str, str] | None = None,
             unit, origin = units[name], "option"
         elif col in meta_units and isinstance(meta_units[col], str):
             unit, origin = meta_units[col], str(side) if side is not None else label
+        elif default_units and name in default_units:
+            unit, origin = default_units[name], "--like"
         elif name == "yd" and "y" in unit_used:  # the reference, in the position's unit
             factors[name], unit_used[name] = factors["y"], unit_used["y"]
             continue
@@ -386,10 +385,15 @@ def read_log(source: Any, *, columns: Mapping[str, str] | None = None,
                      "rows_before": int(t.size), "rows_after": int(n_new),
                      "period_s": period}
     frame = pd.DataFrame(arrays, copy=False)
+    # what an actuator can do (stroke, speed, pressures, sampling; AXIS_LIMITS): an
+    # implausible log is refused naming the column and the likely unit mistake
+    warnings = log_plausibility(frame, period, label=label, used=used, units=unit_used)
+    for w in warnings:
+        _log.warning("%s: %s", label, w)
     info = {"source": label, "sidecar": str(side) if metadata and side is not None else None,
             "columns": used, "units": unit_used, "rows_read": int(n_rows),
             "rows_dropped_invalid": n_invalid, "resampled": resampled,
-            "sampling_tolerance": sampling_tolerance}
+            "sampling_tolerance": sampling_tolerance, "warnings": warnings}
     return LogData(path=p, frame=frame, sample_period_s=period, metadata=metadata, info=info)
 
 
