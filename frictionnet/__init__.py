@@ -15,9 +15,7 @@ never imports torch, numba or pandas — they can run inside a NumPy-only real-t
 
 from __future__ import annotations
 
-import importlib
-from typing import Any
-
+from ._lazy import lazy_exports as _lazy_exports
 from ._version import __version__
 
 # public name -> module that defines it
@@ -83,15 +81,4 @@ _EXPORTS = {
 __all__ = ["__version__", *_EXPORTS]
 
 
-def __getattr__(name: str) -> Any:
-    module = _EXPORTS.get(name)
-    if module is None:
-        raise AttributeError(f"module 'frictionnet' has no attribute {name!r}")
-    value = getattr(importlib.import_module(module, __name__), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(__all__)
-
+__getattr__, __dir__ = _lazy_exports(__name__, _EXPORTS, eager=("__version__",))

@@ -1,7 +1,11 @@
-"""``python -m frictionnet`` runs the CLI."""
+"""``python -m frictionnet`` runs the CLI (Ctrl-C while it starts: exit 130, one line)."""
 
 import sys
 
-from .cli import main
+try:
+    from .cli import main
+except KeyboardInterrupt:
+    sys.stderr.write("frictionnet: interrupted\n")
+    sys.exit(130)
 
 sys.exit(main())

@@ -1,16 +1,19 @@
 """Private file helpers shared by every stage: no partial output, OS errors as input errors.
 
-* `atomic_path` / `atomic_paths`: write beside the destination and rename into place at the
-  end (all files or none); special files (a FIFO, ``/dev/stdout``, ``/dev/null``) are written
-  directly, never replaced by a rename.
-* `staged_folder`: an output folder written beside its destination and renamed into place at
-  the end, under a lock, so an interrupted or killed run leaves the previous folder intact
-  (or nothing), and two runs to the same folder do not mix.
 * `check_output_file` / `check_output_dir` / `check_input_file`: refuse, before any work,
-  what cannot be written or read (naming the user's path and option).
-* Temporary names are hidden and recognisable: ``.NAME.frictionnet-tmp-PID-XXXX``; stale
-  ones left by a killed run (its PID gone) are removed by the next run on the same target.
+  what cannot be written or read (naming the user's path and option). Every reader of a
+  user's file (log, patterns, weights, rig file, reference, sidecar) goes through
+  `check_input_file` (`read_json` does for the sidecars).
 * `os_error_message`: an `OSError` as one line naming the user's path (never a temp file).
+* JSON: `read_json` (refusing what cannot be metadata), `write_json` (atomic).
+* Staged writes, re-exported from `frictionnet._staging`: `atomic_path` / `atomic_paths`
+  (files renamed into place at the end; special files such as a FIFO, ``/dev/stdout`` or
+  ``/dev/null`` are written directly), `staged_folder` (an output folder written as a hidden
+  stage and renamed into place, under a lock) and `staged_outputs` (one command's outputs,
+  files and folders, renamed into place together, or none).
+* Temporary names are hidden and recognisable: ``.NAME.frictionnet-tmp-PID-XXXX``; those left
+  by a killed run (its PID gone), and its lock files, are removed by the next run writing in
+  that folder.
 """
 
 from __future__ import annotations
@@ -23,34 +26,70 @@ import re
 import shutil
 import stat
 import tempfile
-import zlib
-from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
 from .errors import InputError
 
-__all__ = ["atomic_path", "atomic_paths", "staged_folder", "write_json",
-           "read_json", "sidecar_json", "json_default", "check_output_file",
+#: names `frictionnet._staging` defines, re-exported here
+_STAGING = ("atomic_path", "atomic_paths", "staged_folder", "staged_outputs", "StagedFolder",
+            "shown_path", "writing_error")
+__all__ = ["write_json", "read_json", "sidecar_json", "json_default", "check_output_file",
            "check_output_dir", "check_input_file", "os_error_message", "human_seconds",
-           "shown_path", "is_special_file", "StagedFolder", "TMP_TAG", "LOG_FORMAT",
-           "LOG_FORMAT_VERSION"]
+           "is_special_file", "TMP_TAG", "LOG_FORMAT", "LOG_FORMAT_VERSION", *_STAGING]
 
 #: Marker in every temporary file or folder name this package creates.
 TMP_TAG = "frictionnet-tmp"
+#: Suffix of the lock file beside a folder being written (``.NAME.frictionnet-lock``).
+LOCK_TAG = "frictionnet-lock"
 #: Format id and version of a log's metadata (``LOG.json``): written by the simulated rig
 #: (`frictionnet.rig`), checked by the log readers (`frictionnet.rig`, `frictionnet.data`).
 LOG_FORMAT = "frictionnet-log"
 LOG_FORMAT_VERSION = 1
 _NAME_KEEP = 60            # characters of the target's name kept in a temporary name
-_STAGE_ENV = "FRICTIONNET_STAGE_"   # + a hash of the folder: its stage, for DDP workers
+STAGE_ENV = "FRICTIONNET_STAGE_"   # + a hash of the folder: its stage, for DDP workers
 _TMP_RE = re.compile(r"\.(?P<name>[^/]*?)\." + TMP_TAG + r"-(?P<pid>\d+)-[^/]*")
 
 
+def __getattr__(name: str) -> Any:
+    if name in _STAGING:       # imported on first use: _staging builds on this module
+        from . import _staging
+
+        return getattr(_staging, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
 # ----------------------------------------------------------------------------- temp names
-def _tmp_prefix(final: Path, kind: str = "") -> str:
+def tmp_prefix(final: Path, kind: str = "") -> str:
     """Hidden, recognisable and short enough for any file system: ``.NAME.TAG-PID-``."""
     return f".{final.name[:_NAME_KEEP]}.{TMP_TAG}-{os.getpid()}-{kind}"
+
+
+def lock_path(folder: Path) -> Path:
+    """The lock file of an output folder: ``.NAME.frictionnet-lock`` beside it."""
+    return folder.parent / f".{folder.name[:_NAME_KEEP]}.{LOCK_TAG}"
+
+
+def _remove_stale_lock(path: Path) -> None:
+    """Remove a lock file nobody holds (its run was killed); a held one stays."""
+    import fcntl
+
+    try:
+        fd = os.open(path, os.O_RDWR)
+    except OSError:
+        return
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:            # held: a live run
+        os.close(fd)
+        return
+    try:                       # a holder checks that the file it locked is still there
+        if os.path.samestat(os.fstat(fd), os.stat(path)):
+            path.unlink()
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
 
 
 def _pid_alive(pid: int) -> bool:
@@ -65,18 +104,23 @@ def _pid_alive(pid: int) -> bool:
     return True
 
 
-def _clean_stale(final: Path) -> None:
-    """Remove temporaries of ``final`` left by runs that were killed (their PID is gone)."""
+def clean_stale(final: Path) -> None:
+    """Remove the temporaries that runs which were killed (their PID is gone) left in the
+    folder of ``final``: theirs for any target (a killed run's figure, say, even when this
+    run writes no figure), never a live process's.
+    """
     parent = final.parent
     if not parent.is_dir():
         return
-    start = f".{final.name[:_NAME_KEEP]}.{TMP_TAG}-"
     try:
         entries = list(parent.iterdir())
     except OSError:
         return
     for q in entries:
-        if not q.name.startswith(start):
+        if q.name.startswith(".") and q.name.endswith("." + LOCK_TAG):
+            _remove_stale_lock(q)
+            continue
+        if TMP_TAG not in q.name:
             continue
         m = _TMP_RE.fullmatch(q.name)
         if m is None or _pid_alive(int(m["pid"])):
@@ -116,7 +160,7 @@ def os_error_message(exc: OSError, path: str | os.PathLike[str] | None = None,
     return f"{where}: {what}{reason}" if where else f"{what}{reason}"
 
 
-def _umask_mode(mode: int) -> int:
+def umask_mode(mode: int) -> int:
     umask = os.umask(0)
     os.umask(umask)
     return mode & ~umask
@@ -137,281 +181,6 @@ def is_special_file(p: Path) -> bool:
     if not (stat.S_ISREG(st.st_mode) or stat.S_ISDIR(st.st_mode)):
         return True
     return text.startswith("/dev/") and p.is_symlink()
-
-
-# ----------------------------------------------------------------------------- atomic files
-@contextlib.contextmanager
-def atomic_paths(*paths: str | os.PathLike[str]) -> Iterator[list[Path]]:
-    """Yield one temporary path per destination; move them all into place on success.
-
-    Parameters
-    ----------
-    *paths : path-like
-        Final destinations (their folders are created if needed).
-
-    Yields
-    ------
-    list of Path
-        Temporary files beside the destinations (same file system, so each rename is
-        atomic). If the body raises, they are removed and the destinations are untouched;
-        if one rename fails, the destinations already replaced are put back. A special file
-        (FIFO, device such as ``/dev/stdout``) is yielded as itself and written in place.
-        An `OSError` on a destination becomes `InputError` naming that destination.
-    """
-    finals = [Path(p) for p in paths]
-    tmps: list[Path] = []
-    special = [is_special_file(f) for f in finals]
-    try:
-        for final, direct in zip(finals, special, strict=True):
-            if direct:
-                tmps.append(final)
-                continue
-            _clean_stale(final)
-            try:
-                final.parent.mkdir(parents=True, exist_ok=True)
-                fd, tmp = tempfile.mkstemp(prefix=_tmp_prefix(final),
-                                           suffix=final.suffix[:16], dir=final.parent)
-            except OSError as exc:
-                raise InputError(os_error_message(exc, final, "cannot write")) from None
-            os.close(fd)
-            tmps.append(Path(tmp))
-        try:
-            yield list(tmps)
-        except OSError as exc:
-            if exc.filename is None or str(exc.filename) not in {str(t) for t in tmps}:
-                raise
-            final = finals[[str(t) for t in tmps].index(str(exc.filename))]
-            raise InputError(os_error_message(exc, final, "cannot write")) from None
-        _commit([(t, f) for t, f, d in zip(tmps, finals, special, strict=True) if not d])
-    finally:
-        for tmp, direct in zip(tmps, special, strict=True):
-            if not direct:
-                with contextlib.suppress(OSError):
-                    tmp.unlink()
-
-
-@contextlib.contextmanager
-def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
-    """Yield a temporary path next to ``path``; move it into place only on success.
-
-    Parameters
-    ----------
-    path : path-like
-        Final destination. Its parent folder is created if needed.
-
-    Yields
-    ------
-    Path
-        A temporary file in the same folder (see `atomic_paths`). If the body raises, the
-        temporary file is removed and ``path`` is untouched.
-    """
-    with atomic_paths(path) as (tmp,):
-        yield tmp
-
-
-def _commit(pairs: list[tuple[Path, Path]]) -> None:
-    """Move every temporary file onto its destination, all or none."""
-    backups: list[tuple[Path, Path]] = []
-    done: list[Path] = []
-    try:
-        for tmp, final in pairs:
-            if final.is_dir():
-                raise InputError(f"{final}: is a folder, expected a file path")
-            if tmp.exists():
-                os.chmod(tmp, _umask_mode(0o666))  # mkstemp creates 0600
-            if len(pairs) > 1 and final.exists():
-                fd, bak = tempfile.mkstemp(prefix=_tmp_prefix(final, "bak-"), dir=final.parent)
-                os.close(fd)
-                os.replace(final, bak)
-                backups.append((final, Path(bak)))
-        for tmp, final in pairs:
-            os.replace(tmp, final)
-            done.append(final)
-    except OSError as exc:
-        _undo(done, backups)
-        raise InputError(os_error_message(exc, None, "cannot write")) from None
-    except BaseException:
-        _undo(done, backups)
-        raise
-    for _, bak in backups:
-        with contextlib.suppress(OSError):
-            bak.unlink()
-
-
-def _undo(done: list[Path], backups: list[tuple[Path, Path]]) -> None:
-    for final in done:
-        with contextlib.suppress(OSError):
-            final.unlink()
-    for final, bak in backups:
-        with contextlib.suppress(OSError):
-            os.replace(bak, final)
-
-
-# ----------------------------------------------------------------------------- staged folders
-class _Lock:
-    """An exclusive ``fcntl`` lock on ``.NAME.frictionnet-lock`` beside a folder."""
-
-    def __init__(self, folder: Path, option: str) -> None:
-        import fcntl
-
-        self.path = folder.parent / f".{folder.name[:_NAME_KEEP]}.frictionnet-lock"
-        try:
-            self.fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
-        except OSError as exc:
-            raise InputError(os_error_message(exc, folder, f"{option}: cannot write")) from None
-        try:
-            fcntl.flock(self.fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            other = os.read(self.fd, 32).decode(errors="replace").strip() or "?"
-            os.close(self.fd)
-            raise InputError(f"{folder}: {option}: another frictionnet run (pid {other}) is "
-                             "writing this folder; wait for it or choose another folder"
-                             ) from None
-        os.ftruncate(self.fd, 0)
-        os.write(self.fd, str(os.getpid()).encode())
-
-    def release(self) -> None:
-        import fcntl
-
-        with contextlib.suppress(OSError):
-            self.path.unlink()
-        fcntl.flock(self.fd, fcntl.LOCK_UN)
-        os.close(self.fd)
-
-
-class StagedFolder:
-    """Where a staged run writes (`stage`) and where its outputs end up (`final`)."""
-
-    def __init__(self, stage: Path, final: Path) -> None:
-        self.stage = stage
-        self.final = final
-
-    def __fspath__(self) -> str:
-        return str(self.stage)
-
-    def shown(self, path: str | os.PathLike[str] | None) -> Path | None:
-        """The final location of ``path`` (a path inside the stage folder, or inside the
-        stage of an enclosing staged folder).
-        """
-        if path is None:
-            return None
-        p = Path(path)
-        return shown_path(self._map(p) or p)
-
-    def _map(self, p: Path) -> Path | None:
-        for base in (self.stage, self.stage.absolute(), self.stage.resolve()):
-            with contextlib.suppress(ValueError):
-                return self.final / p.relative_to(base)
-        return None
-
-
-_ACTIVE: list[StagedFolder] = []      # staged folders being written, innermost last
-
-
-def shown_path(path: Any) -> Any:
-    """Where ``path`` will be once every staged folder being written is in place.
-
-    Library code that records a path in its outputs (a source file in metadata) records
-    ``shown_path(p)``, so no output mentions a hidden stage folder. None stays None.
-    """
-    if path is None:
-        return None
-    p = Path(path)
-    for staged in reversed(_ACTIVE):
-        mapped = staged._map(p)
-        if mapped is not None:
-            p = mapped
-    return p
-
-
-@contextlib.contextmanager
-def staged_folder(path: str | os.PathLike[str], *, overwrite: bool = False,
-                  option: str = "--out",
-                  inputs: tuple[str | os.PathLike[str] | None, ...] = ()
-                  ) -> Iterator[StagedFolder]:
-    """Yield a fresh stage folder beside ``path``; rename it to ``path`` once the body succeeds.
-
-    A non-empty ``path`` is refused unless ``overwrite`` (it is then replaced as a whole at
-    the very end). If the body fails, is interrupted or the process is killed, ``path`` is
-    left as it was (a killed run's stage folder is removed by the next run on ``path``). A
-    second run on the same ``path`` while one is running is refused (`InputError`).
-
-    Parameters
-    ----------
-    path : path-like
-        The output folder.
-    overwrite : bool
-        Replace a non-empty folder.
-    option : str
-        The option that named the folder, for error messages.
-    inputs : tuple of path-like
-        Input files the folder must not be.
-
-    Yields
-    ------
-    StagedFolder
-        ``.stage`` is the (empty) folder to write into; ``.shown(p)`` maps a path in it to
-        where it will be.
-    """
-    out = check_output_dir(path, option=option, inputs=inputs)
-    key = _STAGE_ENV + f"{zlib.crc32(os.fsencode(out.absolute())):08x}"
-    inherited = os.environ.get(key)
-    if inherited and os.environ.get("LOCAL_RANK", "0") != "0":
-        # a data-parallel worker that Lightning started: write into the parent's stage
-        yield StagedFolder(Path(inherited), out)
-        return
-    parent = out.parent
-    created = []
-    q = parent
-    while not q.exists() and q != q.parent:
-        created.append(q)
-        q = q.parent
-    try:
-        parent.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise InputError(os_error_message(exc, out, f"{option}: cannot create")) from None
-    lock = None
-    stage = None
-    try:
-        lock = _Lock(out, option)
-        _clean_stale(out)
-        if out.is_dir() and any(out.iterdir()) and not overwrite:
-            raise InputError(f"{out}: {option}: folder exists and is not empty "
-                             "(choose another folder or pass --overwrite)")
-        try:
-            stage = Path(tempfile.mkdtemp(prefix=_tmp_prefix(out, "stage-"), dir=parent))
-        except OSError as exc:
-            raise InputError(os_error_message(exc, out, f"{option}: cannot write")) from None
-        os.environ[key] = str(stage.absolute())
-        staged = StagedFolder(stage, out)
-        _ACTIVE.append(staged)
-        try:
-            yield staged
-        finally:
-            os.environ.pop(key, None)
-            _ACTIVE.remove(staged)
-        os.chmod(stage, _umask_mode(0o777))
-        if out.exists():
-            old = Path(tempfile.mkdtemp(prefix=_tmp_prefix(out, "old-"), dir=parent))
-            os.replace(out, old / out.name)
-            os.replace(stage, out)
-            shutil.rmtree(old, ignore_errors=True)
-        else:
-            os.replace(stage, out)
-        stage = None
-    except BaseException:
-        if stage is not None:
-            shutil.rmtree(stage, ignore_errors=True)
-        if lock is not None:
-            lock.release()
-            lock = None
-        for d in created:      # innermost first, only while still empty
-            with contextlib.suppress(OSError):
-                d.rmdir()
-        raise
-    finally:
-        if lock is not None:
-            lock.release()
 
 
 def human_seconds(s: float) -> str:
@@ -441,6 +210,8 @@ def json_default(obj: Any) -> Any:
 
 def write_json(path: str | os.PathLike[str], data: Any) -> None:
     """Write ``data`` as indented JSON, atomically."""
+    from ._staging import atomic_path
+
     text = json.dumps(data, indent=2, default=json_default, allow_nan=False) + "\n"
     with atomic_path(path) as tmp:
         tmp.write_text(text)
@@ -518,7 +289,7 @@ def _check_parent(p: Path, option: str) -> None:
     if not os.access(parent, os.W_OK | os.X_OK):
         raise InputError(f"{p}: {option}: folder {parent} is not writable")
     try:       # a real probe: access() says yes to root on /proc or a read-only mount
-        fd, probe = tempfile.mkstemp(prefix=_tmp_prefix(p, "probe-"), dir=parent)
+        fd, probe = tempfile.mkstemp(prefix=tmp_prefix(p, "probe-"), dir=parent)
     except OSError as exc:
         raise InputError(os_error_message(exc, p, f"{option}: cannot write in {parent}")
                          ) from None
@@ -560,16 +331,43 @@ def check_output_file(path: str | os.PathLike[str], *, option: str,
     return p
 
 
+def _inside(child: Path, folder: Path) -> bool:
+    try:
+        return child.resolve().is_relative_to(folder.resolve())
+    except (OSError, RuntimeError):
+        return False
+
+
 def check_output_dir(path: str | os.PathLike[str], *, option: str,
-                     inputs: tuple[str | os.PathLike[str] | None, ...] = ()) -> Path:
-    """Like `check_output_file` for an output folder: it must be a folder or not exist yet."""
+                     inputs: tuple[str | os.PathLike[str] | None, ...] = (),
+                     overwrite: bool | None = None) -> Path:
+    """Like `check_output_file` for an output folder: it must be a folder or not exist yet.
+
+    The folder is replaced as a whole at the end of the run, so an existing one is refused
+    when it is (or holds) the current folder; with ``overwrite`` given, a non-empty one is
+    refused unless ``overwrite`` is True, and then if it holds one of the ``inputs``
+    (replacing it would delete them).
+    """
     p = _output_path(path, option, inputs)
     if p.exists() and not p.is_dir():
         raise InputError(f"{p}: {option}: is a file, expected a folder")
     if is_special_file(p):
         raise InputError(f"{p}: {option}: cannot write a run folder under {p.parent}")
-    if p.is_dir() and not os.access(p, os.W_OK | os.X_OK):
-        raise InputError(f"{p}: {option}: folder is not writable")
+    if p.is_dir():
+        if _inside(Path.cwd(), p):
+            raise InputError(f"{p}: {option}: is the current folder (or holds it), which the "
+                             "run would replace as a whole; name a new folder, e.g. "
+                             f"{option} run")
+        if not os.access(p, os.W_OK | os.X_OK):
+            raise InputError(f"{p}: {option}: folder is not writable")
+        if overwrite is not None and any(p.iterdir()):
+            if not overwrite:
+                raise InputError(f"{p}: {option}: folder exists and is not empty (choose "
+                                 "another folder or pass --overwrite)")
+            for src in inputs:
+                if src is not None and _inside(Path(src), p):
+                    raise InputError(f"{p}: {option} --overwrite would delete the input "
+                                     f"{src}, which is inside it; choose another folder")
     _check_parent(p, option)
     return p
 

@@ -134,19 +134,20 @@ def test_os_error_while_writing_names_the_users_file(code: int, d: Path,
 def test_stale_temporaries_of_a_killed_run_are_removed(d: Path,
                                                        capsys: pytest.CaptureFixture[str]
                                                        ) -> None:
-    """A killed ``prepare`` leaves ``.O.csv.frictionnet-tmp-PID-…``; the next run on the same
-    target removes it (its PID is gone), a live process's temporary is kept."""
+    """A killed ``prepare`` leaves ``.O.csv.frictionnet-tmp-PID-…`` (and its figure's); the
+    next run writing in that folder removes every temporary whose PID is gone — also the
+    figure's when this run writes no figure —, while a live process's temporary is kept."""
     dead = d / ".O.csv.frictionnet-tmp-999999999-abc.csv"
     dead_json = d / ".O.json.frictionnet-tmp-999999999-abc.json"
+    dead_png = d / ".O.png.frictionnet-tmp-999999999-abc.png"
     live = d / f".O.csv.frictionnet-tmp-{os.getppid()}-abc.csv"
-    other = d / ".notes.frictionnet-tmp-999999999-abc.txt"      # another target: kept
-    for f in (dead, dead_json, live, other):
+    for f in (dead, dead_json, dead_png, live):
         f.write_text("partial")
     status, _, err = run_main(["prepare", str(d / "LOG.csv"), "--out", str(d / "O.csv"),
                                "--no-plot"], capsys)
     assert status == 0, err
-    assert not dead.exists() and not dead_json.exists()
-    assert live.exists() and other.exists()
+    assert not dead.exists() and not dead_json.exists() and not dead_png.exists()
+    assert live.exists()
     assert (d / "O.csv").is_file() and (d / "O.json").is_file()
 
 

@@ -71,8 +71,26 @@ def _add_global_options(p: argparse.ArgumentParser, *, top: bool) -> None:
                         "stderr is a terminal)", **({"default": None} if top else kw))
 
 
+def _with_global_options(p: argparse.ArgumentParser, seen: set[int]) -> None:
+    """The global options on ``p`` and on every sub-command below it (``rig show``,
+    ``datasets list``), so that they are accepted anywhere on the line.
+    """
+    if id(p) in seen:
+        return
+    seen.add(id(p))
+    _add_global_options(p, top=False)
+    for action in p._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for child in action.choices.values():
+                _with_global_options(child, seen)
+
+
 def build_parser() -> argparse.ArgumentParser:
-    """The argument parser with every available sub-command."""
+    """The argument parser with every available sub-command.
+
+    Building it imports the command modules only (no NumPy, torch or numba): each command
+    imports what it needs when it runs.
+    """
     parser = _Parser(
         prog="frictionnet",
         description="Learn hydraulic-actuator friction from logs and compensate it in closed loop.",
@@ -89,7 +107,7 @@ def build_parser() -> argparse.ArgumentParser:
                 continue
             raise
         p = mod.add_parser(sub)
-        _add_global_options(p, top=False)
+        _with_global_options(p, set())
         p.set_defaults(_run=mod.run)
     return parser
 
@@ -130,47 +148,76 @@ def _logging(quiet: bool, verbose: int) -> Iterator[None]:
             lg.setLevel(lv)
 
 
-_terminated: list[int] = []   # the SIGTERM seen (a flag: Lightning re-raises its own error)
+_signals: list[int] = []   # SIGINT / SIGTERM seen during this command (a library may turn
+                           # the KeyboardInterrupt into its own error: the flag stays)
 
 
-def _on_sigterm(signum: int, frame: object) -> None:
-    """SIGTERM is handled as Ctrl-C (clean-up, no partial output), exit status 143."""
-    _terminated.append(signum)
+def _on_signal(signum: int, frame: object) -> None:
+    """SIGINT and SIGTERM: KeyboardInterrupt (clean-up, no partial output), remembered."""
+    _signals.append(signum)
     raise KeyboardInterrupt
 
 
 @contextlib.contextmanager
-def _sigterm_as_interrupt() -> Iterator[None]:
+def _signal_handlers() -> Iterator[None]:
+    """`_on_signal` for SIGINT and SIGTERM (not where the signal was ignored at start)."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    old = signal.signal(signal.SIGTERM, _on_sigterm)
+    old = {}
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        if signal.getsignal(sig) is not signal.SIG_IGN:
+            old[sig] = signal.signal(sig, _on_signal)
     try:
         yield
     finally:
-        signal.signal(signal.SIGTERM, old)
+        for sig, handler in old.items():
+            signal.signal(sig, handler)
 
 
 def _one_line(text: str) -> str:
     return " ".join(str(text).split())
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``frictionnet`` console script; returns the exit status."""
-    from .._io import os_error_message
+def _stopped(prog: str, outputs: object) -> int:
+    """The one line and exit status of a run stopped by a signal: 143 for SIGTERM, else 130."""
+    done = getattr(outputs, "committed", False)
+    what = "its outputs were already complete and in place" if done else "no output written"
+    if _signals and _signals[-1] == signal.SIGTERM:
+        print(f"{prog}: terminated (SIGTERM); {what}", file=sys.stderr)
+        return 128 + signal.SIGTERM
+    print(f"{prog}: interrupted; {what}", file=sys.stderr)
+    return 130
 
-    parser = build_parser()
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``frictionnet`` console script; returns the exit status.
+
+    Every command runs inside one `frictionnet._io.staged_outputs` block: its outputs
+    appear together at the end, or none does (docs/SPEC.md §8).
+    """
+    _signals.clear()
+    prog = "frictionnet"
+    outputs = None
     try:
-        args = parser.parse_args(argv)
-    except SystemExit as exc:     # a usage error is returned (2); --help, --version exit 0
-        if exc.code in (0, None):
-            raise
-        return exc.code if isinstance(exc.code, int) else 2
-    _terminated.clear()
-    prog = f"frictionnet {args.command}"
-    try:
-        with _sigterm_as_interrupt(), _logging(args.quiet, args.verbose):
-            result = args._run(args)
+        with _signal_handlers():
+            argv = list(sys.argv[1:] if argv is None else argv)
+            if argv[:1] in (["-V"], ["--version"]) and len(argv) == 1:
+                print(f"frictionnet {__version__}")
+                return 0
+            parser = build_parser()
+            try:
+                args = parser.parse_args(argv)
+            except SystemExit as exc:  # a usage error is returned (2); --help exits 0
+                if exc.code in (0, None):
+                    raise
+                return exc.code if isinstance(exc.code, int) else 2
+            prog = f"frictionnet {args.command}"
+            from .._io import staged_outputs
+
+            with _logging(args.quiet, args.verbose), staged_outputs() as outputs:
+                result = args._run(args)
+            return int(result or 0)
     except InputError as exc:
         print(f"{prog}: error: {_one_line(exc)}", file=sys.stderr)
         return 2
@@ -181,6 +228,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 128 + signal.SIGPIPE
     except OSError as exc:  # what the OS refuses is the user's to fix (SPEC §8)
+        from .._io import os_error_message
+
         print(f"{prog}: error: {_one_line(os_error_message(exc))}", file=sys.stderr)
         return 2
     except RecursionError:
@@ -190,12 +239,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"{prog}: error: out of memory; use smaller inputs or options", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        if _terminated:
-            print(f"{prog}: terminated (SIGTERM); no output written", file=sys.stderr)
-            return 128 + signal.SIGTERM
-        print(f"{prog}: interrupted; no output written", file=sys.stderr)
-        return 130
-    return int(result or 0)
+        return _stopped(prog, outputs)
+    except BaseException as exc:
+        # a library that caught the interrupt and raised its own error or exit instead
+        if _signals and not (isinstance(exc, SystemExit) and exc.code in (0, None)):
+            return _stopped(prog, outputs)
+        raise
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -118,16 +118,13 @@ def run(args: argparse.Namespace) -> int:
               f"{human_seconds(seconds)} or more ...", file=sys.stderr, flush=True)
     log = simulate(rig, traj, estimator=estimator, substeps=args.substeps, seed=args.seed)
     log.metadata["rig_file"] = args.rig
+    # the log, its metadata and the figure appear together at the end of the command, or
+    # none does and the previous ones stay (the CLI's staged_outputs)
     log.write(out)
     if png is not None:
         from ..evaluation import plot_log
 
-        try:
-            plot_log(log, png)
-        except BaseException:  # leave no partial output
-            out.unlink(missing_ok=True)
-            out.with_suffix(".json").unlink(missing_ok=True)
-            raise
+        plot_log(log, png)
     err = log.frame["true_y"].to_numpy() - log.frame["yd"].to_numpy()
     rms_mm = log.tracking_error_rms_m() * 1e3
     print(f"wrote {out} (+ {out.with_suffix('.json').name}): {len(err)} samples, "

@@ -28,11 +28,12 @@ Examples
 
 from __future__ import annotations
 
-from ._identify import identify
-from ._plot import plot_identification
-from ._result import IdentificationResult
+from .._lazy import lazy_exports as _lazy_exports
 from ._settings import FREE_GROUPS, IdentifySettings
-from ._stats import fit_percent
+
+# the estimation loads on first use (numba, scipy, the simulated rig)
+_LAZY = {"identify": "._identify", "plot_identification": "._plot",
+         "IdentificationResult": "._result", "fit_percent": "._stats"}
 
 __all__ = [
     "identify",
@@ -42,3 +43,5 @@ __all__ = [
     "fit_percent",
     "plot_identification",
 ]
+
+__getattr__, __dir__ = _lazy_exports(__name__, _LAZY, eager=tuple(__all__))

@@ -11,11 +11,13 @@
   momentum), `PaperStoppingRule`. Optimizers: the paper's SGD (Lightning), L-BFGS and
   Levenberg–Marquardt.
 
-Importing this package imports torch and Lightning; the exported estimator does not.
+Importing this package imports neither torch nor Lightning: they load with the first name that
+needs them (the exported estimator never does).
 """
 
 from __future__ import annotations
 
+from .._lazy import lazy_exports as _lazy_exports
 from ._config import (
     DEFAULT_ITERATIONS,
     OPTIMIZERS,
@@ -26,13 +28,17 @@ from ._config import (
     TrainConfig,
     ValidationConfig,
 )
-from ._lightning import FrictionDataModule, FrictionLightningModule, PaperStoppingRule
-from ._model import FrictionNet, Normaliser, closed_form_supported
-from ._regressor import NetworkRegressor
-from ._train import TrainResult, train_network
+
+# the torch and Lightning parts load on first use: the configuration is plain Python
+_LAZY = {"FrictionDataModule": "._lightning", "FrictionLightningModule": "._lightning",
+         "PaperStoppingRule": "._lightning", "FrictionNet": "._model", "Normaliser": "._model",
+         "closed_form_supported": "._model", "NetworkRegressor": "._regressor",
+         "TrainResult": "._train", "train_network": "._train"}
 
 __all__ = ["FrictionNet", "Normaliser", "FrictionDataModule", "FrictionLightningModule",
            "PaperStoppingRule", "TrainConfig", "OptimizerConfig", "StoppingConfig",
            "ValidationConfig", "LoggingConfig", "ComputeConfig", "TrainResult",
            "train_network", "NetworkRegressor", "OPTIMIZERS", "DEFAULT_ITERATIONS",
            "closed_form_supported"]
+
+__getattr__, __dir__ = _lazy_exports(__name__, _LAZY, eager=tuple(__all__))

@@ -39,14 +39,17 @@ Examples
 
 from __future__ import annotations
 
+from .._lazy import lazy_exports as _lazy_exports
 from ._config import FRICTION_MODELS, Provenance, RigConfig, paper_rig
 from ._friction import FrictionModel, LuGreFriction, StribeckFriction
-from ._log import LOG_COLUMNS, SimulationLog, read_log_file
-from ._plant import spool_mean_opening
-from ._replay import replay_open_loop
 from ._rigfile import load_rig, rig_from_dict, save_rig
-from ._runner import simulate
 from ._sensors import SensorParams
+
+# the simulation, the plant and the logs load on first use (numba, scipy, pandas): reading
+# and checking a rig file imports none of them
+_LAZY = {"simulate": "._runner", "SimulationLog": "._log", "read_log_file": "._log",
+         "LOG_COLUMNS": "._log", "spool_mean_opening": "._plant",
+         "replay_open_loop": "._replay"}
 
 __all__ = [
     "simulate",
@@ -67,3 +70,5 @@ __all__ = [
     "rig_from_dict",
     "FRICTION_MODELS",
 ]
+
+__getattr__, __dir__ = _lazy_exports(__name__, _LAZY, eager=tuple(__all__))

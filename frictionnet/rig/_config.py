@@ -7,6 +7,7 @@ Reading and writing it as a TOML rig file is `frictionnet.rig._rigfile`'s job.
 from __future__ import annotations
 
 import dataclasses
+import inspect
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
@@ -248,8 +249,9 @@ def paper_rig() -> RigConfig:
 
 def _check_friction(friction: Any) -> None:
     """A friction model the plant can run: ``rhs`` and a finite 1-D ``params_array()``."""
+    # getattr_static: a model's rhs may compile on first access (numba), not here
     if not (callable(getattr(friction, "params_array", None))
-            and getattr(friction, "rhs", None) is not None):
+            and inspect.getattr_static(friction, "rhs", None) is not None):
         raise ParameterError("RigConfig.friction",
                              f"{type(friction).__name__} is not a friction model (needs rhs, a "
                              "numba function, and params_array())")

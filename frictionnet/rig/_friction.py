@@ -42,12 +42,11 @@ The closed-loop kernel receives ``rhs`` as a first-class function of numba type
 from __future__ import annotations
 
 import math
+import threading
 from dataclasses import asdict, dataclass
 from typing import Any, ClassVar, Protocol, runtime_checkable
 
-import numba
 import numpy as np
-from numba import types
 
 from ..errors import ParameterError
 from ..params import check_finite, check_positive
@@ -56,15 +55,27 @@ __all__ = [
     "FrictionModel",
     "LuGreFriction",
     "StribeckFriction",
-    "FRICTION_RHS_TYPE",
+    *("FRICTION_RHS_TYPE",),      # built on first use (module __getattr__)
 ]
 
-#: numba type of a friction right-hand side: (v, z, f_applied, params) -> (friction, dz/dt).
-FRICTION_RHS_TYPE = types.FunctionType(
-    types.UniTuple(types.float64, 2)(
-        types.float64, types.float64, types.float64, types.Array(types.float64, 1, "C")
+
+def __getattr__(name: str) -> Any:
+    """`FRICTION_RHS_TYPE`, built on first use (importing this module does not import numba).
+
+    FRICTION_RHS_TYPE: the numba type of a friction right-hand side,
+    (v, z, f_applied, params) -> (friction, dz/dt).
+    """
+    if name != "FRICTION_RHS_TYPE":
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    from numba import types
+
+    value = types.FunctionType(
+        types.UniTuple(types.float64, 2)(
+            types.float64, types.float64, types.float64, types.Array(types.float64, 1, "C")
+        )
     )
-)
+    globals()[name] = value
+    return value
 
 
 @runtime_checkable
@@ -91,7 +102,6 @@ class FrictionModel(Protocol):
 _EXP_ZERO_ABOVE = 746.0
 
 
-@numba.njit(cache=True, inline="always")
 def _stribeck(fc, fs, rr):
     """Stribeck curve gs = Fc + (Fs − Fc)·exp(−rr) with rr = (v/vs)²; exp's underflow
     (fast sliding: rr is thousands) skipped, which leaves the result bit for bit the same.
@@ -101,7 +111,6 @@ def _stribeck(fc, fs, rr):
     return fc + (fs - fc) * math.exp(-rr)
 
 
-@numba.njit(cache=True)
 def _lugre_rhs(v, z, f_applied, p):
     """LuGre with Stribeck curve: FA = σ0·z + σ1·ż + σ2·v, ż = v − σ0·|v|·z/gs(v)."""
     fc, fs, vs, s0, s1, s2 = p[0], p[1], p[2], p[3], p[4], p[5]
@@ -111,7 +120,6 @@ def _lugre_rhs(v, z, f_applied, p):
     return s0 * z + s1 * dz + s2 * v, dz
 
 
-@numba.njit(cache=True)
 def _stribeck_rhs(v, z, f_applied, p):
     """Static Stribeck + viscous friction with a smooth sign and a stick rule."""
     fc, fs, vs, s2, eps, v_stick, d_stick = p[0], p[1], p[2], p[3], p[4], p[5], p[6]
@@ -124,6 +132,28 @@ def _stribeck_rhs(v, z, f_applied, p):
     r = v / vs
     gs = _stribeck(fc, fs, r * r)
     return gs * math.tanh(v / eps) + s2 * v, 0.0
+
+
+_JIT: dict[str, Any] = {}
+_JIT_LOCK = threading.Lock()
+
+
+def _compiled(name: str) -> Any:
+    """The numba-compiled right-hand side ``name`` (``cache=True``), compiled on first use;
+    `_stribeck` is compiled first (inlined into both) and replaces its Python version here.
+    """
+    f = _JIT.get(name)
+    if f is None:
+        with _JIT_LOCK:
+            if not _JIT:
+                import numba
+
+                g = globals()
+                g["_stribeck"] = numba.njit(cache=True, inline="always")(_stribeck)
+                _JIT.update({n: numba.njit(cache=True)(g[n])
+                             for n in ("_lugre_rhs", "_stribeck_rhs")})
+            f = _JIT[name]
+    return f
 
 
 def _stribeck_curve(v: np.ndarray, fc: float, fs: float, vs: float) -> np.ndarray:
@@ -182,7 +212,7 @@ class LuGreFriction:
     @property
     def rhs(self) -> Any:
         """The compiled right-hand side (see the module docstring)."""
-        return _lugre_rhs
+        return _compiled("_lugre_rhs")
 
     def params_array(self) -> np.ndarray:
         """(Fc, Fs, vs, σ0, σ1, σ2) as float64."""
@@ -253,7 +283,7 @@ class StribeckFriction:
     @property
     def rhs(self) -> Any:
         """The compiled right-hand side (see the module docstring)."""
-        return _stribeck_rhs
+        return _compiled("_stribeck_rhs")
 
     def params_array(self) -> np.ndarray:
         """(Fc, Fs, vs, σ2, ε, v_stick, d_stick) as float64."""
