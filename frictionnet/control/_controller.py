@@ -41,6 +41,19 @@ class ControlOutput(NamedTuple):
     fault: int
 
 
+_NAN = math.nan
+#: ``ControlOutput(*values)`` without the generated ``__new__`` in between (the hot path)
+_new_output = tuple.__new__
+
+
+def _as_float(value: Any) -> float:
+    """An estimator's return value as a Python float (NaN if it is not a number)."""
+    try:
+        return float(value)
+    except Exception:  # noqa: BLE001 - anything that is not a number is a faulted estimate
+        return _NAN
+
+
 def _input_codes(estimator: Any) -> tuple[int, ...] | None:
     """The estimator's input codes (0 force, 1 velocity, 2 position), None if it names none."""
     codes = getattr(estimator, "input_codes", None)
@@ -194,26 +207,37 @@ class CascadeController:
         Returns
         -------
         ControlOutput
-            Always finite; u_V and uc_V within ±u_max. A bad input gives 0 V and a fault code.
+            Always finite; u_V and uc_V within ±u_max. A bad input gives 0 V and a fault code;
+            an estimator that raises (an overflow on a huge but finite input, say) or returns
+            something that is not a finite number gives 0 V and `FAULT_ESTIMATE`. Never
+            raises.
         """
         if t_s != t_s:  # NaN time: the trajectory cannot be evaluated
             self._first = True
-            return ControlOutput(0.0, 0.0, self._p_delta_d_prev, 0.0, FAULT_MEASUREMENT)
+            return _new_output(ControlOutput, (0.0, 0.0, self._p_delta_d_prev, 0.0,
+                                               FAULT_MEASUREMENT))
         yd, vd, ad = self._trajectory(t_s)
-        f_hat = 0.0
-        if self._estimate is not None:
-            if self._codes is None:
-                f_hat = self._estimate(self._area * p_delta_Pa, v_m_per_s)
-            else:
-                signals = (self._area * p_delta_Pa, v_m_per_s, y_m)
-                f_hat = self._estimate([signals[c] for c in self._codes])
+        estimate = self._estimate
+        if estimate is None:
+            f_hat = 0.0
+        else:
+            try:
+                if self._codes is None:
+                    f_hat = estimate(self._area * p_delta_Pa, v_m_per_s)
+                else:
+                    signals = (self._area * p_delta_Pa, v_m_per_s, y_m)
+                    f_hat = estimate([signals[c] for c in self._codes])
+            except Exception:  # noqa: BLE001 - an estimator that fails is a faulted estimate
+                f_hat = _NAN
+            if f_hat.__class__ is not float:
+                f_hat = _as_float(f_hat)
         u, uc, p_dd, self._first, fault = cascade_step(
             yd, vd, ad, y_m, v_m_per_s, p_delta_Pa, self._p_delta_d_prev, self._first, f_hat,
             self._params, self._deadzone)
         self._p_delta_d_prev = p_dd
-        if fault and not math.isfinite(f_hat):
+        if fault and f_hat - f_hat != 0.0:     # not finite: reported as 0
             f_hat = 0.0
-        return ControlOutput(u, uc, p_dd, f_hat, fault)
+        return _new_output(ControlOutput, (u, uc, p_dd, f_hat, fault))
 
     def kernel_spec(self) -> KernelSpec | None:
         """Describe the controller for a compiled closed loop (None if it cannot be).

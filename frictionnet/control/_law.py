@@ -10,7 +10,7 @@ compiles the very source the real-time controller runs.
 
 from __future__ import annotations
 
-import math
+from math import isfinite, sqrt
 
 __all__ = ["LAW_PARAMS", "FAULT_NONE", "FAULT_MEASUREMENT", "FAULT_ESTIMATE", "cascade_law",
            "cascade_step", "deadzone_compensation", "valve_deadzone"]
@@ -72,12 +72,13 @@ def cascade_law(yd, vd, ad, y, v, p_delta, p_delta_d_prev, first_step, f_hat, pa
     """
     (mass, area, volume, beta, ps, ks, kp, kd, lam, ts,
      y_clamp, eps_p, u_max, y_fault, p_fault, v_fault) = params
-    if not (math.isfinite(y) and math.isfinite(v) and math.isfinite(p_delta)
-            and math.isfinite(yd) and math.isfinite(vd) and math.isfinite(ad)):
+    # all six finite: x − x is 0.0 for a finite x and NaN for ±inf or NaN (no overflow)
+    if not ((y - y) + (v - v) + (p_delta - p_delta) + (yd - yd) + (vd - vd) + (ad - ad)
+            == 0.0):
         return 0.0, p_delta_d_prev, FAULT_MEASUREMENT
     if abs(y) > y_fault or abs(p_delta) > p_fault or abs(v) > v_fault:
         return 0.0, p_delta_d_prev, FAULT_MEASUREMENT
-    if not math.isfinite(f_hat):
+    if not isfinite(f_hat):
         return 0.0, p_delta_d_prev, FAULT_ESTIMATE
     # mechanical subsystem: Slotine–Li (Eq. 5–7)
     e = y - yd
@@ -86,7 +87,11 @@ def cascade_law(yd, vd, ad, y, v, p_delta, p_delta_d_prev, first_step, f_hat, pa
     p_delta_d = (mass * ar + f_hat - kd * s) / area
     dp_delta_d = 0.0 if first_step else (p_delta_d - p_delta_d_prev) / ts
     # hydraulic subsystem: inverse pressure dynamics (Eq. 8–9), f(y) guarded at the ends
-    yc = min(max(y, -y_clamp), y_clamp)
+    yc = y                           # min(max(y, -y_clamp), y_clamp), without the calls
+    if yc < -y_clamp:
+        yc = -y_clamp
+    elif yc > y_clamp:
+        yc = y_clamp
     half_v = 0.5 * volume
     ay = area * yc
     f_y = beta * volume / (half_v * half_v - ay * ay)
@@ -97,8 +102,8 @@ def cascade_law(yd, vd, ad, y, v, p_delta, p_delta_d_prev, first_step, f_hat, pa
         drop = ps + p_delta
     if drop < eps_p:
         drop = eps_p
-    u = w / (ks * math.sqrt(drop))
-    if not (math.isfinite(u) and math.isfinite(p_delta_d)):
+    u = w / (ks * sqrt(drop))
+    if not (isfinite(u) and isfinite(p_delta_d)):
         # finite but absurd inputs (e.g. a 1e300 desired acceleration) overflowed: NaN/inf
         # would pass the saturation below unchanged, so treat them as a bad measurement
         return 0.0, p_delta_d_prev, FAULT_MEASUREMENT

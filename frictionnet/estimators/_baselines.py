@@ -257,7 +257,8 @@ class StribeckBaseline(_StribeckCurveBaseline):
 
     def _scalar_curve(self, v: float) -> float:
         fv, fc, fs, vs, off = self._theta
-        g = fc + (fs - fc) * math.exp(-(v / vs) ** 2)
+        r = v / vs          # r * r, not r ** 2: inf (exp → 0) instead of OverflowError
+        g = fc + (fs - fc) * math.exp(-(r * r))
         return g * math.tanh(v / self.smooth_velocity_m_per_s) + fv * v + off
 
 
@@ -289,7 +290,8 @@ class LuGreStaticBaseline(_StribeckCurveBaseline):
 
     def _scalar_curve(self, v: float) -> float:
         fv, fc, fs, vs, off = self._theta
-        g = fc + (fs - fc) * math.exp(-(v / vs) ** 2)
+        r = v / vs          # r * r, not r ** 2: inf (exp → 0) instead of OverflowError
+        g = fc + (fs - fc) * math.exp(-(r * r))
         return g * _sign(v) + fv * v + off
 
 

@@ -266,6 +266,8 @@ class NetworkEstimator(EstimatorBase, PredictorMixin):
         elif spec.inputs == ("velocity", "force"):
             paper = lambda force_N, velocity_m_per_s: f(velocity_m_per_s, force_N)  # noqa: E731
         put(self, "_paper", paper)
+        if paper is not None:   # the paper's call without a method in between (control loops)
+            put(self, "estimate", paper)
 
     # ------------------------------------------------------------------ description
     @property
