@@ -224,17 +224,13 @@ MAX_JSON_BYTES = 64 * 1024 * 1024
 def read_json(path: str | os.PathLike[str]) -> Any:
     """Read a JSON file; raise `InputError` naming the file if it cannot be used.
 
-    Refused: missing or unreadable file, not UTF-8, invalid JSON, a file over
-    `MAX_JSON_BYTES`, nesting too deep for the parser.
+    Refused: missing or unreadable file, a pipe or device (`check_input_file`), not UTF-8,
+    invalid JSON, a file over `MAX_JSON_BYTES`, nesting too deep for the parser.
     """
-    p = Path(path)
+    p = check_input_file(path, what="JSON file")
     try:
         with open(p, "rb") as fh:
             raw = fh.read(MAX_JSON_BYTES + 1)
-    except FileNotFoundError:
-        raise InputError(f"{p}: file not found") from None
-    except IsADirectoryError:
-        raise InputError(f"{p}: is a folder, expected a JSON file") from None
     except OSError as exc:
         raise InputError(os_error_message(exc, p, "cannot read")) from None
     if len(raw) > MAX_JSON_BYTES:
@@ -372,25 +368,28 @@ def check_output_dir(path: str | os.PathLike[str], *, option: str,
     return p
 
 
-def check_input_file(path: str | os.PathLike[str], *, option: str = "") -> Path:
+def check_input_file(path: str | os.PathLike[str], *, option: str = "",
+                     what: str = "file") -> Path:
     """Check that ``path`` is a regular file that can be read (more than once).
 
-    A pipe or device (``/dev/stdin``, a FIFO, process substitution) is refused: the readers
-    look at a file twice (header, then data). Raises `InputError` naming the path.
+    Every reader of a user's file calls it first: a pipe or device (``/dev/stdin``, a FIFO,
+    process substitution) is refused — the readers look at a file twice (header, then
+    data), and opening a FIFO nobody writes to would hang. Raises `InputError` naming the
+    path (and ``option``, and ``what`` the file should be: ``"rig file"``).
     """
     p = Path(path)
-    what = f"{option}: " if option else ""
+    pre = f"{option}: " if option else ""
     try:
         st = os.stat(p)
     except FileNotFoundError:
-        raise InputError(f"{p}: {what}file not found") from None
+        raise InputError(f"{p}: {pre}{what} not found") from None
     except OSError as exc:
-        raise InputError(os_error_message(exc, p, f"{what}cannot read".rstrip(": "))) from None
+        raise InputError(os_error_message(exc, p, f"{pre}cannot read".rstrip(": "))) from None
     if stat.S_ISDIR(st.st_mode):
-        raise InputError(f"{p}: {what}is a folder (directory), expected a file")
+        raise InputError(f"{p}: {pre}is a folder (directory), expected a {what}")
     if not stat.S_ISREG(st.st_mode):
-        raise InputError(f"{p}: {what}is a pipe or device, not a regular file; save it to a "
+        raise InputError(f"{p}: {pre}is a pipe or device, not a regular {what}; save it to a "
                          "file first")
     if not os.access(p, os.R_OK):
-        raise InputError(f"{p}: {what}not readable (permission denied)")
+        raise InputError(f"{p}: {pre}not readable (permission denied)")
     return p

@@ -5,7 +5,6 @@ from __future__ import annotations
 import os
 from collections.abc import Sequence
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import pandas as pd
@@ -60,13 +59,13 @@ def open_parquet(path: str | os.PathLike[str], *, what: str = "a Parquet file"
     Raises
     ------
     InputError
-        Missing, unreadable or corrupt file.
+        Missing, unreadable or corrupt file, a pipe or device (`check_input_file`).
     """
     import pyarrow.parquet as pq
 
-    p = Path(path)
-    if p.is_dir():
-        raise InputError(f"{p}: is a folder (directory), expected {what}")
+    from ._io import check_input_file
+
+    p = check_input_file(path, what=what.removeprefix("a ").removeprefix("an "))
     try:
         handle = pq.ParquetFile(p)
     except FileNotFoundError:

@@ -15,7 +15,6 @@ import bisect
 import math
 import os
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -479,15 +478,14 @@ def read_reference_csv(path: str | os.PathLike[str]) -> SampledTrajectory:
     """
     import csv
 
+    from ._io import check_input_file
     from .errors import InputError
 
-    p = Path(path)
+    p = check_input_file(path, what="reference file")
     try:
         with p.open(newline="", encoding="utf-8") as fh:
             rows = [(i, r) for i, r in enumerate(csv.reader(fh), start=1)
                     if r and any(c.strip() for c in r)]
-    except FileNotFoundError:
-        raise InputError(f"{p}: reference file not found") from None
     except (OSError, UnicodeDecodeError, csv.Error) as exc:
         raise InputError(f"{p}: cannot read the reference CSV ({exc})") from None
     if not rows:

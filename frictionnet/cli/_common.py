@@ -13,8 +13,9 @@ from collections.abc import Callable
 from .._io import human_seconds
 from ..errors import InputError
 
-__all__ = ["positive_int", "nonnegative_int", "seed", "positive_float", "nonnegative_float",
-           "finite_float", "open_unit_interval", "momentum", "cpu_count",
+__all__ = ["positive_int", "nonnegative_int", "integer", "seed", "positive_float",
+           "nonnegative_float", "finite_float", "open_unit_interval", "momentum",
+           "add_plot_options", "cpu_count",
            "available_memory_bytes", "check_devices", "check_simulation_size",
            "progress_enabled", "human_bytes", "wrote", "name_value_pairs"]
 
@@ -61,6 +62,11 @@ def _float_type(ok: Callable[[float], bool], rule: str) -> Callable[[str], float
     return parse
 
 
+def integer(low: int, high: int | None = None) -> Callable[[str], int]:
+    """The argparse ``type=`` of an integer in [low, high] (``1e3`` accepted as 1000)."""
+    return _int_type(low, high)
+
+
 #: argparse ``type=`` for counts (iterations, restarts, devices, decimation, sub-steps).
 positive_int = _int_type(1)
 #: argparse ``type=`` for integers that may be 0 (polynomial order, dropped samples).
@@ -77,6 +83,14 @@ finite_float = _float_type(lambda v: True, "a finite number")
 open_unit_interval = _float_type(lambda v: 0 < v < 1, "a number in (0, 1)")
 #: argparse ``type=`` for a momentum factor in [0, 1).
 momentum = _float_type(lambda v: 0 <= v < 1, "a number in [0, 1)")
+
+
+def add_plot_options(p: argparse.ArgumentParser, *, default: str) -> None:
+    """``--plot PNG`` and ``--no-plot``, which exclude each other (both given: exit 2)."""
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--plot", metavar="PNG", default=None,
+                   help=f"figure path (default: {default})")
+    g.add_argument("--no-plot", action="store_true", help="do not write the figure")
 
 
 # ----------------------------------------------------------------------------- machine

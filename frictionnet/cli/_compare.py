@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import InputError
+from . import _common as c
 
 __all__ = ["add_parser", "run"]
 
@@ -38,15 +39,15 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     p.add_argument("--save-selected", metavar="DIR",
                    help="write the selected model (DIR/weights.npz or DIR/estimator.json), "
                         "readable by `evaluate --weights` and `simulate --weights`")
-    p.add_argument("--holdout", type=float, default=0.2, metavar="FRACTION",
+    p.add_argument("--holdout", type=c.open_unit_interval, default=0.2, metavar="FRACTION",
                    help="held-out last block of PATTERNS (default 0.2)")
-    p.add_argument("--inner", type=float, default=0.2, metavar="FRACTION",
+    p.add_argument("--inner", type=c.open_unit_interval, default=0.2, metavar="FRACTION",
                    help="inner validation block, last part of the training part (default 0.2)")
-    p.add_argument("--folds", type=int, default=None, metavar="K",
+    p.add_argument("--folds", type=c.integer(2), default=None, metavar="K",
                    help="blocked K-fold over the training part for the selection score")
-    p.add_argument("--seed", type=int, default=0, metavar="N",
+    p.add_argument("--seed", type=c.seed, default=0, metavar="N",
                    help="first seed of the networks' restarts (default 0)")
-    p.add_argument("--restarts", type=int, default=None, metavar="N",
+    p.add_argument("--restarts", type=c.positive_int, default=None, metavar="N",
                    help="seeds tried per network (default: each model's own, see --list)")
     return p
 

@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import InputError, ParameterError
+from . import _common as c
 from ._common import name_value_pairs
 
 __all__ = ["add_parser", "run"]
@@ -53,15 +54,15 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
                         "given); repeatable")
     p.add_argument("--no-validate", action="store_true",
                    help="skip the open- and closed-loop replays")
-    p.add_argument("--window", type=float, default=1.0, metavar="S",
+    p.add_argument("--window", type=c.positive_float, default=1.0, metavar="S",
                    help="open-loop replay window [s] (default 1)")
-    p.add_argument("--seed", type=int, default=0, help="noise seed of the closed-loop replay")
+    p.add_argument("--seed", type=c.seed, default=0, help="noise seed of the closed-loop replay")
     p.add_argument("--no-refine", action="store_true",
                    help="keep the equation-error mass and bulk modulus (skip their "
                         "refinement by simulation error over short open-loop windows)")
-    p.add_argument("--refine-window", type=float, default=0.1, metavar="S",
+    p.add_argument("--refine-window", type=c.positive_float, default=0.1, metavar="S",
                    help="length of the refinement's open-loop windows [s] (default 0.1)")
-    p.add_argument("--refine-min-speed", type=float, default=0.05, metavar="V",
+    p.add_argument("--refine-min-speed", type=c.positive_float, default=0.05, metavar="V",
                    help="the refinement's windows slide at least this fast throughout [m/s] "
                         "(default 0.05; lower it for a slow rig)")
     p.add_argument("--iv", action="store_true",

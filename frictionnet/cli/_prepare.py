@@ -77,9 +77,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
                         "failing; the gaps are filled by interpolation")
     p.add_argument("--resample", action="store_true",
                    help="interpolate irregular sampling onto a uniform grid instead of failing")
-    p.add_argument("--plot", metavar="PNG",
-                   help="figure path (default: PATTERNS.png beside the patterns)")
-    p.add_argument("--no-plot", action="store_true", help="do not write the figure")
+    c.add_plot_options(p, default="PATTERNS.png beside the patterns")
     add_rig_option(p, "the mass and area (used where --mass / --area are not given)")
     return p
 

@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import InputError
+from ._common import nonnegative_float
 
 __all__ = ["add_parser", "run", "add_rig_option", "rig_from_args", "GAIN_OPTIONS",
            "friction_override",
@@ -56,7 +57,11 @@ def rig_from_args(args: argparse.Namespace,
         except ParameterError as exc:
             field = exc.name.rsplit(".", 1)[-1]
             option = options[field][1] if field in options else field
-            raise InputError(f"{option}: {str(exc).split(': ', 1)[-1]}") from None
+            text = str(exc).split(": ", 1)[-1]
+            if field not in changes and "ts_s" in changes:   # a gain × ts rule broken by --ts
+                raise InputError(f"{options['ts_s'][1]} {changes['ts_s']:g}: the rig's "
+                                 f"{field} {text}") from None
+            raise InputError(f"{option}: {text}") from None
     return rig
 
 
@@ -126,7 +131,7 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
                                    "(natural frequency, max force, singular stroke, max speed) "
                                    "and the Lyapunov stability report for its gains.")
     ps.add_argument("file", metavar="RIG.toml", help="the rig file")
-    ps.add_argument("--friction-error", type=float, default=1000.0, metavar="N",
+    ps.add_argument("--friction-error", type=nonnegative_float, default=1000.0, metavar="N",
                     help="bound of the friction-estimate error for the stability report [N] "
                          "(default 1000, as `frictionnet stability`)")
     return p

@@ -47,9 +47,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
                         "the rig file's takes its default parameters")
     p.add_argument("--substeps", type=c.positive_int, default=None, metavar="N",
                    help="RK4 sub-steps per control period (default: sub-step ≤ 0.1 ms)")
-    p.add_argument("--plot", metavar="PNG", default=None,
-                   help="figure of the run (default: LOG.png beside the log)")
-    p.add_argument("--no-plot", action="store_true", help="do not write the figure")
+    c.add_plot_options(p, default="LOG.png beside the log")
     add_rig_option(p)
     return p
 

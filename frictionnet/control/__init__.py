@@ -26,8 +26,9 @@ cascade_law, cascade_step, deadzone_compensation, valve_deadzone, LAW_PARAMS
     ``LAW_PARAMS`` names the ``params`` tuple.
 compensate_deadzone, apply_valve_deadzone
     Array versions of the dead-zone compensation (Eq. 23) and of the valve dead zone.
-StabilityReport, stability_report
-    Lyapunov analysis of Eq. 14–22: Eq. 20 condition, λmin(N2), residual-set radius.
+StabilityReport, stability_report, RADIUS_UNIT
+    Lyapunov analysis of Eq. 14–22: Eq. 20 condition, λmin(N2), residual-set radius (and
+    its unit: the SI norm of the mixed-unit error vector).
 FAULT_NONE, FAULT_MEASUREMENT, FAULT_ESTIMATE
     Values of ``ControlOutput.fault``.
 """
@@ -49,7 +50,7 @@ from ._law import (
     deadzone_compensation,
     valve_deadzone,
 )
-from ._stability import StabilityReport, stability_report
+from ._stability import RADIUS_UNIT, StabilityReport, stability_report
 
 __all__ = [
     "CascadeGains",
@@ -61,6 +62,7 @@ __all__ = [
     "apply_valve_deadzone",
     "StabilityReport",
     "stability_report",
+    "RADIUS_UNIT",
     "KernelSpec",
     "ESTIMATOR_MODES",
     "cascade_law",

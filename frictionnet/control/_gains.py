@@ -10,6 +10,12 @@ from ._law import LAW_PARAMS
 
 __all__ = ["CascadeGains"]
 
+#: Largest gain × period of the first-order loops (KP·ts, λ·ts): a first-order loop with
+#: pole −k sampled every ts is unstable beyond k·ts = 2 (the paper runs 0.5 and 0.025).
+MAX_RATE_TIMES_TS = 2.0
+#: Largest KD [N·s/m]: at 1 m/s it asks for 1e9 N, the force of the largest presses.
+MAX_KD_N_S_PER_M = 1e9
+
 
 @dataclass(frozen=True)
 class CascadeGains:
@@ -43,6 +49,9 @@ class CascadeGains:
         |pΔ| ≤ ps − p0; the margin leaves room for sensor noise).
     v_fault_m_per_s : float
         A measured |ẏ| above this speed [m/s] is a bad measurement.
+
+    Finite but absurd gains are refused (`ParameterError`): KP·ts and λ·ts above
+    `MAX_RATE_TIMES_TS`, KD above `MAX_KD_N_S_PER_M`.
     """
 
     kp_per_s: float = 500.0
@@ -66,6 +75,19 @@ class CascadeGains:
             if not value < 1.0:
                 raise ParameterError(f"CascadeGains.{name}",
                                      f"must be < 1 (a fraction of v/(2A)), got {value}")
+        for name in ("kp_per_s", "lambda_per_s"):   # finite but absurd: refused up front
+            value = getattr(self, name)
+            if value * self.ts_s > MAX_RATE_TIMES_TS:
+                raise ParameterError(
+                    f"CascadeGains.{name}",
+                    f"must be ≤ {MAX_RATE_TIMES_TS / self.ts_s:g} 1/s at ts = {self.ts_s:g} s "
+                    f"(gain × ts ≤ {MAX_RATE_TIMES_TS:g}: a first-order loop sampled every ts "
+                    f"is unstable beyond), got {value:g}")
+        if self.kd_N_s_per_m > MAX_KD_N_S_PER_M:
+            raise ParameterError("CascadeGains.kd_N_s_per_m",
+                                 f"must be ≤ {MAX_KD_N_S_PER_M:g} N·s/m (at 1 m/s it would ask "
+                                 f"for more than the largest presses' 1e9 N), got "
+                                 f"{self.kd_N_s_per_m:g}")
 
     @classmethod
     def second_experiment(cls) -> CascadeGains:

@@ -12,7 +12,11 @@ from ..errors import ParameterError
 from ..params import CylinderParams
 from ._gains import CascadeGains
 
-__all__ = ["StabilityReport", "stability_report"]
+__all__ = ["StabilityReport", "stability_report", "RADIUS_UNIT"]
+
+#: The unit of the residual-set radius: the Euclidean norm of ρ = [ỹ, ỹ̇, p̃Δ] taken with
+#: every component in its SI unit.
+RADIUS_UNIT = "‖[ỹ m, ỹ̇ m/s, p̃Δ Pa]‖ (each component in SI)"
 
 
 @dataclass(frozen=True)
@@ -41,6 +45,8 @@ class StabilityReport:
         F̄ = √(1 + λ²)·max|F̃A|, bound of ‖[−λF̃A, −F̃A, 0]‖.
     residual_radius : float
         F̄ / λmin(N2): V̇ < 0 whenever ‖ρ‖ exceeds it (inf when N2 is not positive definite).
+        ρ mixes units: the radius is the Euclidean norm of ρ with every component in SI
+        (`RADIUS_UNIT`), so it bounds |ỹ| in m, |ỹ̇| in m/s and |p̃Δ| in Pa alike.
     """
 
     kp_per_s: float
@@ -79,16 +85,20 @@ class StabilityReport:
             "lambda_min": self.lambda_min,
             "positive_definite": self.positive_definite,
             "disturbance_bound": self.disturbance_bound,
+            "disturbance_bound_unit": "N",
             "residual_radius": radius,
+            "residual_radius_unit": RADIUS_UNIT,
         }
 
     def format(self) -> str:
         """Multi-line human-readable summary."""
         verdict = "holds" if self.condition_holds else "does NOT hold"
         rows = "\n".join("    [" + "  ".join(f"{v:13.6g}" for v in row) + "]" for row in self.n2)
-        radius = (f"{self.residual_radius:.6g}  (V̇ < 0 wherever ‖ρ‖ exceeds it)"
-                  if math.isfinite(self.residual_radius)
-                  else "unbounded (N2 not positive definite)")
+        r = self.residual_radius
+        radius = (f"{r:.6g}, a bound of {RADIUS_UNIT}\n"
+                  f"  (V̇ < 0 wherever ‖ρ‖ exceeds it: the errors settle within "
+                  f"|ỹ| ≤ {r:.3g} m, |ỹ̇| ≤ {r:.3g} m/s, |p̃Δ| ≤ {r:.3g} Pa)"
+                  if math.isfinite(r) else "unbounded (N2 not positive definite)")
         return (
             f"gains: KP = {self.kp_per_s:g} 1/s, KD = {self.kd_N_s_per_m:g} N·s/m, "
             f"lambda = {self.lambda_per_s:g} 1/s; A = {self.area_m2:g} m²\n"
@@ -98,7 +108,7 @@ class StabilityReport:
             f"eigenvalues of N2: " + ", ".join(f"{v:.6g}" for v in self.eigenvalues) + "\n"
             f"lambda_min(N2) = {self.lambda_min:.6g}\n"
             f"friction-estimate error bound max|F~A| = {self.friction_error_bound_N:g} N\n"
-            f"F_bar = sqrt(1 + lambda²)·max|F~A| = {self.disturbance_bound:.6g}\n"
+            f"F_bar = sqrt(1 + lambda²)·max|F~A| = {self.disturbance_bound:.6g} N\n"
             f"residual-set radius F_bar / lambda_min = {radius}"
         )
 

@@ -14,7 +14,14 @@ import numpy as np
 import pandas as pd
 
 from .._csv import read_csv_file, write_csv
-from .._io import atomic_paths, json_default, read_json, shown_path, sidecar_json
+from .._io import (
+    atomic_paths,
+    check_input_file,
+    json_default,
+    read_json,
+    shown_path,
+    sidecar_json,
+)
 from .._parquet import open_parquet, write_parquet
 from .._version import __version__
 from ..bounds import check_bounds
@@ -448,10 +455,7 @@ def _read_pattern_frame(p: Path) -> tuple[pd.DataFrame, str, int]:
     """The patterns file as a frame (known columns as floats), the row word and the row
     number of its first row.
     """
-    if p.is_dir():
-        raise InputError(f"{p}: is a folder, expected a patterns file")
-    if not p.is_file():
-        raise InputError(f"{p}: file not found")
+    check_input_file(p, what="patterns file")
     if p.suffix.lower() == ".parquet":
         table = open_parquet(p, what="a patterns file")
         names, row_word, first, where = list(table.names), "row", 1, ""

@@ -26,6 +26,7 @@ from typing import Any
 
 import numpy as np
 
+from .._io import check_input_file
 from ..errors import InputError
 
 __all__ = ["NpzReader", "read_json_capped", "MAX_MEMBERS", "MAX_MEMBER_BYTES",
@@ -43,6 +44,7 @@ MAX_STRING_CHARS = 2**20
 
 def read_json_capped(p: Path, *, what: str = "weights file") -> Any:
     """Parse a JSON file of at most `MAX_JSON_BYTES` (InputError naming ``p`` otherwise)."""
+    p = check_input_file(p, what=what)
     try:
         with open(p, "rb") as fh:
             data = fh.read(MAX_JSON_BYTES + 1)
@@ -71,6 +73,7 @@ class NpzReader:
     """
 
     def __init__(self, path: Path) -> None:
+        path = check_input_file(path, what="weights file")
         self.path = path
         try:
             self._zip = zipfile.ZipFile(path)

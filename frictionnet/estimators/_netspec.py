@@ -204,12 +204,17 @@ class NetSpec:
         """From command-line strings: ``inputs="velocity,position"``, ``hidden="8,8"``."""
         from ..errors import ParameterError
 
-        names = tuple(s.strip() for s in inputs.split(",") if s.strip())
+        names = tuple(s.strip() for s in inputs.split(","))
+        if not all(names):      # "force,,velocity" or a trailing comma: a typo, not a name
+            raise ParameterError("inputs", f"expected comma-separated names with nothing "
+                                           f"empty between the commas, got {inputs!r}")
+        parts = [s.strip() for s in hidden.split(",")]
         try:
-            widths = tuple(int(s) for s in hidden.split(",") if s.strip())
+            widths = tuple(int(s) for s in parts)
         except ValueError:
-            raise ParameterError("hidden", f"expected comma-separated integers, "
-                                           f"got {hidden!r}") from None
+            raise ParameterError("hidden", f"expected comma-separated integers with nothing "
+                                           f"empty between the commas, got {hidden!r}"
+                                 ) from None
         return cls(inputs=names, hidden=widths)
 
 

@@ -19,6 +19,10 @@ __all__ = ["OptimizerConfig", "StoppingConfig", "ValidationConfig", "LoggingConf
 OPTIMIZERS = ("sgd", "lbfgs", "lm")
 #: Iteration limit of each optimizer when `StoppingConfig.max_iterations` is None.
 DEFAULT_ITERATIONS = {"sgd": 10000, "lbfgs": 500, "lm": 150}
+#: Largest SGD learning rate accepted: on the normalised patterns (inputs and target of
+#: order 1) the paper's rule trains with 0.5; a step of 100 already drives every tanh unit
+#: into saturation, and beyond the weights overflow.
+MAX_LR = 100.0
 
 
 def _bad(name: str, text: str) -> None:
@@ -40,9 +44,9 @@ class OptimizerConfig:
         ``"lbfgs"``: torch.optim.LBFGS, full batch, float64; ``"lm"``: Levenberg–Marquardt
         (scipy.optimize.least_squares) with the residual Jacobian from torch, float64.
     lr, momentum : float
-        SGD learning rate and momentum (gradient of the MSE on the normalised output). The
-        paper does not give them; 0.5 and 0.9 train the default simulated log in a few hundred
-        full-batch iterations.
+        SGD learning rate (in (0, `MAX_LR`]) and momentum (gradient of the MSE on the
+        normalised output). The paper does not give them; 0.5 and 0.9 train the default
+        simulated log in a few hundred full-batch iterations.
     batch_size : int or None
         SGD only: None = full batch (the paper's iteration); otherwise mini-batches per pass.
     gradient : {"auto", "closed_form", "autograd"}
@@ -65,8 +69,11 @@ class OptimizerConfig:
     def __post_init__(self) -> None:
         if self.name not in OPTIMIZERS:
             _bad("optimizer", f"expected one of {', '.join(OPTIMIZERS)}, got {self.name!r}")
-        if not (isinstance(self.lr, int | float) and math.isfinite(self.lr) and self.lr > 0):
-            _bad("lr", f"must be a finite number > 0, got {self.lr}")
+        if not (isinstance(self.lr, int | float) and math.isfinite(self.lr)
+                and 0 < self.lr <= MAX_LR):
+            _bad("lr", f"must be in (0, {MAX_LR:g}] (normalised data; the paper's rule trains "
+                       f"with 0.5), got {self.lr:g}" if isinstance(self.lr, int | float)
+                 else f"must be a number in (0, {MAX_LR:g}], got {self.lr!r}")
         if not (isinstance(self.momentum, int | float) and 0.0 <= self.momentum < 1.0):
             _bad("momentum", f"must be in [0, 1), got {self.momentum}")
         if self.batch_size is not None and not (_count(self.batch_size)

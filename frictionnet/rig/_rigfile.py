@@ -91,15 +91,15 @@ def load_rig(path: str | os.PathLike[str]) -> RigConfig:
     Raises
     ------
     InputError
-        File missing or unreadable, TOML syntax error (with its line), unknown key, missing
-        table or key, wrong type or non-physical value; the message names the file, the
-        ``table.key`` and its line.
+        File missing or unreadable (or a pipe), TOML syntax error (with its line), unknown key,
+        missing table or key, wrong type or non-physical value; the message names the file,
+        the ``table.key`` and its line.
     """
-    p = Path(path)
+    from .._io import check_input_file
+
+    p = check_input_file(path, what="rig file")
     try:
         text = p.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InputError(f"{p}: rig file not found") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise InputError(f"{p}: cannot read the rig file ({exc})") from None
     try:
