@@ -165,11 +165,18 @@ def _run_stages(out: Path, *, training_duration_s: float, seed: int, decimate: i
     log = simulate(rig, traj, seed=seed)
     log_path = log.write(out / "training_log.csv")
     times["simulate_s"] = time.perf_counter() - t0
+    _log.debug("training log: %d samples at ts = %g s, rms tracking error %.4g mm, %d fault "
+               "samples, %.2f s", len(log.frame), rig.ts_s, 1e3 * log.tracking_error_rms_m(),
+               int((log.frame["fault"] != 0).sum()) if "fault" in log.frame else 0,
+               times["simulate_s"])
 
     t0 = stage(2, "prepare training patterns (Eq. 13)")
     patterns = data.prepare(log, out / "patterns.csv", plot_path=out / "patterns.png",
                             decimate=decimate)
     times["prepare_s"] = time.perf_counter() - t0
+    pm = patterns.metadata
+    _log.debug("patterns: %d rows, differentiation %s %s, mass %s kg, %.2f s", len(patterns),
+               pm.get("method"), pm.get("params"), pm.get("mass_kg"), times["prepare_s"])
 
     t0 = stage(3, "train the 2-4-1 network (Lightning, paper stopping rule)")
     config = TrainConfig(seed=seed,
@@ -182,6 +189,10 @@ def _run_stages(out: Path, *, training_duration_s: float, seed: int, decimate: i
     times["train_s"] = time.perf_counter() - t0
     estimator = result.estimator
     network_rms_true = result.holdout.get("rms_true_friction_N")
+    _log.debug("network: %s after %d iterations, total output error train %.4g, held-out "
+               "%.4g; held-out RMS friction error %.4g N; %.2f s", result.stop_reason,
+               result.iterations, result.final_train_error, result.final_validation_error,
+               result.holdout["rms_friction_N"], times["train_s"])
 
     # the Stribeck baseline on the network's training block, scored on its held-out block
     split = FrictionDataModule(patterns.frame)
@@ -191,6 +202,11 @@ def _run_stages(out: Path, *, training_duration_s: float, seed: int, decimate: i
     if "true_friction" in held:
         err = baseline.predict(held) - held["true_friction"].to_numpy()
         baseline_rms_true = float(np.sqrt(np.mean(err**2)))
+    _log.debug("Stribeck baseline on the same split: %s; held-out RMS error vs the true "
+               "friction %s N (network %s N)",
+               ", ".join(f"{k} {v:.4g}" for k, v in baseline.params_.items()),
+               "n/a" if baseline_rms_true is None else f"{baseline_rms_true:.4g}",
+               "n/a" if network_rms_true is None else f"{network_rms_true:.4g}")
 
     t0 = stage(4, "export the weights (npz, json, C header, Table 1 layout)")
     export_dir = out / "export"
@@ -219,6 +235,9 @@ def _run_stages(out: Path, *, training_duration_s: float, seed: int, decimate: i
                   rig_source=rig_source)
     times["evaluate_s"] = time.perf_counter() - t0
     m = ev.primary.metrics
+    _log.debug("evaluation: RMS tracking error %s; %d figures; %.2f s",
+               ", ".join(f"{k.upper()} {1e3 * v['rms_error_m']:.4g} mm" for k, v in m.items()),
+               len(ev.figures), times["evaluate_s"])
     summary = {
         "cc_rms_error_m": m["cc"]["rms_error_m"],
         "ccnn_rms_error_m": m["ccnn"]["rms_error_m"],

@@ -113,29 +113,44 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 class _MessageFormatter(logging.Formatter):
-    """``message`` for INFO, ``warning: message`` above, ``logger: message`` at DEBUG."""
+    """``message`` for INFO, ``warning: message`` above, ``stage: message`` at DEBUG (the
+    logger's name without ``frictionnet.`` and private modules: ``network``, ``pipeline``).
+    """
 
     def format(self, record: logging.LogRecord) -> str:  # noqa: D102
         text = super().format(record)
         if record.levelno >= logging.WARNING:
             return f"{record.levelname.lower()}: {text}"
         if record.levelno < logging.INFO:
-            return f"{record.name}: {text}"
+            parts = record.name.removeprefix("frictionnet.").split(".")
+            return f"{'.'.join(p for p in parts if not p.startswith('_')) or 'frictionnet'}: " \
+                   f"{text}"
         return text
 
 
 @contextlib.contextmanager
 def _logging(quiet: bool, verbose: int) -> Iterator[None]:
-    """Library messages (``frictionnet`` logger) on stderr for the time of one command."""
-    level = logging.ERROR if quiet else logging.DEBUG if verbose else logging.INFO
+    """Library messages (``frictionnet`` logger) on stderr for the time of one command.
+
+    Default: INFO (progress of long steps, warnings). ``-v``: DEBUG, each stage's summary
+    (data, settings, fitted values, timings). ``-vv``: also the ``frictionnet.trace``
+    loggers (per-iteration details) and Lightning's own messages. ``-q``: errors only. A
+    data-parallel worker process (LOCAL_RANK > 0) prints errors only: rank 0 speaks.
+    """
+    import os
+
+    worker = os.environ.get("LOCAL_RANK", "0") not in ("", "0")
+    level = logging.ERROR if quiet or worker else logging.DEBUG if verbose else logging.INFO
     handler = logging.StreamHandler(sys.stderr)
     handler.setFormatter(_MessageFormatter("%(message)s"))
     ours = logging.getLogger("frictionnet")
+    trace = logging.getLogger("frictionnet.trace")
     others = [logging.getLogger(n) for n in ("lightning.pytorch", "lightning.fabric")]
-    saved = (ours.level, ours.propagate, [lg.level for lg in others])
+    saved = (ours.level, ours.propagate, trace.level, [lg.level for lg in others])
     ours.addHandler(handler)
     ours.setLevel(level)
     ours.propagate = False
+    trace.setLevel(logging.DEBUG if verbose >= 2 and level == logging.DEBUG else logging.INFO)
     for lg in others:        # Lightning's start-up chatter only with -vv
         lg.setLevel(logging.INFO if verbose >= 2 else logging.WARNING)
     try:
@@ -144,7 +159,8 @@ def _logging(quiet: bool, verbose: int) -> Iterator[None]:
         ours.removeHandler(handler)
         ours.setLevel(saved[0])
         ours.propagate = saved[1]
-        for lg, lv in zip(others, saved[2], strict=True):
+        trace.setLevel(saved[2])
+        for lg, lv in zip(others, saved[3], strict=True):
             lg.setLevel(lv)
 
 

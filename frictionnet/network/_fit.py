@@ -32,6 +32,8 @@ from ._config import TrainConfig
 __all__: list[str] = []
 
 _log = logging.getLogger(__name__)
+#: Per-iteration details (the CLI shows them with -vv)
+_trace = logging.getLogger("frictionnet.trace.network")
 _clock = time.monotonic         # of the restart progress messages
 
 
@@ -140,6 +142,9 @@ def _fit_sgd(dm: Any, cfg: TrainConfig, spec: NetSpec, *, seed: int,
         warnings.filterwarnings("ignore", ".*does not have many workers.*")
         warnings.filterwarnings("ignore", ".*smaller than the logging interval.*")
         warnings.filterwarnings("ignore", ".*`isinstance.*treespec.*")
+        # data-parallel: every process validates on the whole block (no distributed
+        # sampler), so the metrics need no sync across processes
+        warnings.filterwarnings("ignore", ".*sync_dist=True.*")
         L.seed_everything(seed, workers=True, verbose=False)
         module = FrictionLightningModule(spec=spec, lr=opt.lr, momentum=opt.momentum,
                                          iterations_per_step=k, dtype=opt.dtype, seed=seed,
@@ -320,6 +325,17 @@ def fit_rows(rows: pd.DataFrame, spec: NetSpec, cfg: TrainConfig, *,
         else:
             fits.append(_fit_direct(dm, cfg, spec, seed=cfg.seed + r))
     estimators = [f.net.to_estimator() for f in fits]
+    for r, f in enumerate(fits):
+        _log.debug("restart %d (seed %d): %s after %d iterations in %.2f s, total output "
+                   "error %.4g", r + 1, cfg.seed + r, f.reason, f.iterations, f.fit_time_s,
+                   f.history[-1] if f.history else math.nan)
+        if _trace.isEnabledFor(logging.DEBUG):
+            step = max(1, len(f.history) // 20)
+            for i in range(0, len(f.history), step):
+                _trace.debug("restart %d iteration %d: total output error %.6g", r + 1,
+                             i + 1, f.history[i])
+            for it, err in f.val_history:
+                _trace.debug("restart %d iteration %d: validation error %.6g", r + 1, it, err)
     scores: list[float] = []
     if n > 1:
         inputs = list(spec.inputs)
@@ -330,6 +346,9 @@ def fit_rows(rows: pd.DataFrame, spec: NetSpec, cfg: TrainConfig, *,
             scores.append(s["rms_friction_N"] if math.isfinite(s["rms_friction_N"])
                           else math.inf)
     best_k = int(np.argmin(scores)) if scores else 0
+    if scores:
+        _log.debug("inner-block RMS friction error of the restarts [N]: %s; kept restart %d",
+                   ", ".join(f"{s:.4g}" for s in scores), best_k + 1)
     return Run(fits=fits, best_k=best_k, scores=scores, estimators=estimators)
 
 

@@ -115,6 +115,35 @@ def _load(patterns: Any, patterns_metadata: dict[str, Any] | None, spec: NetSpec
     return frame, meta, source
 
 
+def _span(frame: pd.DataFrame, column: str, unit: str) -> str:
+    col = frame[column].to_numpy(float)
+    return f"{column} [{col.min():.4g}, {col.max():.4g}] {unit}"
+
+
+def _log_setup(source: str, frame: pd.DataFrame, train_part: pd.DataFrame,
+               held: pd.DataFrame, spec: NetSpec, cfg: TrainConfig) -> None:
+    """What the run trains on and how (``-v`` on the command line: DEBUG)."""
+    if not _log.isEnabledFor(logging.DEBUG):
+        return
+    units = {"force": "N", "velocity": "m/s", "position": "m"}
+    t = "t" in frame.columns
+    when = (lambda f: f" (t {f['t'].iloc[0]:.4g}–{f['t'].iloc[-1]:.4g} s)") if t \
+        else (lambda f: "")
+    _log.debug("%s: %d patterns; training part %d rows%s, held-out last %d rows%s", source,
+               len(frame), len(train_part), when(train_part), len(held), when(held))
+    _log.debug("training part: %s; %s", ", ".join(_span(train_part, c, units.get(c, ""))
+                                                  for c in spec.inputs),
+               _span(train_part, "friction", "N"))
+    opt, stop, val = cfg.optimizer, cfg.stopping, cfg.validation
+    batch = "full batch" if opt.batch_size is None else f"mini-batches of {opt.batch_size}"
+    _log.debug("%s; optimizer %s (lr %g, momentum %g, %s, %s); stopping at total "
+               "output error %g or %d iterations; seed %d%s; %d process(es)", spec.name,
+               opt.name, opt.lr, opt.momentum, batch, opt.dtype, stop.target_error,
+               cfg.iterations, cfg.seed,
+               f", {val.restarts} restarts chosen on an inner {val.inner_fraction:.0%} block"
+               if val.restarts > 1 else "", cfg.compute.devices)
+
+
 def holdout_scores(estimator: Any, train_frame: pd.DataFrame, test_frame: pd.DataFrame
                    ) -> tuple[dict[str, float], np.ndarray]:
     """`frictionnet.selection.score_prediction` of a trained network on a test block, and
@@ -207,6 +236,7 @@ def _train_network(patterns: Any, cfg: TrainConfig, spec: NetSpec, *, run_dir: P
         check_rows(train_part, spec, cfg, monitor=held)
     except InputError as exc:
         raise InputError(f"{source}: {str(exc).removeprefix('patterns: ')}") from None
+    _log_setup(source, frame, train_part, held, spec, cfg)
     run = fit_rows(train_part, spec, cfg, monitor=held, run_dir=run_dir)
     best = run.best
     net, dm = best.net, best.dm
