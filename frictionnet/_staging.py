@@ -79,11 +79,11 @@ def writing_error(exc: BaseException, finals: Sequence[Path], tmps: Sequence[Pat
     names every destination.
     """
     names = [str(t) for t in tmps]
-    where = ", ".join(str(f) for f in finals)
+    where = ", ".join(str(shown_path(f)) for f in finals)
     if isinstance(exc, OSError):
         name = exc.filename
         if name is not None and str(name) in names:
-            return InputError(os_error_message(exc, finals[names.index(str(name))],
+            return InputError(os_error_message(exc, shown_path(finals[names.index(str(name))]),
                                                "cannot write"))
         if exc.errno in _FULL or (unnamed and exc.errno is None and name is None):
             return InputError(os_error_message(
@@ -314,7 +314,8 @@ def atomic_paths(*paths: str | os.PathLike[str]) -> Iterator[list[Path]]:
                 fd, tmp = tempfile.mkstemp(prefix=tmp_prefix(final),
                                            suffix=final.suffix[:16], dir=final.parent)
             except OSError as exc:
-                raise InputError(os_error_message(exc, final, "cannot write")) from None
+                raise InputError(os_error_message(exc, shown_path(final), "cannot write")
+                                 ) from None
             os.close(fd)
             tmps.append(Path(tmp))
         try:

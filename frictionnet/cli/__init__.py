@@ -79,6 +79,7 @@ def _with_global_options(p: argparse.ArgumentParser, seen: set[int]) -> None:
         return
     seen.add(id(p))
     _add_global_options(p, top=False)
+    p.set_defaults(_prog=p.prog)      # the innermost sub-command's name, for the messages
     for action in p._actions:
         if isinstance(action, argparse._SubParsersAction):
             for child in action.choices.values():
@@ -228,7 +229,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 if exc.code in (0, None):
                     raise
                 return exc.code if isinstance(exc.code, int) else 2
-            prog = f"frictionnet {args.command}"
+            prog = getattr(args, "_prog", f"frictionnet {args.command}")
             from .._io import staged_outputs
 
             with _logging(args.quiet, args.verbose), staged_outputs() as outputs:

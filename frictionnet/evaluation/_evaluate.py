@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-from .._io import write_json
+from .._io import staged_outputs, write_json
 from ..errors import ParameterError
 from ..rig import RigConfig
 from ._experiment import Comparison, ExperimentSettings, run_comparison
@@ -128,7 +128,9 @@ def evaluate(
     report_path : path-like, optional
         Markdown report (needs ``plots_dir``; defaults it to the report's folder).
     json_path : path-like, optional
-        Metrics JSON (docs/SPEC.md §8 layout).
+        Metrics JSON (docs/SPEC.md §8 layout). The figures, the report and the JSON are
+        renamed into place together at the end (`frictionnet._io.staged_outputs`): on a
+        failure none of them replaces a previous one.
     sweep : bool
         Run the robustness sweep too.
     progress : bool
@@ -152,6 +154,16 @@ def evaluate(
     rows = run_sweep(rig, estimator, settings, progress=progress) if sweep and estimator else []
     if report_path is not None and plots_dir is None:
         plots_dir = Path(report_path).parent
+    with staged_outputs():      # the figures, the report and the JSON: all of them or none
+        return _write_outputs(rig, primary, other, rows, plots_dir, report_path, json_path,
+                              stability=stability, notes=notes, rig_source=rig_source)
+
+
+def _write_outputs(rig: RigConfig, primary: Comparison, other: Comparison | None,
+                   rows: list[dict[str, Any]], plots_dir: str | Path | None,
+                   report_path: str | Path | None, json_path: str | Path | None, *,
+                   stability: dict[str, Any] | None, notes: tuple[str, ...],
+                   rig_source: str | None) -> EvaluationResult:
     figures: dict[str, Path] = {}
     if plots_dir is not None:
         figures.update(plot_comparison(primary, plots_dir,
