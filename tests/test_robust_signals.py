@@ -1,8 +1,9 @@
-"""Signals and staged runs (issue 12), each in a real ``python -m frictionnet`` process:
-Ctrl-C (SIGINT) during training exits 130 and SIGTERM 143 with nothing half-written (no
-weights after the interrupt, no RUN_DIR, no stage folder); an interrupted ``--overwrite`` run
-leaves the previous folder byte for byte; a killed run's stage folder is removed by the next
-run; a second run on the same RUN_DIR is refused while the first runs."""
+"""Signals and staged runs, each in a real ``python -m frictionnet`` process (except the
+start-up cases, simulated in this one): Ctrl-C (SIGINT) exits 130 and SIGTERM 143, one line,
+with nothing half-written, at any moment — during start-up, training, numba's compiled
+simulation and identification, an evaluation; an interrupted ``--overwrite`` run leaves the
+previous folder byte for byte; a killed run's stage folder is removed by the next run; a
+second run on the same RUN_DIR is refused while the first runs."""
 
 from __future__ import annotations
 
@@ -139,3 +140,185 @@ def test_weights_file_never_half_written_on_interrupt(patterns: Path, tmp_path: 
     assert proc.returncode == 130
     assert not list(tmp_path.rglob("*.npz")) and not list(tmp_path.rglob("*.png"))
     assert np.isfinite(proc.returncode)
+
+
+# ----------------------------------------------------------------------------- any moment
+def _stopped_line(err: str, command: str, word: str) -> None:
+    """The last stderr line is the one line of a stopped run; no traceback."""
+    assert "Traceback" not in err, err
+    assert err.strip().splitlines()[-1].startswith(f"{command}: {word}"), err
+
+
+@pytest.mark.parametrize("module, prog", [("frictionnet.cli._train", "frictionnet"),
+                                          ("frictionnet.cli._rig", "frictionnet"),
+                                          ("frictionnet._io", "frictionnet stability")])
+def test_interrupt_during_start_up_is_one_line(module: str, prog: str,
+                                               capsys: pytest.CaptureFixture[str]) -> None:
+    """Ctrl-C while the command modules are imported or the parser is built (start-up):
+    exit 130, one line, no traceback (it used to print one)."""
+    import importlib.abc
+    import sys
+
+    from frictionnet.cli import main
+
+    class Interrupt(importlib.abc.MetaPathFinder):
+        def find_spec(self, name: str, path: object = None, target: object = None) -> None:
+            if name == module:
+                raise KeyboardInterrupt
+
+    saved = {k: v for k, v in sys.modules.items() if k == module}
+    sys.modules.pop(module, None)
+    finder = Interrupt()
+    sys.meta_path.insert(0, finder)
+    try:
+        status = main(["stability"])
+    finally:
+        sys.meta_path.remove(finder)
+        sys.modules.update(saved)
+    err = capsys.readouterr().err
+    assert status == 130
+    assert err == f"{prog}: interrupted; no output written\n"
+
+
+def test_interrupt_while_python_m_imports_the_cli(tmp_path: Path) -> None:
+    """``python -m frictionnet``: Ctrl-C while ``frictionnet.cli`` itself is imported."""
+    import os
+    import sys
+
+    code = ("import importlib.abc, runpy, sys\n"
+            "class I(importlib.abc.MetaPathFinder):\n"
+            "    def find_spec(self, name, path=None, target=None):\n"
+            "        if name == 'frictionnet.cli':\n"
+            "            raise KeyboardInterrupt\n"
+            "sys.meta_path.insert(0, I())\n"
+            "sys.argv = ['frictionnet', 'stability']\n"
+            "runpy.run_module('frictionnet', run_name='__main__')\n")
+    root = Path(__file__).resolve().parents[1]
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, timeout=120,
+                          env={**os.environ, "PYTHONPATH": str(root)})
+    assert proc.returncode == 130, proc.stderr.decode()
+    assert proc.stderr.decode() == "frictionnet: interrupted\n"
+
+
+@pytest.mark.parametrize("sig, status, word", [(signal.SIGINT, 130, "interrupted"),
+                                               (signal.SIGTERM, 143, "terminated")],
+                         ids=["SIGINT", "SIGTERM"])
+def test_signal_right_after_start(sig: int, status: int, word: str, tmp_path: Path) -> None:
+    """A signal while the process is still starting (imports, parser): one line — or,
+    before the interpreter itself has started (Python's own ``site`` import, the first
+    tenths of a second, before any line of frictionnet runs), Python's own handling; never
+    output."""
+    for delay in (0.1, 0.3, 0.6, 1.0):
+        proc = popen_cli(["simulate", "--out", str(tmp_path / "S.csv")], cwd=tmp_path)
+        time.sleep(delay)
+        proc.send_signal(sig)
+        out, err = proc.communicate(timeout=120)
+        text = err.decode()
+        if "Fatal Python error: init_import_site" in text or proc.returncode == -sig:
+            assert not (tmp_path / "S.csv").exists()       # the interpreter was starting
+            continue
+        assert "Traceback" not in text, text
+        assert proc.returncode == status, text
+        if proc.returncode == status:
+            _stopped_line(text, "frictionnet" if "simulate:" not in text
+                          else "frictionnet simulate", word)
+        assert not (tmp_path / "S.csv").exists() and not leftovers(tmp_path)
+
+
+@pytest.mark.parametrize("sig, status, word", [
+    pytest.param(signal.SIGINT, 130, "interrupted", marks=pytest.mark.slow),
+    (signal.SIGTERM, 143, "terminated")], ids=["SIGINT", "SIGTERM"])
+def test_signal_during_the_compiled_simulation_keeps_the_previous_log(
+        sig: int, status: int, word: str, tmp_path: Path) -> None:
+    """SIGTERM (or Ctrl-C) while numba's kernel runs: delivered when the kernel returns,
+    exit 143 (130), one line; the previous log, its JSON and figure are byte for byte."""
+    out = tmp_path / "S.csv"
+    done = run_cli(["simulate", "--out", str(out)], cwd=tmp_path)
+    assert done.returncode == 0, done.stderr.decode()
+    before = tree(tmp_path)
+    # a 200 s excitation at 100 sub-steps per period: seconds inside the kernel
+    proc = popen_cli(["simulate", "--out", str(out), "--trajectory", "excitation",
+                      "--duration", "200", "--substeps", "100"], cwd=tmp_path)
+    time.sleep(5.0)
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=300)
+    assert proc.returncode == status, err.decode()
+    _stopped_line(err.decode(), "frictionnet simulate", word)
+    assert tree(tmp_path) == before and not leftovers(tmp_path)
+
+
+def test_sigterm_during_identify_is_one_line(tmp_path: Path) -> None:
+    """SIGTERM while identify's compiled kernels run: exit 143, one line (it used to end
+    in a traceback and exit 1); the twin and report of an earlier run stay."""
+    log = tmp_path / "LOG.csv"
+    assert run_cli(["simulate", "--out", str(log), "--no-plot", "--trajectory",
+                    "excitation", "--duration", "20"], cwd=tmp_path).returncode == 0
+    (tmp_path / "twin.toml").write_text("earlier twin\n")
+    (tmp_path / "rep.json").write_text("{}\n")
+    before = tree(tmp_path)
+    for delay in (3.0, 8.0):
+        proc = popen_cli(["identify", str(log), "--out", str(tmp_path / "twin.toml"),
+                          "--json", str(tmp_path / "rep.json")], cwd=tmp_path)
+        time.sleep(delay)
+        if proc.poll() is not None:       # finished already on a fast machine
+            break
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=300)
+        assert proc.returncode == 143, err.decode()
+        _stopped_line(err.decode(), "frictionnet identify", "terminated")
+        assert tree(tmp_path) == before and not leftovers(tmp_path)
+
+
+def test_interrupted_evaluate_keeps_the_previous_figures_and_report(tmp_path: Path) -> None:
+    from frictionnet.estimators import TABLE1
+
+    TABLE1.save(tmp_path / "W.npz")
+    figs = tmp_path / "figs"
+    figs.mkdir()
+    (figs / "fig13_tracking_error.png").write_bytes(b"earlier figure")
+    (tmp_path / "E.md").write_text("earlier report")
+    before = tree(tmp_path)
+    proc = popen_cli(["evaluate", "--weights", str(tmp_path / "W.npz"), "--plots", str(figs),
+                      "--report", str(tmp_path / "E.md"), "--sweep"], cwd=tmp_path)
+    time.sleep(6.0)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=300)
+    assert proc.returncode == 130, err.decode()
+    _stopped_line(err.decode(), "frictionnet evaluate", "interrupted")
+    assert tree(tmp_path) == before and not leftovers(tmp_path)
+
+
+@pytest.mark.slow
+def test_no_lock_file_after_an_interrupted_train(patterns: Path, tmp_path: Path) -> None:
+    proc = popen_cli(["train", str(patterns), "--out", str(tmp_path / "RUN"), *LONG_TRAIN])
+    _wait_for(".RUN.*stage*/tensorboard/*/events*", tmp_path, proc)
+    proc.send_signal(signal.SIGTERM)
+    proc.communicate(timeout=120)
+    assert proc.returncode == 143
+    assert not list(tmp_path.glob(".*frictionnet-lock")) and not leftovers(tmp_path)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("sig, status", [(signal.SIGINT, 130), (signal.SIGTERM, 143)],
+                         ids=["SIGINT", "SIGTERM"])
+def test_signal_at_every_moment_of_a_simulation(sig: int, status: int, tmp_path: Path) -> None:
+    """A sweep of delays over start-up, imports, the kernel and the writing: always the
+    status and one line (a KeyboardInterrupt through an extension's C code used to end the
+    process with the signal itself, one inside a finalizer to be printed and lost)."""
+    out = tmp_path / "S.csv"
+    for k in range(16):
+        proc = popen_cli(["simulate", "--out", str(out), "--trajectory", "excitation",
+                          "--duration", "60", "--substeps", "50"], cwd=tmp_path)
+        time.sleep(0.3 * k)
+        proc.send_signal(sig)
+        _, err = proc.communicate(timeout=300)
+        text = err.decode()
+        assert "Traceback" not in text and "Exception ignored" not in text, text
+        if proc.returncode == 0:          # finished before the signal
+            out.unlink()
+            out.with_suffix(".json").unlink()
+            out.with_suffix(".png").unlink()
+            continue
+        assert proc.returncode == status, text
+        assert len(text.strip().splitlines()) == 1, text
+        assert not out.exists() and not leftovers(tmp_path)

@@ -20,7 +20,7 @@ import signal
 import sys
 import threading
 from collections.abc import Iterator, Sequence
-from typing import NoReturn
+from typing import Any, NoReturn
 
 from .._version import __version__
 from ..errors import InputError
@@ -175,6 +175,18 @@ def _on_signal(signum: int, frame: object) -> None:
     raise KeyboardInterrupt
 
 
+def _unraisable(hook: Any) -> Any:
+    """A ``sys.unraisablehook`` that drops the KeyboardInterrupt of `_on_signal` raised
+    inside a finalizer (Python can only print it there; the signal is remembered and the
+    command stops at its end) and passes anything else to ``hook``.
+    """
+    def unraisable(info: Any) -> None:
+        if isinstance(info.exc_value, KeyboardInterrupt) and _signals:
+            return
+        hook(info)
+    return unraisable
+
+
 @contextlib.contextmanager
 def _signal_handlers() -> Iterator[None]:
     """`_on_signal` for SIGINT and SIGTERM (not where the signal was ignored at start)."""
@@ -185,11 +197,26 @@ def _signal_handlers() -> Iterator[None]:
     for sig in (signal.SIGINT, signal.SIGTERM):
         if signal.getsignal(sig) is not signal.SIG_IGN:
             old[sig] = signal.signal(sig, _on_signal)
+    hook = sys.unraisablehook
+    sys.unraisablehook = _unraisable(hook)
     try:
         yield
     finally:
+        sys.unraisablehook = hook
         for sig, handler in old.items():
-            signal.signal(sig, handler)
+            with contextlib.suppress(KeyboardInterrupt):   # a signal pending right now
+                signal.signal(sig, handler)
+
+
+def _forget_unhandled_interrupt() -> None:
+    """CPython ends a process with SIGINT (exit -2, no status of ours) when a
+    KeyboardInterrupt went through C code that ran Python (an extension's ``PyRun_*``),
+    even one handled afterwards: clear that flag, the exit status is `main`'s.
+    """
+    with contextlib.suppress(Exception):
+        import ctypes
+
+        ctypes.c_int.in_dll(ctypes.pythonapi, "_Py_UnhandledKeyboardInterrupt").value = 0
 
 
 def _one_line(text: str) -> str:
@@ -198,6 +225,7 @@ def _one_line(text: str) -> str:
 
 def _stopped(prog: str, outputs: object) -> int:
     """The one line and exit status of a run stopped by a signal: 143 for SIGTERM, else 130."""
+    _forget_unhandled_interrupt()
     done = getattr(outputs, "committed", False)
     what = "its outputs were already complete and in place" if done else "no output written"
     if _signals and _signals[-1] == signal.SIGTERM:
@@ -234,6 +262,8 @@ def main(argv: Sequence[str] | None = None) -> int:
 
             with _logging(args.quiet, args.verbose), staged_outputs() as outputs:
                 result = args._run(args)
+                if _signals:        # a signal whose KeyboardInterrupt a finalizer swallowed
+                    raise KeyboardInterrupt
             return int(result or 0)
     except InputError as exc:
         print(f"{prog}: error: {_one_line(exc)}", file=sys.stderr)

@@ -165,7 +165,7 @@ def _read_source(source: Any) -> tuple[str, Path | None, list[str], Any, dict[st
         raise InputError(f"{p}: is a directory, expected a CSV log")
     side = sidecar_json(p)
     metadata: dict[str, Any] = {}
-    if side != p and side.is_file():
+    if side != p and side.exists():     # a FIFO there is refused by read_json
         try:
             loaded = read_json(side)
         except UnicodeDecodeError:

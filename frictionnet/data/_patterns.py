@@ -441,7 +441,7 @@ def read_patterns(path: str | os.PathLike[str] | Patterns | pd.DataFrame, *,
     if p is not None:
         side = sidecar_json(p)
         try:
-            metadata = read_json(side) if side.is_file() else {}
+            metadata = read_json(side) if side.exists() else {}   # a FIFO: refused
         except UnicodeDecodeError:
             raise InputError(f"{side}: not a UTF-8 JSON file (the patterns' settings)"
                              ) from None
