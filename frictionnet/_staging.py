@@ -73,13 +73,16 @@ def writing_error(exc: BaseException, finals: Sequence[Path], tmps: Sequence[Pat
 
     An `OSError` on one of the temporaries names its destination; a full disk, quota or
     file-size limit names the file it hit (inside a stage folder: where that file will be)
-    or, without a file name (as ``write()`` reports them), every destination; with
+    or, without a file name (as ``write()`` reports them), the one whose temporary was
+    written last when that is clear, else every destination; with
     ``unnamed`` any `OSError` without a file name and errno counts as a write failure too.
     A library error that reports a full disk in its message (torch's "file write failed")
     names every destination.
     """
     names = [str(t) for t in tmps]
-    where = ", ".join(str(shown_path(f)) for f in finals)
+    hit = _last_written(tmps) if len(finals) == len(tmps) else None
+    # write() names no file: the one written last is the one being written when it failed
+    where = ", ".join(str(shown_path(f)) for f in (finals if hit is None else [finals[hit]]))
     if isinstance(exc, OSError):
         name = exc.filename
         if name is not None and str(name) in names:
@@ -95,6 +98,21 @@ def writing_error(exc: BaseException, finals: Sequence[Path], tmps: Sequence[Pat
         if reason in text:
             return InputError(f"{where}: cannot write: {reason}")
     return None
+
+
+def _last_written(tmps: Sequence[Path]) -> int | None:
+    """Index of the temporary written last (newest modification), None if unknown."""
+    times = []
+    for t in tmps:
+        try:
+            st = os.stat(t)
+        except OSError:
+            return None
+        times.append((st.st_mtime_ns, st.st_size))
+    if len(times) < 2:
+        return None
+    newest = max(times)
+    return times.index(newest) if times.count(newest) == 1 and newest[1] > 0 else None
 
 
 def _make_parents(folder: Path) -> list[Path]:
@@ -200,6 +218,10 @@ class _Unit:
 
     def add_folder(self, stage: Path, out: Path, lock: Any) -> None:
         self.folders[out.absolute()] = (stage, lock)
+
+    def destinations(self) -> list[Path]:
+        """Every output waiting to be renamed into place, and the folders being staged."""
+        return [*self.files, *self.folders, *(s.final for s in _ACTIVE)]
 
     def _release(self) -> None:
         for _, lock in self.folders.values():

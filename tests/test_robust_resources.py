@@ -1,13 +1,19 @@
-"""Resource bounds (issue 12): what cannot fit the machine (cores, memory estimated from
-sizes, run time estimated from sizes) is refused up front with exit 2 naming the options;
-long but legal runs announce an estimate and show progress."""
+"""Resource bounds: what cannot fit the machine (cores, memory estimated from sizes, run time
+estimated from sizes) is refused up front with exit 2 naming the options; long but legal runs
+announce an estimate and show progress; a full disk or a file-size limit met while writing is
+one line naming the file, with nothing half-written."""
 
 from __future__ import annotations
 
+import os
+import resource
+import subprocess
+import sys
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
-from _robust import assert_refused, leftovers, run_main, tree
+from _robust import ROOT, assert_refused, leftovers, run_main, tree
 
 from frictionnet.cli import _common
 from frictionnet.errors import InputError
@@ -101,3 +107,39 @@ def test_restarts_show_progress_with_an_estimate(d: Path, capsys: pytest.Capture
     assert lines[1:] == [f"restart {k + 1}/4 (seed {k}), about {(4 - k) * 10} s left"
                          for k in range(1, 4)]
     assert len(list((d / "RUN").glob("restart-*"))) == 4
+
+
+# ----------------------------------------------------------------------------- full disks
+def _limited(limit: int) -> Callable[[], None]:
+    def apply() -> None:
+        resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
+    return apply
+
+
+#: command -> (argv, the file-size limit [bytes], the output the message names)
+FSIZE = {
+    "simulate": (["simulate", "--out", "@/S.csv"], 100_000, "S.csv"),
+    "prepare": (["prepare", "@/LOG.csv", "--out", "@/Q.csv"], 30_000, "Q.csv"),
+    "fit-baseline": (["fit-baseline", "@/P.csv", "--json", "@/B.json"], 300, "B.json"),
+    "export": (["export", "@/W.npz", "--format", "json", "--out", "@/w.json"], 300, "w.json"),
+    "stability": (["stability", "--json", "@/T.json"], 300, "T.json"),
+    "train": (["train", "@/P.csv", "--out", "@/RUN", "--max-iterations", "5"], 20_000, "RUN"),
+    "rig init": (["rig", "init", "--out", "@/R.toml"], 500, "R.toml"),
+}
+
+
+@pytest.mark.parametrize("cmd", sorted(FSIZE))
+def test_file_size_limit_names_the_file(cmd: str, d: Path) -> None:
+    """``ulimit -f``: write() fails with EFBIG and no file name (TensorBoard's writer thread
+    too); the message names the output, one line, nothing half-written is left."""
+    argv, limit, name = FSIZE[cmd]
+    before = tree(d)
+    proc = subprocess.run([sys.executable, "-m", "frictionnet",
+                           *[a.replace("@", str(d)) for a in argv]],
+                          capture_output=True, timeout=300, preexec_fn=_limited(limit),
+                          env={**os.environ, "PYTHONPATH": str(ROOT),
+                               "PYTHONDONTWRITEBYTECODE": "1"})
+    err = proc.stderr.decode()
+    err = "\n".join(ln for ln in err.splitlines() if not ln.startswith("warning: "))
+    assert_refused(proc.returncode, err, cmd, [str(d / name), "File too large"])
+    assert tree(d) == before and not leftovers(d)

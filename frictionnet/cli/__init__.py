@@ -208,6 +208,32 @@ def _signal_handlers() -> Iterator[None]:
                 signal.signal(sig, handler)
 
 
+_background: list[BaseException] = []   # write failures of library threads (TensorBoard's)
+
+
+@contextlib.contextmanager
+def _thread_errors() -> Iterator[None]:
+    """A background thread that fails to write (a full disk or a file-size limit) is
+    recorded, not printed as a traceback: the command then fails with one line.
+    """
+    from .._io import writing_error
+
+    hook = threading.excepthook
+
+    def excepthook(args: Any) -> None:
+        if args.exc_value is not None and writing_error(args.exc_value, [], unnamed=False):
+            _background.append(args.exc_value)
+            return
+        hook(args)
+
+    _background.clear()
+    threading.excepthook = excepthook
+    try:
+        yield
+    finally:
+        threading.excepthook = hook
+
+
 def _forget_unhandled_interrupt() -> None:
     """CPython ends a process with SIGINT (exit -2, no status of ours) when a
     KeyboardInterrupt went through C code that ran Python (an extension's ``PyRun_*``),
@@ -260,10 +286,16 @@ def main(argv: Sequence[str] | None = None) -> int:
             prog = getattr(args, "_prog", f"frictionnet {args.command}")
             from .._io import staged_outputs
 
-            with _logging(args.quiet, args.verbose), staged_outputs() as outputs:
+            with _logging(args.quiet, args.verbose), _thread_errors(), \
+                    staged_outputs() as outputs:
                 result = args._run(args)
                 if _signals:        # a signal whose KeyboardInterrupt a finalizer swallowed
                     raise KeyboardInterrupt
+                if _background:     # an output a library thread could not write
+                    from .._io import writing_error
+
+                    raise writing_error(_background[0], outputs.destinations(),
+                                        unnamed=False) or _background[0]
             return int(result or 0)
     except InputError as exc:
         print(f"{prog}: error: {_one_line(exc)}", file=sys.stderr)
