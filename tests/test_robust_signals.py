@@ -314,6 +314,9 @@ def test_signal_at_every_moment_of_a_simulation(sig: int, status: int, tmp_path:
         _, err = proc.communicate(timeout=300)
         text = err.decode()
         assert "Traceback" not in text and "Exception ignored" not in text, text
+        if proc.returncode == -sig and not text:    # before the interpreter ran frictionnet
+            assert not out.exists() and not leftovers(tmp_path)
+            continue
         if proc.returncode == 0:          # finished before the signal
             out.unlink()
             out.with_suffix(".json").unlink()
