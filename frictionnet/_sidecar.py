@@ -203,11 +203,13 @@ def check_sidecar(meta: Any, *, source: str | os.PathLike[str], expected: str,
 
 def read_sidecar(path: str | os.PathLike[str], *, expected: str, what: str
                  ) -> dict[str, Any]:
-    """`check_sidecar` of the JSON file at ``path``; ``{}`` when there is none."""
+    """`check_sidecar` of the JSON file at ``path``; ``{}`` when there is none (a pipe or a
+    folder there is refused by `read_json`).
+    """
     from ._io import read_json
 
     p = Path(path)
-    if not p.is_file():
+    if not p.exists():
         return {}
     return check_sidecar(read_json(p), source=p, expected=expected, what=what)
 

@@ -47,9 +47,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
                         "the rig file's takes its default parameters")
     p.add_argument("--substeps", type=c.positive_int, default=None, metavar="N",
                    help="RK4 sub-steps per control period (default: sub-step ≤ 0.1 ms)")
-    p.add_argument("--plot", metavar="PNG", default=None,
-                   help="figure of the run (default: LOG.png beside the log)")
-    p.add_argument("--no-plot", action="store_true", help="do not write the figure")
+    c.add_plot_options(p, default="LOG.png beside the log")
     add_rig_option(p)
     return p
 
@@ -118,16 +116,13 @@ def run(args: argparse.Namespace) -> int:
               f"{human_seconds(seconds)} or more ...", file=sys.stderr, flush=True)
     log = simulate(rig, traj, estimator=estimator, substeps=args.substeps, seed=args.seed)
     log.metadata["rig_file"] = args.rig
+    # the log, its metadata and the figure appear together at the end of the command, or
+    # none does and the previous ones stay (the CLI's staged_outputs)
     log.write(out)
     if png is not None:
         from ..evaluation import plot_log
 
-        try:
-            plot_log(log, png)
-        except BaseException:  # leave no partial output
-            out.unlink(missing_ok=True)
-            out.with_suffix(".json").unlink(missing_ok=True)
-            raise
+        plot_log(log, png)
     err = log.frame["true_y"].to_numpy() - log.frame["yd"].to_numpy()
     rms_mm = log.tracking_error_rms_m() * 1e3
     print(f"wrote {out} (+ {out.with_suffix('.json').name}): {len(err)} samples, "
