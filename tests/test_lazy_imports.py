@@ -67,7 +67,8 @@ LIGHT = {
     "compare-baselines": (["compare", "@/P.csv", "--models", "coulomb-viscous,stribeck",
                            "--json", "@/c.json"], 0, {*TRAINING, *COMPILER}),
     "compare --list": (["compare", "--list"], 0, {*TRAINING, *COMPILER}),
-    "bench controller": (["bench", "--only", "controller"], 0, {*TRAINING, *COMPILER}),
+    "bench controller": (["bench", "--only", "controller", "--no-calibration"], 0,
+                         {*TRAINING, *COMPILER}),
 }
 
 #: commands that simulate (numba, no torch) or train (torch)

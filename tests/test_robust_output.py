@@ -10,7 +10,7 @@ import pytest
 from _helpers import synthetic_patterns
 from _robust import leftovers, make_inputs, run_cli, run_main
 
-SMALL_DEMO = ["--duration", "4", "--restarts", "1", "--max-iterations", "30", "--no-sweep"]
+SMALL_DEMO = ["--duration", "8", "--restarts", "1", "--max-iterations", "30", "--no-sweep"]
 
 
 @pytest.fixture(scope="module")
