@@ -10,25 +10,21 @@ function (`FRICTION_RHS_TYPE`), so it is compiled once and cached on disk (``cac
 for every friction model, built-in or user-written.
 
 numba's cache is invalidated only by changes to *this* file, not to the functions it
-inlines; `kernel` therefore keeps a digest of all the sources it depends on next to the
-cache and drops a stale cache before compiling.
+inlines; `kernel` (a `CachedKernel`) therefore keeps a digest of all the sources it depends
+on next to the cache and drops a stale cache before compiling.
 """
 
 from __future__ import annotations
 
-import hashlib
 import math
-import threading
-from pathlib import Path
-from typing import Any
 
-import numba
 from numba import types
 from numba.extending import register_jitable
 
 from ..control import LAW_PARAMS, cascade_law, cascade_step, deadzone_compensation
 from ..estimators import network_forward
 from ._friction import FRICTION_RHS_TYPE
+from ._jit import CachedKernel
 from ._loop import OUT_COLUMNS, _record, _sense, _valve_opening
 from ._plant import _plant_period
 
@@ -93,40 +89,8 @@ def _closed_loop(n, n_sub, dt, pp, fric, fp, x, noise, sp, st, ref, law, dz, val
 
 _DEPENDENCIES = ("control/_law.py", "estimators/_netspec.py", "rig/_friction.py",
                  "rig/_plant.py", "rig/_sensors.py", "rig/_loop.py", "rig/_log.py",
-                 "rig/_kernel.py")
-_LOCK = threading.Lock()
-_KERNEL: list[Any] = []
+                 "rig/_kernel.py", "rig/_jit.py")
 
-
-def _digest() -> str:
-    root = Path(__file__).resolve().parents[1]
-    h = hashlib.sha256(numba.__version__.encode())
-    for rel in _DEPENDENCIES:
-        h.update((root / rel).read_bytes())
-    return h.hexdigest()
-
-
-def kernel() -> Any:
-    """The compiled `_closed_loop` (compiled or loaded from numba's disk cache on first use)."""
-    with _LOCK:
-        if not _KERNEL:
-            disp = numba.njit(cache=True)(_closed_loop)
-            cache = getattr(disp, "_cache", None)
-            cache_dir = getattr(cache, "cache_path", None)  # numba's chosen cache folder
-            stamp = Path(cache_dir or ".") / "_kernel.closed_loop.deps"
-            digest = _digest()
-            try:
-                stale = stamp.read_text() != digest
-            except OSError:
-                stale = True
-            if stale and cache is not None:
-                cache.flush()  # drop every cached overload of the kernel
-            disp.compile(_SIGNATURE)
-            disp.disable_compile()
-            if stale and cache_dir:
-                try:
-                    stamp.write_text(digest)
-                except OSError:  # read-only cache folder: recompile next time, still correct
-                    pass
-            _KERNEL.append(disp)
-        return _KERNEL[0]
+#: The compiled `_closed_loop` (compiled or loaded from numba's disk cache on first use).
+kernel = CachedKernel(_closed_loop, _SIGNATURE, dependencies=_DEPENDENCIES,
+                      name="_kernel.closed_loop")

@@ -28,7 +28,8 @@ the spool and stable at any bandwidth (a fast spool, ωv·dt ≫ 1, would make a
 RK4 step on the spool state diverge).
 
 All functions are numba-compiled; the friction right-hand side is passed in as a function
-(see `frictionnet.rig._friction`).
+(see `frictionnet.rig._friction`). `plant_period` is the per-period step compiled for the
+Python loop (`frictionnet.rig._jit.CachedKernel`: once per installation).
 """
 
 from __future__ import annotations
@@ -37,12 +38,15 @@ import math
 
 import numba
 import numpy as np
+from numba import types
 from scipy.linalg import expm
 
 from ..params import CylinderParams, ValveParams
+from ._friction import FRICTION_RHS_TYPE
+from ._jit import CachedKernel
 
 __all__ = ["SQRT_LINEAR_BELOW_PA", "HYDRAULICS", "STATE_SIZE", "plant_params",
-           "spool_mean_opening", "spool_preroll"]
+           "spool_mean_opening", "spool_preroll", "plant_period"]
 
 #: Length of the plant state (y, ẏ, pa, pb, z, xv, ẋv).
 STATE_SIZE = 7
@@ -216,7 +220,7 @@ def spool_preroll(x, ue_history, n_sub, pp):
     x[6] = xvd
 
 
-@numba.njit
+@numba.njit(cache=True)
 def _spool_mean_opening(ue, n_sub, pp):
     """Mean valve opening over each period [V] when the command ue[k] is held over it (the
     spool from rest at ue[0]; Simpson's rule on each sub-step, as RK4 samples it).
@@ -287,3 +291,13 @@ def _plant_period(x, ue, dt, n_sub, pp, fric, fp, y_limit):
         return False, 0.0, 0.0
     acc, fa = _truth(x, pp, fric, fp)
     return True, acc, fa
+
+
+_vec = types.Array(types.float64, 1, "C")
+#: `_plant_period` compiled for the Python loop (the closed-loop kernel inlines its own).
+plant_period = CachedKernel(
+    _plant_period.py_func,
+    types.Tuple((types.boolean, types.float64, types.float64))(
+        _vec, types.float64, types.float64, types.int64, _vec, FRICTION_RHS_TYPE, _vec,
+        types.float64),
+    dependencies=("rig/_plant.py", "rig/_friction.py", "rig/_jit.py"), name="_plant.period")

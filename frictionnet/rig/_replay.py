@@ -4,7 +4,9 @@ Used to validate an identified twin and to refine it by simulation error: each w
 starts from a logged state and the command is applied with a zero-order hold, integrated by
 the rig's own RK4 plant (`frictionnet.rig._plant`, ⌈ts/0.1 ms⌉ sub-steps per sample,
 two-chamber model), through the valve's spool dynamics when it has them (the spool starts
-each window where the preceding commands left it).
+each window where the preceding commands left it). The kernel is compiled once per
+installation (`frictionnet.rig._jit.CachedKernel`: an explicit signature with the friction
+right-hand side as a first-class function, numba's disk cache).
 """
 
 from __future__ import annotations
@@ -12,11 +14,13 @@ from __future__ import annotations
 import math
 from typing import Any
 
-import numba
 import numpy as np
+from numba import types
 
 from ..errors import ParameterError
 from ..params import CylinderParams, ValveParams, positive_number
+from ._friction import FRICTION_RHS_TYPE
+from ._jit import CachedKernel
 from ._plant import _advance, plant_params, spool_preroll
 
 __all__ = ["replay_open_loop"]
@@ -28,7 +32,6 @@ _MAX_SUBSTEP_S = 1e-4
 _SPOOL_PREROLL = 500
 
 
-@numba.njit
 def _replay(x0, starts, ue, n_steps, dt, n_sub, pp, fric, fp, out):
     x = np.zeros(7)  # y, ẏ, pa, pb, z, spool position, spool velocity
     for w in range(starts.size):
@@ -55,6 +58,19 @@ def _replay(x0, starts, ue, n_steps, dt, n_sub, pp, fric, fp, out):
                         for i in range(4):
                             out[w, j, i] = np.nan
                     break
+
+
+_f8 = types.float64
+_i8 = types.int64
+_SIGNATURE = types.none(
+    types.Array(_f8, 2, "C"), types.Array(_i8, 1, "C"), types.Array(_f8, 1, "C"),  # x0, starts, ue
+    _i8, _f8, _i8,                                  # samples per window, sub-step [s], sub-steps
+    types.Array(_f8, 1, "C"), FRICTION_RHS_TYPE, types.Array(_f8, 1, "C"),  # plant, friction
+    types.Array(_f8, 3, "C"),                       # out (windows, samples, 4)
+)
+_kernel = CachedKernel(_replay, _SIGNATURE, name="_replay.replay",
+                       dependencies=("rig/_replay.py", "rig/_plant.py", "rig/_friction.py",
+                                     "rig/_jit.py"))
 
 
 def replay_open_loop(*, cylinder: CylinderParams, friction: Any, x0: np.ndarray,
@@ -103,5 +119,5 @@ def replay_open_loop(*, cylinder: CylinderParams, friction: Any, x0: np.ndarray,
     pp = plant_params(cylinder, "two-chamber", valve, substep_s=ts_s / n_sub)
     fp = np.ascontiguousarray(friction.params_array(), dtype=np.float64)
     out = np.full((starts.size, int(n_steps), 4), np.nan)
-    _replay(x0, starts, ue, int(n_steps), ts_s / n_sub, n_sub, pp, friction.rhs, fp, out)
+    _kernel()(x0, starts, ue, int(n_steps), ts_s / n_sub, int(n_sub), pp, friction.rhs, fp, out)
     return out

@@ -226,8 +226,9 @@ def _run_compiled(spec: Any, ref: np.ndarray, x: np.ndarray, noise: np.ndarray,
 def _run_python(controller: Any, x: np.ndarray, noise: np.ndarray, sp: np.ndarray,
                 plant: tuple, card: tuple, delay_samples: int, ts_s: float,
                 n: int) -> tuple[np.ndarray, int]:
-    from ._plant import _plant_period
+    from ._plant import plant_period
 
+    _plant_period = plant_period()
     n_sub, dt, pp, fric, fp, y_limit = plant
     observe = getattr(controller, "observe_truth", None)
     if not callable(observe):
