@@ -172,7 +172,8 @@ def test_identify_takes_the_log_and_keyword_arguments_only():
 
     params = inspect.signature(identify).parameters
     assert list(params) == ["log", "start", "free", "validate", "trajectory", "seed",
-                            "delay_samples", "settings"]
+                            "delay_samples", "controller", "settings"]
+    assert params["delay_samples"].default == "auto"
     assert params["log"].kind is inspect.Parameter.POSITIONAL_OR_KEYWORD
     assert all(p.kind is inspect.Parameter.KEYWORD_ONLY for n, p in params.items()
                if n != "log")

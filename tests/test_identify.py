@@ -368,12 +368,17 @@ def test_cli_identify_reads_the_log_once(tmp_path, monkeypatch):
 
 def test_identify_with_a_computation_delay():
     """A rig with one sample of computation delay: the chamber fit and the replays apply the
-    logged command one sample late (as the rig did); ignoring the delay gives a poor twin,
-    and a warning."""
+    logged command one sample late (as the rig did); forcing no delay gives a poor twin,
+    and warnings naming the delay."""
     cyl, valve, fric = RIGS["A"]
     log = _log("A", 12.0, delay_samples=1)
     assert log.metadata["rig"]["delay_samples"] == 1
-    res = identify(log, start=_start("A"))  # the delay from the log's metadata
+    res = identify(log, start=_start("A"))  # found from the log; LOG.json agrees
+    d = res.details["delay"]
+    assert d["method"] == "auto" and d["chosen"] == 1
+    assert d["declared"] == {"LOG.json": 1, "the start rig": 0}
+    # the start rig (delay 0) is contradicted by the log, and says so
+    assert any("the start rig declares (0 samples)" in w for w in d["warnings"])
     assert res.details["settings"]["delay_samples"] == 1
     assert res.validation["closed_loop"]["delay_samples"] == 1
     assert res.to_rig().delay_samples == 1  # the twin keeps the delay it was identified with
@@ -386,11 +391,17 @@ def test_identify_with_a_computation_delay():
     # the command paired one sample early with the pressure derivatives: the twin does not
     # reproduce the log, and identify says so (naming the delay)
     wrong = identify(log, start=_start("A"), delay_samples=0)
+    assert wrong.details["delay"]["method"] == "forced"
+    assert wrong.details["delay"]["chosen"] == 0 and wrong.to_rig().delay_samples == 0
+    assert any("0 samples is forced" in w and "better at 1 sample" in w
+               for w in wrong.details["delay"]["warnings"])
     assert wrong.validation["closed_loop"]["tracking_error_fit_percent"] < 50.0
     assert "closed-loop tracking-error fit" in wrong.validation["warning"]
     assert "computation delay" in wrong.validation["warning"]
     with pytest.raises(ParameterError, match="delay_samples"):
         identify(log, delay_samples=-1)
+    with pytest.raises(ParameterError, match="delay_samples"):
+        identify(log, delay_samples="1")
 
 
 def test_instrumental_variables_step():
@@ -402,7 +413,7 @@ def test_instrumental_variables_step():
 
     cyl, valve, fric = RIGS["A"]
     log = _log("A", 8.0)
-    sig = read_signals(log)
+    sig = read_signals(log)  # no delay (the rig's)
     keep = np.ones(sig.t.size, bool)
     kw = {"free_mass": True, "free_friction": True, "n_blocks": 10, "cutoff_hz": 20.0,
           "state_cutoff_hz": 200.0,

@@ -19,7 +19,8 @@ from ._settings import IdentifySettings
 from ._signals import Signals, dilate, lowpass
 from ._stats import autocorr_time, jackknife_std, ls_std
 
-__all__ = ["Chambers", "ChamberFit", "fit_chambers", "search_edges", "profile_interval"]
+__all__ = ["Chambers", "ChamberFit", "fit_chambers", "search_edges", "polish_edges",
+           "profile_interval", "chamber_groups"]
 
 _SQRT2 = math.sqrt(2.0)
 
@@ -152,6 +153,37 @@ class Chambers:
         return max(float(y @ y - b @ theta), 0.0)
 
 
+def _edge_bounds(valve: ValveParams, span_V: float) -> dict[str, tuple[float, float]]:
+    ce, cd = valve.ce_V, valve.cd_V
+    lo_ce = max(min(ce - span_V, 2.0 * ce), -0.5 * valve.u_max_V)
+    hi_cd = min(max(cd + span_V, 2.0 * cd), 0.5 * valve.u_max_V)
+    return {"ce": (lo_ce, 0.0), "cd": (0.0, hi_cd)}
+
+
+def polish_edges(ch: Chambers, valve: ValveParams, ce0: float, cd0: float, *, span_V: float,
+                 step_V: float = 0.05, maxfev: int = 80) -> tuple[float, float, float]:
+    """Nelder–Mead on the stacked residual from the edges (ce0, cd0) [V] within the bounds of
+    `search_edges`; (ce, cd, residual ‖y − Xθ‖²). A local search: for a log whose edges
+    are already known to lie near (ce0, cd0) (the delay search's other candidates).
+    """
+    from scipy.optimize import minimize
+
+    b = _edge_bounds(valve, span_V)
+    (lo_ce, hi_ce), (lo_cd, hi_cd) = b["ce"], b["cd"]
+    x0 = np.array([min(max(ce0, lo_ce), hi_ce), min(max(cd0, lo_cd), hi_cd)])
+    s_ref = max(ch.cost(x0[0], x0[1]), 1e-300)
+
+    def f(x: np.ndarray) -> float:
+        return ch.cost(min(max(x[0], lo_ce), hi_ce), min(max(x[1], lo_cd), hi_cd)) / s_ref
+
+    simplex = np.array([x0, x0 + [-step_V, 0.0], x0 + [0.0, step_V]])
+    res = minimize(f, x0, method="Nelder-Mead", bounds=[b["ce"], b["cd"]],
+                   options={"initial_simplex": simplex, "xatol": 5e-4, "fatol": 1e-7,
+                            "maxfev": maxfev})
+    x = res.x if res.fun <= 1.0 else x0
+    return float(x[0]), float(x[1]), float(min(res.fun, 1.0) * s_ref)
+
+
 def search_edges(ch: Chambers, valve: ValveParams, *, free: bool, span_V: float
                   ) -> tuple[float, float, dict[str, Any]]:
     """Dead-zone edges minimising the stacked residual: a 2-D grid, then Nelder–Mead."""
@@ -160,9 +192,8 @@ def search_edges(ch: Chambers, valve: ValveParams, *, free: bool, span_V: float
     ce, cd = valve.ce_V, valve.cd_V
     if not free:
         return ce, cd, {}
-    lo_ce = max(min(ce - span_V, 2.0 * ce), -0.5 * valve.u_max_V)
-    hi_cd = min(max(cd + span_V, 2.0 * cd), 0.5 * valve.u_max_V)
-    bounds = {"ce": (lo_ce, 0.0), "cd": (0.0, hi_cd)}
+    bounds = _edge_bounds(valve, span_V)
+    lo_ce, hi_cd = bounds["ce"][0], bounds["cd"][1]
     n_eval = 0
 
     s_ref = [1.0]
@@ -221,6 +252,12 @@ def profile_interval(ch: Chambers, name: str, ce: float, cd: float, s_min: float
     return out[0], out[1]
 
 
+def chamber_groups(groups: set[str]) -> dict[str, bool]:
+    """Which chamber unknowns (1/β, Ks, Cl) the free parameter groups leave free."""
+    return {"inv_beta": "bulk_modulus" in groups, "ks": "valve_gain" in groups,
+            "cl": "leakage" in groups}
+
+
 @dataclass(frozen=True)
 class ChamberFit:
     """The chamber step's changes of the twin's cylinder and valve fields."""
@@ -230,16 +267,17 @@ class ChamberFit:
 
 
 def fit_chambers(sig: Signals, keep: np.ndarray, cylinder: CylinderParams, valve: ValveParams,
-                 groups: set[str], settings: IdentifySettings,
-                 findings: Findings) -> ChamberFit:
+                 groups: set[str], settings: IdentifySettings, findings: Findings, *,
+                 prepared: tuple[Chambers, tuple[float, float, dict[str, Any]]] | None = None
+                 ) -> ChamberFit:
     """Step 2 of `identify`: 1/β, Ks, Cl for given edges, the edges by a bounded search, the
     σ of all from the Jacobian (autocorrelation-inflated) and a jackknife, the edges' 2σ
     interval from the residual's profile; records estimates, assumed parameters and
-    ``details["chambers"]`` in ``findings``.
+    ``details["chambers"]`` in ``findings``. ``prepared``: the regression of this log and
+    the edge search's result (ce, cd, info), when the delay search already made them.
     """
     estimates, assumed = findings.estimates, findings.assumed
-    free_ch = {"inv_beta": "bulk_modulus" in groups, "ks": "valve_gain" in groups,
-               "cl": "leakage" in groups}
+    free_ch = chamber_groups(groups)
     ce, cd = valve.ce_V, valve.cd_V
     new_cyl: dict[str, float] = {}
     if not (any(free_ch.values()) or "deadzone" in groups):
@@ -247,10 +285,13 @@ def fit_chambers(sig: Signals, keep: np.ndarray, cylinder: CylinderParams, valve
             assumed[f] = "given (not free)"
         return ChamberFit(cylinder=new_cyl, valve={"ce_V": min(ce, 0.0), "cd_V": max(cd, 0.0)})
     cutoff = settings.chamber_cutoff_hz
-    ch = Chambers(sig, keep, cylinder, valve, pre_cutoff_hz=settings.pre_cutoff_hz,
-                  cutoff_hz=cutoff, free=free_ch)
-    ce, cd, search = search_edges(ch, valve, free="deadzone" in groups,
-                                  span_V=settings.edge_span_V)
+    if prepared is not None:  # the delay search's regression and edges at this delay
+        ch, (ce, cd, search) = prepared
+    else:
+        ch = Chambers(sig, keep, cylinder, valve, pre_cutoff_hz=settings.pre_cutoff_hz,
+                      cutoff_hz=cutoff, free=free_ch)
+        ce, cd, search = search_edges(ch, valve, free="deadzone" in groups,
+                                      span_V=settings.edge_span_V)
     theta, s_min, X, y = ch.solve(ce, cd)
     resid = y - X @ theta if X.shape[1] else y
     n_rows = ch.rows.size

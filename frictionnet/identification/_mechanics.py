@@ -4,7 +4,10 @@ from A·pΔ = M·ÿ + FA + FL, the friction model run along the measured velocit
 
 from __future__ import annotations
 
+import contextlib
+import logging
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any
 
@@ -16,8 +19,8 @@ from ..params import CylinderParams
 from ..rig import LuGreFriction, StribeckFriction
 from ._result import Findings, entry
 from ._settings import IdentifySettings
-from ._signals import Signals
-from ._stats import autocorr_time, gapless, jackknife_std, ls_std
+from ._signals import Signals, lowpass
+from ._stats import autocorr_time, jackknife_std, ls_std
 
 __all__ = ["MechanicsFit", "fit_mechanics", "fit_dynamic", "fit_static", "lugre_states",
            "viscous_field", "N_BLOCKS"]
@@ -73,8 +76,11 @@ def fit_mechanics(sig: Signals, keep: np.ndarray, cylinder: CylinderParams, fric
         static = fit_static(sig, keep, cylinder, cutoff_hz=s.mech_cutoff_hz,
                             min_speed=max(s.min_speed_m_per_s, 0.03), **fit_kw)
         fc_start = static["values"].get("coulomb_N")
-    except InputError:  # little fast sliding: start from the given friction instead
+        start_fit = {"coulomb_N": fc_start, "samples": static.get("n"),
+                     "doubts": static.get("doubts", [])}
+    except InputError as exc:  # little fast sliding: start from the given friction instead
         fc_start = None
+        start_fit = {"skipped": str(exc)}
     mech = fit_dynamic(sig, keep, cylinder, friction, cutoff_hz=s.friction_cutoff_hz,
                        state_cutoff_hz=s.state_cutoff_hz, coulomb_start_N=fc_start, **fit_kw)
     if mech["values"] and "friction" in groups:
@@ -95,7 +101,8 @@ def fit_mechanics(sig: Signals, keep: np.ndarray, cylinder: CylinderParams, fric
         src = "mechanics: A·pΔ = M·ÿ + FA + FL (" + mech["model"] + ")"
         findings.details["mechanics"] = {"model": mech["model"], "samples": mech["n"],
                                          "relative_error": mech["relative_error"],
-                                         "autocorrelation_time_samples": mech["tau"]}
+                                         "autocorrelation_time_samples": mech["tau"],
+                                         "static_start_fit": start_fit}
     if "mass" in groups:
         new_cyl["mass_kg"] = mv["mass_kg"]
         estimates["mass_kg"] = entry(mv["mass_kg"], ms["mass_kg"], cylinder.mass_kg, "kg", src)
@@ -158,20 +165,40 @@ def fit_static(sig: Signals, keep: np.ndarray, cylinder: CylinderParams, *,
     if np.count_nonzero(sel & (vel > 0)) < 200 or np.count_nonzero(sel & (vel < 0)) < 200:
         raise InputError("log: column 'y': too little motion in both directions above "
                          f"{min_speed} m/s to identify friction")
-    frame = {"force": target[sel], "velocity": vel[sel], "acceleration": acc[sel],
-             "friction": target[sel]}
-    fit = StribeckBaseline(estimate_mass=free_mass).fit(frame, target[sel])
-    resid = fit.predict(frame) - target[sel]
+    # the filtered columns are band-limited: ~10 samples per period of the cut-off carry all
+    # their information (as in the dynamic and chamber fits)
+    step = max(1, int(0.1 / (cutoff_hz * sig.ts)))
+    rows = np.flatnonzero(sel)[::step]
+    frame = {"force": target[rows], "velocity": vel[rows], "acceleration": acc[rows],
+             "friction": target[rows]}
+    # only its Coulomb level is used (the start of the dynamic fit): its doubts about other
+    # parameters go to the report's details, not to the user as warnings
+    with _quiet(logging.getLogger(StribeckBaseline.fit.__module__)):
+        fit = StribeckBaseline(estimate_mass=free_mass, decimate=1).fit(frame, target[rows])
+    resid = fit.predict(frame) - target[rows]
     # the residual is correlated over ~1/(2·fc) s: inflate the LS standard deviations
-    tau = autocorr_time(gapless(resid, sel), int(3.0 / (cutoff_hz * sig.ts)))
+    tau = autocorr_time(resid, max(1, int(3.0 / (cutoff_hz * sig.ts * step))))
     infl = math.sqrt(tau)
     rename = {"viscous_Ns_per_m": "viscous_N_s_per_m", "offset_N": "load_force_N"}
     values = {rename.get(k, k): float(fit.params_[k]) for k in fit.std_}
     std = {rename.get(k, k): v * infl for k, v in fit.std_.items()}
-    out.update(values=values, std=std, tau=tau, n=int(np.count_nonzero(sel)),
+    out.update(values=values, std=std, tau=tau, n=int(rows.size), doubts=list(fit.warnings_),
                relative_error=float(fit.relative_error_),
                model="static Stribeck curve, sliding samples (StribeckBaseline)")
     return out
+
+
+@contextlib.contextmanager
+def _quiet(logger: logging.Logger) -> Iterator[None]:
+    """Drop ``logger``'s warnings for the time of the block."""
+    def drop(record: logging.LogRecord) -> bool:
+        return record.levelno < logging.WARNING
+
+    logger.addFilter(drop)
+    try:
+        yield
+    finally:
+        logger.removeFilter(drop)
 
 
 @numba.njit(cache=True)
@@ -258,7 +285,7 @@ def fit_dynamic(sig: Signals, keep: np.ndarray, cylinder: CylinderParams,
             f_nl = (fc + (fs - fc) * np.exp(-r * r)) * np.tanh(
                 v_state / friction.smooth_sign_m_per_s)
             f_nl = np.where(stick, f_stick, f_nl)
-        target = force - diff.smooth(f_nl, sig.ts)
+        target = force - lowpass(f_nl, cutoff_hz, sig.ts)  # = diff.smooth, designed once
         if not free_mass:
             target = target - cylinder.mass_kg * acc
         if not free_friction:

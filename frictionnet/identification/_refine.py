@@ -313,7 +313,8 @@ def refine_twin(sig: Signals, keep: np.ndarray, twin: RigConfig, names: list[str
         friction=twin.friction, valve=twin.valve, names=tuple(names), window_s=window_s,
         min_speed_m_per_s=min_speed, noise=noise,
         fixed_std={k: e["std"] for k, e in estimates.items() if k not in names
-                   and k not in ("ce_V", "cd_V", "leakage_m3_per_s_Pa")})
+                   and k not in ("ce_V", "cd_V", "leakage_m3_per_s_Pa")
+                   and (hasattr(cylinder, k) or hasattr(twin.friction, k))})
     if "rejected" not in out:
         far = [k for k in names if not 0.5 <= out["values"][k] / getattr(cylinder, k) <= 2.0]
         if far:

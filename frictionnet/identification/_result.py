@@ -24,6 +24,10 @@ def table_key(name: str) -> str:
         return f"cylinder.{name}"
     if name in _VALVE_FIELDS:
         return f"valve.{name}"
+    if name in {f.name for f in dataclasses.fields(SensorParams)}:
+        return f"sensors.{name}"
+    if name in {f.name for f in dataclasses.fields(CascadeGains)} or name == "delay_samples":
+        return f"controller.{name}"
     return f"friction.{name}"
 
 
@@ -107,12 +111,16 @@ class IdentificationResult:
 
     @property
     def sensors(self) -> SensorParams:
-        """The starting rig's sensors (``rig.sensors``)."""
+        """The twin's sensors (``rig.sensors``): the noise measured from the log, the rest
+        from the starting rig.
+        """
         return self.rig.sensors
 
     @property
     def gains(self) -> CascadeGains:
-        """The starting rig's controller gains (``rig.gains``)."""
+        """The twin's controller gains (``rig.gains``): the logged run's controller's, see
+        ``details["controller"]`` for where they came from.
+        """
         return self.rig.gains
 
     def value(self, name: str) -> float:
@@ -153,7 +161,8 @@ class IdentificationResult:
         return {
             "twin": {"cylinder": self.cylinder.to_dict(), "valve": self.valve.to_dict(),
                      "friction": self.friction.to_dict(), "sensors": self.sensors.to_dict(),
-                     "controller": self.gains.to_dict()},
+                     "controller": {**self.gains.to_dict(),
+                                    "delay_samples": self.rig.delay_samples}},
             "estimates": self.estimates,
             "assumed": self.assumed,
             "validation": self.validation,

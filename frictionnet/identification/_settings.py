@@ -13,7 +13,8 @@ from ..params import check_finite, check_positive
 __all__ = ["IdentifySettings", "FREE_GROUPS", "check_free"]
 
 #: Parameter groups that `identify` can estimate (``free=``).
-FREE_GROUPS = ("mass", "friction", "bulk_modulus", "valve_gain", "leakage", "deadzone")
+FREE_GROUPS = ("mass", "friction", "bulk_modulus", "valve_gain", "leakage", "deadzone",
+               "sensor_noise")
 
 
 @dataclass(frozen=True)
@@ -57,6 +58,9 @@ class IdentifySettings:
         twin (needs a reference; skipped otherwise). Default False: measured gain small.
     iv_iterations : int
         Simulate → re-solve iterations of the instrumental-variable step (≥ 0).
+    max_delay_samples : int
+        Longest computation delay the delay search considers [samples] (≥ 0): candidates
+        0, 1, … are scanned up to two past the best or this bound.
     """
 
     mech_cutoff_hz: float = 15.0
@@ -73,6 +77,7 @@ class IdentifySettings:
     refine_min_speed_m_per_s: float = 0.05
     instrumental_variables: bool = False
     iv_iterations: int = 2
+    max_delay_samples: int = 5
 
     def __post_init__(self) -> None:
         check_finite(self)
@@ -85,10 +90,11 @@ class IdentifySettings:
         if not 0 < self.stroke_margin < 1:
             raise ParameterError("IdentifySettings.stroke_margin",
                                  f"must be in (0, 1), got {self.stroke_margin!r}")
-        n = self.iv_iterations
-        if isinstance(n, bool) or not isinstance(n, int) or n < 0:
-            raise ParameterError("IdentifySettings.iv_iterations",
-                                 f"must be an integer ≥ 0, got {n!r}")
+        for name in ("iv_iterations", "max_delay_samples"):
+            n = getattr(self, name)
+            if isinstance(n, bool) or not isinstance(n, int) or n < 0:
+                raise ParameterError(f"IdentifySettings.{name}",
+                                     f"must be an integer ≥ 0, got {n!r}")
         for name in ("refine", "instrumental_variables"):
             if not isinstance(getattr(self, name), bool):
                 raise ParameterError(f"IdentifySettings.{name}",

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import os
 from dataclasses import dataclass
-from functools import cached_property
+from functools import cached_property, lru_cache
 from typing import Any
 
 import numpy as np
@@ -16,7 +16,7 @@ from ..data import EXTRA_COLUMNS, LogData, read_log
 from ..errors import InputError, ParameterError
 from ..params import CylinderParams, ValveParams
 
-__all__ = ["Signals", "read_signals", "lowpass", "dilate", "usable_samples"]
+__all__ = ["Signals", "read_signals", "lowpass", "dilate", "usable_samples", "declared_delay"]
 
 #: Fewest samples a log must have to be identified (a few seconds of motion).
 MIN_SAMPLES = 2000
@@ -87,8 +87,7 @@ class Signals:
         return np.gradient(self.smooth_y, self.ts)
 
 
-def read_signals(log: Any, *, delay_samples: int | None = None,
-                 default_delay: int = 0) -> Signals:
+def read_signals(log: Any, *, delay_samples: int = 0) -> Signals:
     """The signals of ``log``, read once.
 
     Parameters
@@ -99,11 +98,9 @@ def read_signals(log: Any, *, delay_samples: int | None = None,
         and units, read with ``extra=EXTRA_COLUMNS``), or a log in memory.
         Columns ``t``, ``y``, ``pa``, ``pb``, ``uc`` (or ``u``), optionally ``yd`` and
         ``fault``; uniform sampling.
-    delay_samples : int, optional
-        Computation delay of the logged rig [samples]; None: the log metadata's
-        ``rig.delay_samples``, else ``default_delay``.
-    default_delay : int
-        The delay when neither the argument nor the metadata gives one.
+    delay_samples : int
+        Computation delay of the logged rig [samples] (`identify` finds it: see
+        `frictionnet.identification._delay`).
 
     Returns
     -------
@@ -136,8 +133,6 @@ def read_signals(log: Any, *, delay_samples: int | None = None,
         raise InputError(f"{where}: {len(frame)} samples, too few to identify (need ≥ "
                          f"{MIN_SAMPLES}, a few seconds of motion)")
     metadata = dict(data.metadata or {})
-    if delay_samples is None:
-        delay_samples = (metadata.get("rig") or {}).get("delay_samples", default_delay) or 0
     if isinstance(delay_samples, bool) or not isinstance(delay_samples, int | np.integer) \
             or delay_samples < 0:
         raise ParameterError("delay_samples", f"must be an integer ≥ 0, got {delay_samples!r}")
@@ -154,10 +149,17 @@ def read_signals(log: Any, *, delay_samples: int | None = None,
 
 def lowpass(x: np.ndarray, cutoff_hz: float, ts: float, order: int = 4) -> np.ndarray:
     """Zero-phase Butterworth low-pass (`scipy.signal.sosfiltfilt`) along axis 0."""
-    from scipy.signal import butter, sosfiltfilt
+    from scipy.signal import sosfiltfilt
 
-    sos = butter(order, cutoff_hz, fs=1.0 / ts, output="sos")
-    return sosfiltfilt(sos, x, axis=0)
+    return sosfiltfilt(_butter_sos(int(order), float(cutoff_hz), float(ts)), x, axis=0)
+
+
+@lru_cache(maxsize=64)
+def _butter_sos(order: int, cutoff_hz: float, ts: float) -> np.ndarray:
+    """`scipy.signal.butter` sections, designed once per (order, cut-off, period)."""
+    from scipy.signal import butter
+
+    return butter(order, cutoff_hz, fs=1.0 / ts, output="sos")  # (scipy only reads it)
 
 
 def dilate(bad: np.ndarray, n: int) -> np.ndarray:
@@ -182,3 +184,13 @@ def usable_samples(sig: Signals, cylinder: CylinderParams, valve: ValveParams,
                 "saturation": int(np.count_nonzero(np.abs(sig.uc) >= valve.u_max_V)),
                 "fault": int(np.count_nonzero(sig.fault))}
     return keep, left_out
+
+
+def declared_delay(metadata: dict[str, Any]) -> int | None:
+    """The computation delay a log's metadata declares (``rig.delay_samples``), or None."""
+    value = (metadata.get("rig") or {}).get("delay_samples") if isinstance(
+        metadata.get("rig"), dict) else None
+    if isinstance(value, bool) or not isinstance(value, int | float) or not value >= 0 \
+            or int(value) != value:
+        return None
+    return int(value)

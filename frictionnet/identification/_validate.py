@@ -21,7 +21,8 @@ from ..trajectory import Trajectory, reference_trajectory
 from ._signals import Signals, lowpass
 from ._stats import fit_percent
 
-__all__ = ["LoggedRun", "logged_run", "validate_twin", "poor_validation", "POOR_LIMITS"]
+__all__ = ["LoggedRun", "LoggedController", "logged_controller", "logged_run", "validate_twin",
+           "poor_validation", "POOR_LIMITS", "GUESSED"]
 
 _log = logging.getLogger(__name__)
 
@@ -33,13 +34,63 @@ POOR_LIMITS = {"velocity_fit_percent": ("open_loop", 80.0, "open-loop velocity f
 
 
 @dataclass(frozen=True)
-class LoggedRun:
-    """The logged run's reference and what its controller believed and ran with."""
+class LoggedController:
+    """The controller that ran the logged run, as far as the log's metadata, the start rig
+    file and the options tell, and where each part came from.
 
-    trajectory: Any
+    Attributes
+    ----------
+    gains : CascadeGains
+        Its gains, at the log's sample period.
+    cylinder, valve : CylinderParams, ValveParams
+        What it believed about the rig (the law's parameters, the dead-zone compensation).
+    sources : dict
+        ``"gains"`` and ``"beliefs"`` -> ``"options"``, ``"LOG.json"``, ``"start rig"`` or
+        ``"paper preset (guessed)"``.
+    """
+
+    gains: CascadeGains
     cylinder: CylinderParams
     valve: ValveParams
-    gains: CascadeGains
+    sources: dict[str, str]
+
+    @property
+    def guessed(self) -> bool:
+        """Whether any part is the paper preset's, not the logged run's."""
+        return any(v.endswith(GUESSED) for v in self.sources.values())
+
+    def to_dict(self) -> dict[str, Any]:
+        """For the report: sources, gains and beliefs."""
+        return {"sources": dict(self.sources), "guessed": self.guessed,
+                "gains": self.gains.to_dict(), "believes": {"cylinder": self.cylinder.to_dict(),
+                                                            "valve": self.valve.to_dict()}}
+
+
+#: The source of a controller part that nothing gave.
+GUESSED = "paper preset (guessed)"
+
+
+@dataclass(frozen=True)
+class LoggedRun:
+    """The logged run's reference and the controller that ran it."""
+
+    trajectory: Any
+    controller: LoggedController
+
+    @property
+    def cylinder(self) -> CylinderParams:
+        """What the controller believed about the cylinder."""
+        return self.controller.cylinder
+
+    @property
+    def valve(self) -> ValveParams:
+        """What the controller believed about the valve."""
+        return self.controller.valve
+
+    @property
+    def gains(self) -> CascadeGains:
+        """The controller's gains."""
+        return self.controller.gains
 
     def on(self, plant: RigConfig, sig: Signals) -> RigConfig:
         """``plant`` run by this controller, with the log's computation delay."""
@@ -47,31 +98,95 @@ class LoggedRun:
                              controller_valve=self.valve, delay_samples=sig.delay)
 
 
-def _log_params(meta: Mapping[str, Any], cylinder: CylinderParams, valve: ValveParams
-                ) -> tuple[CylinderParams, ValveParams]:
-    """What the logged run's controller believed, from its metadata (else the given ones)."""
-    law = (meta.get("controller") or {}).get("law_params") or {}
-    dz = (meta.get("controller") or {}).get("deadzone") or {}
-    cyl_fields = {f.name for f in dataclasses.fields(CylinderParams)}
-    changes = {k: float(v) for k, v in law.items() if k in cyl_fields}
+def _metadata_gains(meta: Mapping[str, Any]) -> CascadeGains | None:
+    """The controller gains recorded in a log's metadata (``controller.gains``), or None."""
+    gains = (meta.get("controller") or {}).get("gains") if isinstance(
+        meta.get("controller"), Mapping) else None
+    if not isinstance(gains, Mapping):
+        return None
+    known = {f.name for f in dataclasses.fields(CascadeGains)}
     try:
-        cyl = dataclasses.replace(cylinder, **changes)
-        val = dataclasses.replace(valve, **{k: float(dz[k]) for k in ("ce_V", "cd_V", "u_max_V")
-                                            if k in dz})
+        return CascadeGains(**{k: float(v) for k, v in gains.items() if k in known})
     except (ParameterError, TypeError, ValueError):
-        return cylinder, valve
+        return None
+
+
+def _metadata_beliefs(meta: Mapping[str, Any], cylinder: CylinderParams, valve: ValveParams
+                      ) -> tuple[CylinderParams, ValveParams] | None:
+    """What the logged run's controller believed, from its metadata (``law_params``,
+    ``deadzone``), the fields it does not give from ``cylinder``/``valve``; None without.
+    """
+    ctrl = meta.get("controller") if isinstance(meta.get("controller"), Mapping) else {}
+    law = ctrl.get("law_params") if isinstance(ctrl.get("law_params"), Mapping) else {}
+    dz = ctrl.get("deadzone") if isinstance(ctrl.get("deadzone"), Mapping) else {}
+    cyl_fields = {f.name for f in dataclasses.fields(CylinderParams)}
+    changes = {k: v for k, v in law.items() if k in cyl_fields}
+    edges = {k: dz[k] for k in ("ce_V", "cd_V", "u_max_V") if k in dz}
+    if not changes and not edges:
+        return None
+    try:
+        cyl = dataclasses.replace(cylinder, **{k: float(v) for k, v in changes.items()})
+        val = dataclasses.replace(valve, **{k: float(v) for k, v in edges.items()})
+    except (ParameterError, TypeError, ValueError):
+        return None
     return cyl, val
 
 
-def logged_run(sig: Signals, start: RigConfig, trajectory: Any = None) -> LoggedRun | None:
+#: The gains that make a controller: given all, nothing of it is guessed.
+_KEY_GAINS = ("kp_per_s", "kd_N_s_per_m", "lambda_per_s")
+
+
+def logged_controller(sig: Signals, start: RigConfig, *, start_given: bool,
+                      gains: CascadeGains | Mapping[str, float] | None = None
+                      ) -> LoggedController:
+    """The logged run's controller: the gains from ``gains`` (a `CascadeGains`, or some of
+    its fields over the next source), else the log's metadata, else the start rig (when one
+    was given), else the paper's; the beliefs from the metadata, else the start rig's
+    (``controller_cylinder``/``controller_valve`` or its parameters), else the paper's.
+    Parts nobody gave are marked `GUESSED`.
+    """
+    meta = sig.metadata
+    paper = RigConfig()
+    sources = {}
+    if isinstance(gains, CascadeGains):
+        g, sources["gains"] = gains, "options"
+    else:
+        if (logged := _metadata_gains(meta)) is not None:
+            g, sources["gains"] = logged, "LOG.json"
+        elif start_given:
+            g, sources["gains"] = start.gains, "start rig"
+        else:
+            g, sources["gains"] = paper.gains, GUESSED
+        if gains:
+            g = g.with_(**dict(gains))
+            base = sources["gains"]
+            if base == GUESSED and all(k in gains for k in _KEY_GAINS):
+                sources["gains"] = "options"
+            else:
+                sources["gains"] = f"options ({', '.join(sorted(gains))}) over {base}"
+    if abs(g.ts_s - sig.ts) > 1e-9 * sig.ts:
+        g = g.with_(ts_s=sig.ts)
+    base = (start.believed_cylinder, start.believed_valve) if start_given else (
+        paper.cylinder, paper.valve)
+    beliefs = _metadata_beliefs(meta, *base)
+    if beliefs is not None:
+        sources["beliefs"] = "LOG.json"
+    elif start_given:
+        beliefs, sources["beliefs"] = base, "start rig"
+    else:
+        beliefs, sources["beliefs"] = base, GUESSED
+    return LoggedController(gains=g, cylinder=beliefs[0], valve=beliefs[1], sources=sources)
+
+
+def logged_run(sig: Signals, controller: LoggedController,
+               trajectory: Any = None) -> LoggedRun | None:
     """The logged run's reference (``trajectory``, else the metadata's knots, else the ``yd``
-    column; None without one) and controller: the start rig's beliefs where it has them,
-    else the log metadata's, else the start parameters; the start gains at the log's period.
+    column; None without one) and its controller.
     """
     meta = sig.metadata
     traj = trajectory
     if traj is None:
-        tmeta = meta.get("trajectory") or {}
+        tmeta = meta.get("trajectory") if isinstance(meta.get("trajectory"), Mapping) else {}
         if tmeta.get("t_knots_s") and tmeta.get("y_knots_m"):
             traj = Trajectory(tuple(tmeta["t_knots_s"]), tuple(tmeta["y_knots_m"]),
                               name=str(tmeta.get("name", "logged")))
@@ -79,15 +194,7 @@ def logged_run(sig: Signals, start: RigConfig, trajectory: Any = None) -> Logged
             traj = reference_trajectory(sig.t, sig.yd, name="logged yd", source="log")
         else:
             return None
-    ctrl_cyl, ctrl_valve = _log_params(meta, start.cylinder, start.valve)
-    if start.controller_cylinder is not None:
-        ctrl_cyl = start.controller_cylinder
-    if start.controller_valve is not None:
-        ctrl_valve = start.controller_valve
-    gains = start.gains
-    if abs(gains.ts_s - sig.ts) > 1e-9 * sig.ts:
-        gains = gains.with_(ts_s=sig.ts)
-    return LoggedRun(trajectory=traj, cylinder=ctrl_cyl, valve=ctrl_valve, gains=gains)
+    return LoggedRun(trajectory=traj, controller=controller)
 
 
 def _bristle_state(friction: Any, v: np.ndarray, fa: np.ndarray) -> np.ndarray:
@@ -180,6 +287,9 @@ def validate_closed_loop(sig: Signals, twin: RigConfig, run: LoggedRun | None, *
         traces["closed_loop"] = {"t_s": sig.t[:n].copy(), "e_log_m": e_log, "e_twin_m": e_twin}
     return {
         "controller": "cascade (CC, no friction feed-forward)",
+        "controller_sources": dict(run.controller.sources),
+        "controller_guessed": run.controller.guessed,
+        "gains": run.gains.to_dict(),
         "delay_samples": sig.delay,
         "controller_believes": {"cylinder": run.cylinder.to_dict(),
                                 "valve": run.valve.to_dict()},
@@ -195,17 +305,20 @@ def validate_closed_loop(sig: Signals, twin: RigConfig, run: LoggedRun | None, *
     }
 
 
-def poor_validation(validation: Mapping[str, Any]) -> list[str]:
+def poor_validation(validation: Mapping[str, Any], *, closed_loop: bool = True) -> list[str]:
     """The validation figures that say the twin is poor (a fit % below `POOR_LIMITS`, a
     tracking-error RMS of twin and log more than 25 % apart); empty for a good twin.
+    ``closed_loop=False`` leaves the closed-loop figures out (a guessed controller).
     """
     out = []
     for key, (part, limit, label) in POOR_LIMITS.items():
+        if part == "closed_loop" and not closed_loop:
+            continue
         value = validation.get(part, {}).get(key)
         if value is not None and math.isfinite(value) and value < limit:
             out.append(f"{label} {value:.1f} % (< {limit:g} %)")
     ratio = validation.get("closed_loop", {}).get("tracking_error_rms_ratio")
-    if ratio is not None and math.isfinite(ratio) and not 0.8 <= ratio <= 1.25:
+    if closed_loop and ratio is not None and math.isfinite(ratio) and not 0.8 <= ratio <= 1.25:
         out.append(f"tracking-error RMS twin/log {ratio:.2f}")
     return out
 
@@ -221,7 +334,17 @@ def validate_twin(sig: Signals, keep: np.ndarray, force: np.ndarray,
                                                   window_s=window_s, traces=traces),
                   "closed_loop": validate_closed_loop(sig, twin, run, seed=seed,
                                                       traces=traces)}
-    poor = poor_validation(validation)
+    guessed = run is not None and run.controller.guessed
+    poor = poor_validation(validation, closed_loop=not guessed)
+    if guessed and "tracking_error_fit_percent" in validation["closed_loop"]:
+        parts = [k for k, v in run.controller.sources.items() if v.endswith(GUESSED)]
+        validation["closed_loop"]["note"] = (
+            f"the logged run's controller {' and '.join(parts)} are not known (no LOG.json "
+            "and no start rig file): the closed loop replayed the paper's; its figures do "
+            "not judge the twin")
+        _log.warning("identify: closed-loop validation: %s; give the rig file of the "
+                     "logged run's controller (--rig) or its gains (--kp, --kd, --lambda)",
+                     validation["closed_loop"]["note"])
     if poor:
         validation["warning"] = ("the twin does not reproduce the log: " + "; ".join(poor)
                                  + " — check the computation delay, the valve's spool "
