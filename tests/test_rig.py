@@ -480,3 +480,42 @@ def test_static_stribeck_breakaway_keeps_the_static_friction():
     assert rhs(0.0, 0.0, 0.5 * fs, p) == pytest.approx((0.5 * fs, 0.0))
     v = 0.05  # sliding: the Stribeck curve with viscous friction
     assert rhs(v, 0.0, 0.0, p)[0] == pytest.approx(fr.steady_state(v), rel=1e-9)
+
+
+@pytest.mark.parametrize("friction", [LuGreFriction(), StribeckFriction()],
+                         ids=["lugre", "stribeck"])
+def test_built_in_friction_inline_matches_the_function_argument(friction):
+    """A built-in friction model runs inline in the plant (friction code in the plant
+    parameters); the result is bit for bit the one through its right-hand side function,
+    over sliding, sticking and the Stribeck curve's skipped exp."""
+    from frictionnet.rig._plant import _FRICTION, plant_period, plant_period_builtin
+
+    pp = plant_params(CylinderParams(), "two-chamber", substep_s=1e-4, friction=friction)
+    assert pp[_FRICTION] in (1.0, 2.0)
+    generic = pp.copy()
+    generic[_FRICTION] = 0.0  # the function argument
+    fp = np.ascontiguousarray(friction.params_array())
+    rng = np.random.default_rng(3)
+    for v, ue in zip([0.0, 1e-5, -2e-3, 0.05, -0.4, 3.0], rng.uniform(-10, 10, 6), strict=True):
+        x = np.array([0.1, v, 6e6, 5e6, 1e-5, 0.0, 0.0])
+        a, b, c = x.copy(), x.copy(), x.copy()
+        ra = plant_period_builtin()(a, ue, 1e-4, 10, pp, fp, 1.0)
+        rb = plant_period()(b, ue, 1e-4, 10, pp, friction.rhs, fp, 1.0)
+        rc = plant_period()(c, ue, 1e-4, 10, generic, friction.rhs, fp, 1.0)
+        assert ra == rb == rc and not np.allclose(a, x)
+        assert a.tobytes() == b.tobytes() == c.tobytes()
+
+
+@pytest.mark.parametrize("fc, fs", [(250.0, 350.0), (300.0, 240.0), (1.0, 1e5), (256.0, 512.0)])
+def test_the_stribeck_curve_skips_exp_only_where_it_cannot_change_the_result(fc, fs):
+    """Above `negligible_above` the curve is Fc to the last bit: the skipped exp leaves every
+    value the full formula gives (and the threshold is not so high that nothing is skipped)."""
+    from frictionnet.rig._friction import _TANH_ONE_ABOVE, _stribeck, negligible_above
+
+    rr_max = negligible_above(fc, fs)
+    assert 0.0 < rr_max < 60.0
+    for rr in np.linspace(0.5 * rr_max, 3.0 * rr_max, 2001):
+        assert _stribeck(fc, fs, rr, rr_max) == fc + (fs - fc) * math.exp(-rr)
+    assert fc + (fs - fc) * math.exp(-0.9 * rr_max) != fc or fs == fc  # the cut is not loose
+    for x in np.linspace(_TANH_ONE_ABOVE, 40.0, 500):
+        assert math.tanh(x) == 1.0 and math.tanh(-x) == -1.0

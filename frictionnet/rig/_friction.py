@@ -89,14 +89,27 @@ class FrictionModel(Protocol):
 
 #: exp(−x) is exactly 0.0 in float64 for x above this (the smallest subnormal is exp(−744.4)).
 _EXP_ZERO_ABOVE = 746.0
+#: tanh(x) is exactly ±1.0 in float64 (and in the C library's tanh) for |x| above this.
+_TANH_ONE_ABOVE = 22.0
+
+
+def negligible_above(fc: float, fs: float) -> float:
+    """The (v/vs)² above which the Stribeck curve Fc + (Fs − Fc)·exp(−(v/vs)²) is Fc to the
+    last bit: |Fs − Fc|·exp(−r²) stays below a twentieth of Fc's unit in the last place, so
+    Fc + it rounds to Fc and exp need not be evaluated (at most `_EXP_ZERO_ABOVE`).
+    """
+    d = abs(float(fs) - float(fc))
+    if d == 0.0:
+        return 0.0
+    return min(_EXP_ZERO_ABOVE, math.log(8.0 * d / math.ulp(float(fc))) + 1.0)
 
 
 @numba.njit(cache=True, inline="always")
-def _stribeck(fc, fs, rr):
-    """Stribeck curve gs = Fc + (Fs − Fc)·exp(−rr) with rr = (v/vs)²; exp's underflow
-    (fast sliding: rr is thousands) skipped, which leaves the result bit for bit the same.
+def _stribeck(fc, fs, rr, rr_max):
+    """Stribeck curve gs = Fc + (Fs − Fc)·exp(−rr) with rr = (v/vs)²; exp skipped above
+    ``rr_max`` (`negligible_above`), which leaves the result bit for bit the same.
     """
-    if rr > _EXP_ZERO_ABOVE:
+    if rr > rr_max:
         return fc + (fs - fc) * 0.0
     return fc + (fs - fc) * math.exp(-rr)
 
@@ -106,7 +119,7 @@ def _lugre_rhs(v, z, f_applied, p):
     """LuGre with Stribeck curve: FA = σ0·z + σ1·ż + σ2·v, ż = v − σ0·|v|·z/gs(v)."""
     fc, fs, vs, s0, s1, s2 = p[0], p[1], p[2], p[3], p[4], p[5]
     r = v / vs
-    gs = _stribeck(fc, fs, r * r)
+    gs = _stribeck(fc, fs, r * r, p[6])
     dz = v - s0 * abs(v) * z / gs
     return s0 * z + s1 * dz + s2 * v, dz
 
@@ -122,8 +135,10 @@ def _stribeck_rhs(v, z, f_applied, p):
         # breaking away (Karnopp): the full static friction opposes the applied force
         return math.copysign(fs, f_applied) + s2 * v, 0.0
     r = v / vs
-    gs = _stribeck(fc, fs, r * r)
-    return gs * math.tanh(v / eps) + s2 * v, 0.0
+    gs = _stribeck(fc, fs, r * r, p[7])
+    x = v / eps
+    sign = math.copysign(1.0, x) if abs(x) > _TANH_ONE_ABOVE else math.tanh(x)
+    return gs * sign + s2 * v, 0.0
 
 
 def _stribeck_curve(v: np.ndarray, fc: float, fs: float, vs: float) -> np.ndarray:
@@ -185,10 +200,10 @@ class LuGreFriction:
         return _lugre_rhs
 
     def params_array(self) -> np.ndarray:
-        """(Fc, Fs, vs, σ0, σ1, σ2) as float64."""
+        """(Fc, Fs, vs, σ0, σ1, σ2) and the Stribeck curve's `negligible_above` as float64."""
         return np.array([self.coulomb_N, self.static_N, self.stribeck_velocity_m_per_s,
-                         self.sigma0_N_per_m, self.sigma1_N_s_per_m, self.sigma2_N_s_per_m],
-                        dtype=np.float64)
+                         self.sigma0_N_per_m, self.sigma1_N_s_per_m, self.sigma2_N_s_per_m,
+                         negligible_above(self.coulomb_N, self.static_N)], dtype=np.float64)
 
     def steady_state(self, velocity_m_per_s: np.ndarray | float) -> np.ndarray:
         """Friction [N] in steady sliding at constant velocity [m/s]: gs(v)·sign(v) + σ2·v."""
@@ -256,11 +271,13 @@ class StribeckFriction:
         return _stribeck_rhs
 
     def params_array(self) -> np.ndarray:
-        """(Fc, Fs, vs, σ2, ε, v_stick, d_stick) as float64."""
+        """(Fc, Fs, vs, σ2, ε, v_stick, d_stick) and the Stribeck curve's `negligible_above`
+        as float64.
+        """
         return np.array([self.coulomb_N, self.static_N, self.stribeck_velocity_m_per_s,
                          self.viscous_N_s_per_m, self.smooth_sign_m_per_s,
-                         self.stick_velocity_m_per_s, self.stick_damping_N_s_per_m],
-                        dtype=np.float64)
+                         self.stick_velocity_m_per_s, self.stick_damping_N_s_per_m,
+                         negligible_above(self.coulomb_N, self.static_N)], dtype=np.float64)
 
     def steady_state(self, velocity_m_per_s: np.ndarray | float) -> np.ndarray:
         """Sliding friction [N] at constant velocity [m/s]: gs(v)·tanh(v/ε) + σ2·v."""

@@ -28,8 +28,9 @@ the spool and stable at any bandwidth (a fast spool, ωv·dt ≫ 1, would make a
 RK4 step on the spool state diverge).
 
 All functions are numba-compiled; the friction right-hand side is passed in as a function
-(see `frictionnet.rig._friction`). `plant_period` is the per-period step compiled for the
-Python loop (`frictionnet.rig._jit.CachedKernel`: once per installation).
+(see `frictionnet.rig._friction`); a built-in model's is run inline. `plant_period` is the
+per-period step compiled for the Python loop, `plant_period_builtin` the same for a built-in
+friction model (`frictionnet.rig._jit.CachedKernel`: once per installation).
 """
 
 from __future__ import annotations
@@ -39,14 +40,16 @@ import math
 import numba
 import numpy as np
 from numba import types
+from numba.extending import overload
 from scipy.linalg import expm
 
 from ..params import CylinderParams, ValveParams
-from ._friction import FRICTION_RHS_TYPE
+from ._friction import FRICTION_RHS_TYPE, _lugre_rhs, _stribeck_rhs
 from ._jit import CachedKernel
 
 __all__ = ["SQRT_LINEAR_BELOW_PA", "HYDRAULICS", "STATE_SIZE", "plant_params",
-           "spool_mean_opening", "spool_preroll", "plant_period"]
+           "spool_mean_opening", "spool_preroll", "plant_period",
+           "plant_period_builtin"]
 
 #: Length of the plant state (y, ẏ, pa, pb, z, xv, ẋv).
 STATE_SIZE = 7
@@ -55,6 +58,9 @@ STATE_SIZE = 7
 _SPOOL = 11
 #: Index of 1/M [1/kg] (the acceleration multiplies by it rather than dividing by M).
 _INV_MASS = 20
+#: Index of the friction code: 1 LuGre, 2 static Stribeck (their right-hand sides compiled
+#: into the plant), 0 any other model (called through its first-class function).
+_FRICTION = 21
 
 
 #: Below this pressure drop [Pa] the valve's √Δp is replaced by the linear secant Δp/√d0.
@@ -83,11 +89,14 @@ def spool_transition(valve: ValveParams, t_s: float) -> np.ndarray:
 
 
 def plant_params(cylinder: CylinderParams, hydraulics: str,
-                 valve: ValveParams | None = None, substep_s: float = 1e-4) -> np.ndarray:
+                 valve: ValveParams | None = None, substep_s: float = 1e-4,
+                 friction: object = None) -> np.ndarray:
     """Pack the plant parameters for the compiled functions (float64 array).
 
     ``valve`` (spool dynamics) and ``substep_s`` (the RK4 step [s], for the spool's exact
-    transition) matter only for a valve with ``spool_order`` > 0.
+    transition) matter only for a valve with ``spool_order`` > 0. ``friction``: the model
+    whose right-hand side the plant will be given; a built-in one (LuGre, static Stribeck)
+    is run inline (the same function, no call through a pointer).
     """
     c = cylinder
     head = [c.mass_kg, c.area_m2, c.volume_m3, c.bulk_modulus_Pa,
@@ -99,10 +108,16 @@ def plant_params(cylinder: CylinderParams, hydraulics: str,
     for t in (0.5 * substep_s, substep_s):
         spool += (spool_transition(valve, t).ravel().tolist() if order
                   else [0.0, 0.0, 0.0, 0.0])
-    return np.array(head + spool + [1.0 / c.mass_kg], dtype=np.float64)
+    return np.array(head + spool + [1.0 / c.mass_kg, _friction_code(friction)],
+                    dtype=np.float64)
 
 
-@numba.njit(cache=True)
+def _friction_code(friction: object) -> float:
+    rhs = getattr(friction, "rhs", None)
+    return 1.0 if rhs is _lugre_rhs else 2.0 if rhs is _stribeck_rhs else 0.0
+
+
+@numba.njit(cache=True, inline="always")
 def _signed_sqrt(d, d0):
     """sign(d)·√|d|, linear (d/√d0) for |d| < d0."""
     if d >= d0:
@@ -112,13 +127,41 @@ def _signed_sqrt(d, d0):
     return d / math.sqrt(d0)
 
 
+_lugre_inline = numba.njit(inline="always")(_lugre_rhs.py_func)
+_stribeck_inline = numba.njit(inline="always")(_stribeck_rhs.py_func)
+
+
+@numba.njit(inline="always")
+def _friction(v, z, f_applied, pp, fric, fp):
+    """The friction right-hand side: a built-in model's inline, any other through ``fric``."""
+    code = pp[_FRICTION]
+    if code == 1.0:
+        return _lugre_inline(v, z, f_applied, fp)
+    if code == 2.0:
+        return _stribeck_inline(v, z, f_applied, fp)
+    return _custom(fric, v, z, f_applied, fp)
+
+
+def _custom(fric, v, z, f_applied, fp):
+    """``fric(v, z, f_applied, fp)``; with ``fric`` None (compiled for the built-in models
+    only, see `plant_period_builtin`) never reached.
+    """
+
+
+@overload(_custom, inline="always")
+def _custom_impl(fric, v, z, f_applied, fp):
+    if isinstance(fric, types.NoneType):
+        return lambda fric, v, z, f_applied, fp: (math.nan, math.nan)
+    return lambda fric, v, z, f_applied, fp: fric(v, z, f_applied, fp)
+
+
 @numba.njit(inline="always")
 def _rhs(y, v, pa, pb, z, ue, pp, fric, fp):
     """Time derivatives of the state; also returns the friction force FA [N]."""
     area, volume, beta = pp[1], pp[2], pp[3]
     ps, p0, ks, cl, load, d0 = pp[4], pp[5], pp[6], pp[7], pp[8], pp[10]
     f_applied = area * (pa - pb) - load
-    fa, dz = fric(v, z, f_applied, fp)
+    fa, dz = _friction(v, z, f_applied, pp, fric, fp)
     acc = (f_applied - fa) * pp[_INV_MASS]
     ql = cl * (pa - pb)
     if pp[9] < 0.5:  # two chambers
@@ -301,3 +344,20 @@ plant_period = CachedKernel(
         _vec, types.float64, types.float64, types.int64, _vec, FRICTION_RHS_TYPE, _vec,
         types.float64),
     dependencies=("rig/_plant.py", "rig/_friction.py", "rig/_jit.py"), name="_plant.period")
+
+
+def _plant_period_builtin(x, ue, dt, n_sub, pp, fp, y_limit):
+    """`_plant_period` for a built-in friction model (``pp``'s friction code 1 or 2: its
+    right-hand side inlined); no friction function crosses the Python boundary, which costs
+    a conversion of ~0.1 ms per call (the Python loop calls once per control period).
+    """
+    return _plant_period(x, ue, dt, n_sub, pp, None, fp, y_limit)
+
+
+#: `plant_period` for the built-in friction models (LuGre, static Stribeck).
+plant_period_builtin = CachedKernel(
+    _plant_period_builtin,
+    types.Tuple((types.boolean, types.float64, types.float64))(
+        _vec, types.float64, types.float64, types.int64, _vec, _vec, types.float64),
+    dependencies=("rig/_plant.py", "rig/_friction.py", "rig/_jit.py"),
+    name="_plant.period_builtin")

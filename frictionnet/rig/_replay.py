@@ -116,7 +116,8 @@ def replay_open_loop(*, cylinder: CylinderParams, friction: Any, x0: np.ndarray,
         raise ParameterError("starts", "windows must lie inside the command array")
     ts_s = positive_number("ts_s", ts_s)
     n_sub = substeps or max(1, math.ceil(ts_s / _MAX_SUBSTEP_S - 1e-9))
-    pp = plant_params(cylinder, "two-chamber", valve, substep_s=ts_s / n_sub)
+    pp = plant_params(cylinder, "two-chamber", valve, substep_s=ts_s / n_sub,
+                      friction=friction)
     fp = np.ascontiguousarray(friction.params_array(), dtype=np.float64)
     out = np.full((starts.size, int(n_steps), 4), np.nan)
     _kernel()(x0, starts, ue, int(n_steps), ts_s / n_sub, int(n_sub), pp, friction.rhs, fp, out)

@@ -149,7 +149,7 @@ def simulate(
                                      "estimator, with the oracle or a network estimator)")
     _check_controller(controller, spec, trajectory, ts_s)
 
-    pp = plant_params(cylinder, hydraulics, valve, ts_s / n_sub)
+    pp = plant_params(cylinder, hydraulics, valve, ts_s / n_sub, friction=friction)
     fp = np.ascontiguousarray(friction.params_array(), dtype=np.float64)
     p_mid = 0.5 * (cylinder.supply_pressure_Pa + cylinder.return_pressure_Pa)
     dp0 = cylinder.load_force_N / cylinder.area_m2
@@ -226,10 +226,16 @@ def _run_compiled(spec: Any, ref: np.ndarray, x: np.ndarray, noise: np.ndarray,
 def _run_python(controller: Any, x: np.ndarray, noise: np.ndarray, sp: np.ndarray,
                 plant: tuple, card: tuple, delay_samples: int, ts_s: float,
                 n: int) -> tuple[np.ndarray, int]:
-    from ._plant import plant_period
+    from ._plant import _FRICTION, plant_period, plant_period_builtin
 
-    _plant_period = plant_period()
     n_sub, dt, pp, fric, fp, y_limit = plant
+    if pp[_FRICTION] != 0.0:  # a built-in friction model: compiled in, no function argument
+        builtin = plant_period_builtin()
+
+        def _plant_period(x, ue, dt, n_sub, pp, fric, fp, y_limit):
+            return builtin(x, ue, dt, n_sub, pp, fp, y_limit)
+    else:
+        _plant_period = plant_period()
     observe = getattr(controller, "observe_truth", None)
     if not callable(observe):
         observe = getattr(getattr(controller, "estimator", None), "observe_truth", None)
