@@ -270,7 +270,13 @@ def test_bench_identify_file_runs_on_a_short_log():
     spec.loader.exec_module(mod)
     out = mod.bench_identify(duration_s=10.0)
     assert out["identify_samples"] == 10001
-    assert 0 < out["identify_s"] < 60.0
+    assert 0 < out["identify_validate_s"] < out["identify_s"] < 60.0
+    # compiled only when the disk cache is empty (tests/test_jit_cache.py checks that a
+    # fresh process compiles nothing)
+    n = out["identify_compiled_kernels"]
+    assert n >= 0 and n == int(n)
+    if out["identify_compiled_kernels"] == 0:
+        assert 0 < out["identify_first_call_s"] < 5.0
 
 
 def test_cli_identify_writes_a_twin_rig_file(tmp_path):

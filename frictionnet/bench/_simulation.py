@@ -20,9 +20,13 @@ def bench_simulation(*, repeats: int = 5) -> dict[str, float]:
     dict
         ``sim_realtime_factor`` (compiled closed-loop kernel), ``sim_generic_realtime_factor``
         (Python loop calling `CascadeController.step`, compiled plant), ``sim_run_s`` (one
-        compiled 8 s run [s]) and ``sim_first_call_s`` (first compiled run in this process,
-        compile or disk-cache load included [s]).
+        compiled 8 s run [s]), ``sim_first_call_s`` (first compiled run in this process,
+        the kernel's disk-cache load — or its compilation when the installation's cache is
+        empty — included [s]) and ``sim_compiled_kernels`` (how many functions numba
+        compiled for that first run; 0 once cached).
     """
+    from numba.core import event
+
     from ..rig import paper_rig, simulate
     from ..trajectory import paper_trajectory
 
@@ -35,7 +39,9 @@ def bench_simulation(*, repeats: int = 5) -> dict[str, float]:
         simulate(rig, traj, controller=controller, fast=fast, seed=0)
         return time.perf_counter() - t0
 
-    first = timed(True)
+    with event.install_recorder("numba:compile") as rec:
+        first = timed(True)
+    compiled = {id(e.data["dispatcher"]) for _, e in rec.buffer if e.is_start}
     fast = statistics.median(timed(True) for _ in range(repeats))
     timed(False)
     generic = statistics.median(timed(False) for _ in range(max(1, repeats // 2)))
@@ -45,4 +51,5 @@ def bench_simulation(*, repeats: int = 5) -> dict[str, float]:
         "sim_generic_realtime_factor": duration / generic,
         "sim_run_s": fast,
         "sim_first_call_s": first,
+        "sim_compiled_kernels": float(len(compiled)),
     }

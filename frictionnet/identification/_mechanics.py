@@ -86,8 +86,10 @@ def fit_mechanics(sig: Signals, keep: np.ndarray, cylinder: CylinderParams, fric
     if mech["values"] and "friction" in groups:
         # model error: the friction model follows a band-limited velocity; the change of
         # the estimates with that bandwidth (×1.75) enters each standard deviation
+        levels = [mech["values"][k] for k in ("coulomb_N", "static_N",
+                                               "stribeck_velocity_m_per_s")]
         alt = fit_dynamic(sig, keep, cylinder, friction, cutoff_hz=s.friction_cutoff_hz,
-                          state_cutoff_hz=1.75 * s.state_cutoff_hz, coulomb_start_N=fc_start,
+                          state_cutoff_hz=1.75 * s.state_cutoff_hz, start_levels=levels,
                           **fit_kw)
         for k, v in mech["values"].items():
             mech["std"][k] = math.hypot(mech["std"][k], abs(alt["values"][k] - v))
@@ -208,10 +210,15 @@ def lugre_states(v, dt, fc, fs, vs, s0):
     z_out = np.empty(n)
     dz_out = np.empty(n)
     z = 0.0
+    # above this (v/vs)², (Fs − Fc)·exp(−(v/vs)²) is below a twentieth of Fc's last place:
+    # gs is Fc to the last bit, and exp need not be evaluated (the rig's friction does the same)
+    d = abs(fs - fc)
+    rr_max = 0.0 if d == 0.0 else min(746.0, math.log(8.0 * d / np.spacing(abs(fc))) + 1.0)
     for k in range(n):
         vk = v[k]
         r = vk / vs
-        gs = fc + (fs - fc) * math.exp(-r * r)
+        rr = r * r
+        gs = fc + (fs - fc) * 0.0 if rr > rr_max else fc + (fs - fc) * math.exp(-rr)
         rate = s0 * abs(vk) / gs
         z_out[k] = z
         dz_out[k] = vk - rate * z
@@ -228,7 +235,8 @@ def fit_dynamic(sig: Signals, keep: np.ndarray, cylinder: CylinderParams,
                  free_friction: bool, cutoff_hz: float, state_cutoff_hz: float,
                  n_blocks: int, coulomb_start_N: float | None = None,
                  instrument_y: np.ndarray | None = None,
-                 levels: np.ndarray | None = None) -> dict[str, Any]:
+                 levels: np.ndarray | None = None,
+                 start_levels: np.ndarray | None = None) -> dict[str, Any]:
     """Mass, Stribeck levels, viscous coefficient and offset, the friction model run along
     the measured (wide-band) velocity.
 
@@ -243,7 +251,8 @@ def fit_dynamic(sig: Signals, keep: np.ndarray, cylinder: CylinderParams,
     With ``instrument_y`` (the position of a noise-free closed-loop simulation of the current
     twin, same reference and controller) the linear part is solved by instrumental
     variables, θ = (Zᵀ X)⁻¹ Zᵀ y, Z the same columns computed from the simulated position
-    (IDIM-IV), the Stribeck ``levels`` (Fc, Fs, vs) held.
+    (IDIM-IV), the Stribeck ``levels`` (Fc, Fs, vs) held. ``start_levels`` (Fc, Fs, vs)
+    replaces the multi-start by one start there.
     """
     from scipy.optimize import least_squares
 
@@ -319,17 +328,20 @@ def fit_dynamic(sig: Signals, keep: np.ndarray, cylinder: CylinderParams,
     if levels is not None:
         p = np.asarray(levels, dtype=float)
     elif free_friction:
-        # multi-start over the Stribeck velocity and the breakaway ratio (local minima)
+        # multi-start over the Stribeck velocity and the breakaway ratio (local minima); one
+        # start from ``start_levels`` (a neighbouring fit's solution)
+        starts = [np.array([p0[0], ratio * p0[0], vs0 * p0[2]]) for vs0 in (0.3, 1.0, 3.0)
+                  for ratio in (1.1, 1.6)] if start_levels is None else [
+            np.clip(np.asarray(start_levels, dtype=float), [1.0, 1.0, 1e-4], [np.inf, np.inf,
+                                                                              1.0])]
         best = None
-        for vs0 in (0.3, 1.0, 3.0):
-            for ratio in (1.1, 1.6):
-                x0 = np.array([p0[0], ratio * p0[0], vs0 * p0[2]])
-                sol = least_squares(lambda p: lin(p)[1], x0, bounds=([1.0, 1.0, 1e-4],
-                                                                     [np.inf, np.inf, 1.0]),
-                                    x_scale=np.abs(x0), method="trf", diff_step=1e-4,
-                                    max_nfev=60)
-                if best is None or sol.cost < best.cost:
-                    best = sol
+        for x0 in starts:
+            sol = least_squares(lambda p: lin(p)[1], x0, bounds=([1.0, 1.0, 1e-4],
+                                                                 [np.inf, np.inf, 1.0]),
+                                x_scale=np.abs(x0), method="trf", diff_step=1e-4,
+                                max_nfev=60)
+            if best is None or sol.cost < best.cost:
+                best = sol
         p = best.x
     else:
         p = p0
