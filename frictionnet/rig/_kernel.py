@@ -4,26 +4,22 @@ one numba kernel — the rig's fast path.
 It compiles the same pure functions the Python loop runs (`frictionnet.control.cascade_step`,
 `frictionnet.estimators.network_forward`, the period pieces of `_loop`, the plant of
 `_plant`); the friction right-hand side is a first-class argument (`FRICTION_RHS_TYPE`), so the
-kernel is compiled once and cached on disk for every friction model. numba's cache sees
-changes to this file only, so `kernel` keeps a digest of every source it inlines and drops a
-stale cache.
+kernel is compiled once per installation and cached on disk for every friction model
+(`frictionnet.rig._jit.CachedKernel`: numba's cache sees changes to this file only, so it
+keeps a digest of every source the kernel inlines and drops a stale cache).
 """
 
 from __future__ import annotations
 
-import hashlib
 import math
-import threading
-from pathlib import Path
-from typing import Any
 
-import numba
 from numba import types
 from numba.extending import register_jitable
 
 from ..control import LAW_PARAMS, cascade_law, cascade_step, deadzone_compensation
 from ..estimators import network_forward
 from ._friction import FRICTION_RHS_TYPE
+from ._jit import CachedKernel
 from ._loop import OUT_COLUMNS, _record, _sense, _valve_opening
 from ._plant import _plant_period
 
@@ -88,40 +84,8 @@ def _closed_loop(n, n_sub, dt, pp, fric, fp, x, noise, sp, st, ref, law, dz, val
 
 _DEPENDENCIES = ("control/_law.py", "estimators/_netspec.py", "rig/_friction.py",
                  "rig/_plant.py", "rig/_sensors.py", "rig/_loop.py", "rig/_log.py",
-                 "rig/_kernel.py")
-_LOCK = threading.Lock()
-_KERNEL: list[Any] = []
+                 "rig/_kernel.py", "rig/_jit.py")
 
-
-def _digest() -> str:
-    root = Path(__file__).resolve().parents[1]
-    h = hashlib.sha256(numba.__version__.encode())
-    for rel in _DEPENDENCIES:
-        h.update((root / rel).read_bytes())
-    return h.hexdigest()
-
-
-def kernel() -> Any:
-    """The compiled `_closed_loop` (compiled or loaded from numba's disk cache on first use)."""
-    with _LOCK:
-        if not _KERNEL:
-            disp = numba.njit(cache=True)(_closed_loop)
-            cache = getattr(disp, "_cache", None)
-            cache_dir = getattr(cache, "cache_path", None)  # numba's chosen cache folder
-            stamp = Path(cache_dir or ".") / "_kernel.closed_loop.deps"
-            digest = _digest()
-            try:
-                stale = stamp.read_text() != digest
-            except OSError:
-                stale = True
-            if stale and cache is not None:
-                cache.flush()  # drop every cached overload of the kernel
-            disp.compile(_SIGNATURE)
-            disp.disable_compile()
-            if stale and cache_dir:
-                try:
-                    stamp.write_text(digest)
-                except OSError:  # read-only cache folder: recompile next time, still correct
-                    pass
-            _KERNEL.append(disp)
-        return _KERNEL[0]
+#: The compiled `_closed_loop` (compiled or loaded from numba's disk cache on first use).
+kernel = CachedKernel(_closed_loop, _SIGNATURE, dependencies=_DEPENDENCIES,
+                      name="_kernel.closed_loop")

@@ -1,7 +1,9 @@
 """The rig's plant (SPEC §2): mechanics, chamber pressures, valve flow and the optional valve
 spool, integrated by fixed-step RK4. Two hydraulic models share one state layout: the
 two-chamber model (default) and the paper's load-pressure model (Eq. 1–4). All functions are
-numba-compiled; the friction right-hand side is passed in as a function (`FrictionModel`).
+numba-compiled and cached once per installation (`frictionnet.rig._jit.CachedKernel`); the
+friction right-hand side is passed in as a function (`FrictionModel`), a built-in model's is
+run inline (`plant_period_builtin`, the Python loop's step for it).
 """
 
 from __future__ import annotations
@@ -10,12 +12,17 @@ import math
 
 import numba
 import numpy as np
+from numba import types
+from numba.extending import overload
 from scipy.linalg import expm
 
 from ..params import CylinderParams, ValveParams
+from ._friction import FRICTION_RHS_TYPE, _compiled, _lugre_rhs, _stribeck_rhs
+from ._jit import CachedKernel
 
 __all__ = ["SQRT_LINEAR_BELOW_PA", "HYDRAULICS", "STATE_SIZE", "plant_params",
-           "spool_mean_opening", "spool_preroll"]
+           "spool_mean_opening", "spool_preroll", "plant_period",
+           "plant_period_builtin"]
 
 #: Length of the plant state (y, ẏ, pa, pb, z, xv, ẋv).
 STATE_SIZE = 7
@@ -24,6 +31,9 @@ STATE_SIZE = 7
 _SPOOL = 11
 #: Index of 1/M [1/kg] (the acceleration multiplies by it rather than dividing by M).
 _INV_MASS = 20
+#: Index of the friction code: 1 LuGre, 2 static Stribeck (their right-hand sides compiled
+#: into the plant), 0 any other model (called through its first-class function).
+_FRICTION = 21
 
 
 #: Below this pressure drop [Pa] the valve's √Δp is replaced by the linear secant Δp/√d0.
@@ -52,11 +62,14 @@ def spool_transition(valve: ValveParams, t_s: float) -> np.ndarray:
 
 
 def plant_params(cylinder: CylinderParams, hydraulics: str,
-                 valve: ValveParams | None = None, substep_s: float = 1e-4) -> np.ndarray:
+                 valve: ValveParams | None = None, substep_s: float = 1e-4,
+                 friction: object = None) -> np.ndarray:
     """Pack the plant parameters for the compiled functions (float64 array).
 
     ``valve`` (spool dynamics) and ``substep_s`` (the RK4 step [s], for the spool's exact
-    transition) matter only for a valve with ``spool_order`` > 0.
+    transition) matter only for a valve with ``spool_order`` > 0. ``friction``: the model
+    whose right-hand side the plant will be given; a built-in one (LuGre, static Stribeck)
+    is run inline (the same function, no call through a pointer).
     """
     c = cylinder
     head = [c.mass_kg, c.area_m2, c.volume_m3, c.bulk_modulus_Pa,
@@ -68,10 +81,17 @@ def plant_params(cylinder: CylinderParams, hydraulics: str,
     for t in (0.5 * substep_s, substep_s):
         spool += (spool_transition(valve, t).ravel().tolist() if order
                   else [0.0, 0.0, 0.0, 0.0])
-    return np.array(head + spool + [1.0 / c.mass_kg], dtype=np.float64)
+    return np.array(head + spool + [1.0 / c.mass_kg, _friction_code(friction)],
+                    dtype=np.float64)
 
 
-@numba.njit(cache=True)
+def _friction_code(friction: object) -> float:
+    rhs = getattr(friction, "rhs", None)
+    return 1.0 if rhs is _compiled("_lugre_rhs") else 2.0 if rhs is _compiled("_stribeck_rhs") \
+        else 0.0
+
+
+@numba.njit(cache=True, inline="always")
 def _signed_sqrt(d, d0):
     """sign(d)·√|d|, linear (d/√d0) for |d| < d0."""
     if d >= d0:
@@ -81,13 +101,42 @@ def _signed_sqrt(d, d0):
     return d / math.sqrt(d0)
 
 
+_compiled("_lugre_rhs")      # compiles `_friction._stribeck`, which both right-hand sides call
+_lugre_inline = numba.njit(inline="always")(_lugre_rhs)
+_stribeck_inline = numba.njit(inline="always")(_stribeck_rhs)
+
+
+@numba.njit(inline="always")
+def _friction(v, z, f_applied, pp, fric, fp):
+    """The friction right-hand side: a built-in model's inline, any other through ``fric``."""
+    code = pp[_FRICTION]
+    if code == 1.0:
+        return _lugre_inline(v, z, f_applied, fp)
+    if code == 2.0:
+        return _stribeck_inline(v, z, f_applied, fp)
+    return _custom(fric, v, z, f_applied, fp)
+
+
+def _custom(fric, v, z, f_applied, fp):
+    """``fric(v, z, f_applied, fp)``; with ``fric`` None (compiled for the built-in models
+    only, see `plant_period_builtin`) never reached.
+    """
+
+
+@overload(_custom, inline="always")
+def _custom_impl(fric, v, z, f_applied, fp):
+    if isinstance(fric, types.NoneType):
+        return lambda fric, v, z, f_applied, fp: (math.nan, math.nan)
+    return lambda fric, v, z, f_applied, fp: fric(v, z, f_applied, fp)
+
+
 @numba.njit(inline="always")
 def _rhs(y, v, pa, pb, z, ue, pp, fric, fp):
     """Time derivatives of the state; also returns the friction force FA [N]."""
     area, volume, beta = pp[1], pp[2], pp[3]
     ps, p0, ks, cl, load, d0 = pp[4], pp[5], pp[6], pp[7], pp[8], pp[10]
     f_applied = area * (pa - pb) - load
-    fa, dz = fric(v, z, f_applied, fp)
+    fa, dz = _friction(v, z, f_applied, pp, fric, fp)
     acc = (f_applied - fa) * pp[_INV_MASS]
     ql = cl * (pa - pb)
     if pp[9] < 0.5:  # two chambers
@@ -189,7 +238,7 @@ def spool_preroll(x, ue_history, n_sub, pp):
     x[6] = xvd
 
 
-@numba.njit
+@numba.njit(cache=True)
 def _spool_mean_opening(ue, n_sub, pp):
     """Mean valve opening over each period [V] when the command ue[k] is held over it (the
     spool from rest at ue[0]; Simpson's rule on each sub-step, as RK4 samples it).
@@ -260,3 +309,30 @@ def _plant_period(x, ue, dt, n_sub, pp, fric, fp, y_limit):
         return False, 0.0, 0.0
     acc, fa = _truth(x, pp, fric, fp)
     return True, acc, fa
+
+
+_vec = types.Array(types.float64, 1, "C")
+#: `_plant_period` compiled for the Python loop (the closed-loop kernel inlines its own).
+plant_period = CachedKernel(
+    _plant_period.py_func,
+    types.Tuple((types.boolean, types.float64, types.float64))(
+        _vec, types.float64, types.float64, types.int64, _vec, FRICTION_RHS_TYPE, _vec,
+        types.float64),
+    dependencies=("rig/_plant.py", "rig/_friction.py", "rig/_jit.py"), name="_plant.period")
+
+
+def _plant_period_builtin(x, ue, dt, n_sub, pp, fp, y_limit):
+    """`_plant_period` for a built-in friction model (``pp``'s friction code 1 or 2: its
+    right-hand side inlined); no friction function crosses the Python boundary, which costs
+    a conversion of ~0.1 ms per call (the Python loop calls once per control period).
+    """
+    return _plant_period(x, ue, dt, n_sub, pp, None, fp, y_limit)
+
+
+#: `plant_period` for the built-in friction models (LuGre, static Stribeck).
+plant_period_builtin = CachedKernel(
+    _plant_period_builtin,
+    types.Tuple((types.boolean, types.float64, types.float64))(
+        _vec, types.float64, types.float64, types.int64, _vec, _vec, types.float64),
+    dependencies=("rig/_plant.py", "rig/_friction.py", "rig/_jit.py"),
+    name="_plant.period_builtin")
