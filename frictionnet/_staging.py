@@ -43,7 +43,7 @@ from ._io import (
 from .errors import InputError
 
 __all__ = ["atomic_path", "atomic_paths", "staged_folder", "staged_outputs", "StagedFolder",
-           "shown_path", "writing_error"]
+           "FolderLock", "shown_path", "writing_error"]
 
 #: errno values that mean the disk (or a quota, or a file-size limit) is full
 _FULL = {errno.ENOSPC, errno.EFBIG, errno.EDQUOT}
@@ -393,7 +393,7 @@ def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
 
 
 # ----------------------------------------------------------------------------- staged folders
-class _Lock:
+class FolderLock:
     """An exclusive ``fcntl`` lock on ``.NAME.frictionnet-lock`` beside a folder."""
 
     def __init__(self, folder: Path, option: str) -> None:
@@ -541,7 +541,7 @@ def staged_folder(path: str | os.PathLike[str], *, overwrite: bool = False,
     lock = None
     stage = None
     try:
-        lock = _Lock(out, option)
+        lock = FolderLock(out, option)
         clean_stale(out)
         if out.is_dir() and any(out.iterdir()) and not overwrite:
             raise InputError(f"{out}: {option}: folder exists and is not empty "

@@ -323,13 +323,13 @@ def test_saved_baseline_runs_in_evaluate_and_simulate(cv_run, tmp_path):
     saved = json.loads(path.read_text())
     assert saved["family"] == d["selected"] and saved["format"] == "frictionnet-estimator"
     out = tmp_path / "m.json"
-    assert main(["evaluate", "--weights", str(path), "--no-second", "--ts", "0.005",
+    assert main(["evaluate", "--weights", str(path), "--no-second", "--ts", "0.004",
                  "--json", str(out)]) == 0
     metrics = json.loads(out.read_text())
     assert math.isfinite(metrics["ccnn"]["rms_error_m"])
     log = tmp_path / "log.csv"
     assert main(["simulate", "--out", str(log), "--controller", "ccnn", "--weights", str(path),
-                 "--duration", "2", "--ts", "0.005"]) == 0
+                 "--duration", "2", "--ts", "0.004"]) == 0
     assert log.is_file()
 
 

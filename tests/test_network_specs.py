@@ -258,14 +258,15 @@ def test_lm_and_lbfgs_beat_sgd_at_the_same_time(sim_patterns, tmp_path):
 
 
 def test_restarts_choose_by_inner_validation_never_the_holdout(sim_patterns, tmp_path):
-    """The held-out block's target is replaced by its mirror image: a selection that looked at
-    it would pick the restart that is worst on the data; the inner block picks the best."""
+    """The held-out block's target is replaced by its mirror image, and the seeds (5–8) are
+    ones where the best restart on that block is not the best on the inner rows: a selection
+    that looked at it would pick another restart than the inner rows do."""
     train_part, held = holdout_split(sim_patterns)
     poisoned = pd.concat([train_part, held.assign(friction=-held["friction"])],
                          ignore_index=True)
     cfg = TrainConfig(optimizer=OptimizerConfig(name="lm"),
                       stopping=StoppingConfig(max_iterations=12),
-                      validation=ValidationConfig(restarts=4))
+                      validation=ValidationConfig(restarts=4), seed=5)
     res = train_network(poisoned, cfg, out_dir=tmp_path)
     m = res.estimator.metadata
     table = m["restarts"]

@@ -53,7 +53,8 @@ def test_implausible_rig_file_exits_2(tmp_path: Path, capsys, rig_text: str, cha
         text = _with(text, key, value)
     path.write_text(text)
     status, out, err = run_main([*command, str(path)], capsys)
-    assert_refused(status, err, command[0], [str(path), *needles])
+    name = "rig show" if command[0] == "rig" else command[0]     # the sub-command's name
+    assert_refused(status, err, name, [str(path), *needles])
     assert out == "" and sorted(p.name for p in tmp_path.iterdir()) == ["bad.toml"]
 
 

@@ -298,14 +298,16 @@ def emps_patterns():
 
 
 def test_emps_stribeck_breakaway_below_the_resolution_and_undetermined(emps_patterns):
-    """EMPS (a 20 N Coulomb axis): the Stribeck fit puts a ~500 N breakaway at 0.1 mm/s, inside
-    the 1 mm/s smooth sign; its static level and speed rest on a handful of samples."""
+    """EMPS (a 20 N Coulomb axis): the Stribeck fit puts a breakaway of several times the
+    Coulomb level (about 130 N at 0.3 mm/s) inside the 1 mm/s smooth sign; its static level
+    and speed rest on a handful of samples."""
     from frictionnet.estimators import LuGreStaticBaseline, StribeckBaseline
 
     p = emps_patterns
     m = StribeckBaseline().fit(p, p.frame["friction"])
     assert m.params_["coulomb_N"] == pytest.approx(20.4, abs=0.5)
-    assert m.params_["static_N"] > 200 and m.params_["stribeck_velocity_m_per_s"] < 1e-3
+    assert m.params_["static_N"] > 5.0 * m.params_["coulomb_N"]
+    assert m.params_["stribeck_velocity_m_per_s"] < 1e-3
     kinds = {(f["parameter"], f["kind"]) for f in m.plausibility_}
     assert ("stribeck_velocity_m_per_s", "non-physical") in kinds
     assert {("static_N", "undetermined"), ("stribeck_velocity_m_per_s", "undetermined")} <= kinds

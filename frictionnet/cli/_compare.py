@@ -104,6 +104,7 @@ def _progress(line: str) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Execute ``compare``."""
+    from .._io import check_input_file
     from ..data import prepared_differently
     from ..selection import compare_models
 
@@ -131,6 +132,8 @@ def run(args: argparse.Namespace) -> int:
     for value in (args.patterns, args.validate):
         if value is not None and Path(value).is_dir():
             raise InputError(f"{value}: is a folder, expected a patterns file")
+        if value is not None:       # a pipe is refused before anything reads its sidecar
+            check_input_file(value, what="patterns file")
     _check_outputs(args)
     mismatch = prepared_differently(args.patterns, args.validate) if args.validate else None
     if mismatch:

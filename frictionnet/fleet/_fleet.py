@@ -30,10 +30,10 @@ from typing import Any
 import pandas as pd
 
 from .._io import (
-    _clean_stale,
-    _Lock,
+    FolderLock,
     atomic_paths,
     check_output_dir,
+    clean_stale,
     json_default,
     staged_folder,
 )
@@ -204,7 +204,7 @@ def run_fleet(source: str | os.PathLike[str], out: str | os.PathLike[str], *,
     own = engine is None
     eng = Engine(scheduler, workers) if own else engine    # options checked, nothing started
     out_dir.parent.mkdir(parents=True, exist_ok=True)
-    lock = _Lock(out_dir, "--out")
+    lock = FolderLock(out_dir, "--out")
     try:
         entries = read_fleet_source(src, rig=rig, columns=columns, units=units,
                                     exclude=out_dir)
@@ -259,7 +259,7 @@ def run_fleet(source: str | os.PathLike[str], out: str | os.PathLike[str], *,
                         interrupted = True
                 for i, job in todo:     # stage folders of tasks whose worker was stopped
                     if rows[i] is None or rows[i]["status"] == "failed":
-                        _clean_stale(Path(job["out"]))
+                        clean_stale(Path(job["out"]))
         finished = [r for r in rows if r is not None]
         table = merge_rows(old, finished)
         doc = analyse_drift(table, drift) if len(table) else {}
