@@ -207,6 +207,15 @@ class _StribeckCurveBaseline(ParametricBaseline):
     def _curve(self, v: np.ndarray) -> np.ndarray:
         return self._curve_theta(v, *self._theta)
 
+    def _scalar_sign(self, v: float) -> float:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def _scalar_curve(self, v: float) -> float:
+        fv, fc, fs, vs, off = self._theta
+        r = v / vs          # r * r, not r ** 2: inf (exp → 0) instead of OverflowError
+        g = fc + (fs - fc) * math.exp(-(r * r))
+        return g * self._scalar_sign(v) + fv * v + off
+
     def _design(self, v: np.ndarray, a: np.ndarray, y: np.ndarray, q: int
                 ) -> tuple[Any, np.ndarray]:
         # nonlinear in ẏ: decimate the inputs, evaluate the model on them
@@ -302,11 +311,8 @@ class StribeckBaseline(_StribeckCurveBaseline):
                 if res <= self.smooth_velocity_m_per_s else
                 "the patterns' recorded velocity resolution")
 
-    def _scalar_curve(self, v: float) -> float:
-        fv, fc, fs, vs, off = self._theta
-        r = v / vs          # r * r, not r ** 2: inf (exp → 0) instead of OverflowError
-        g = fc + (fs - fc) * math.exp(-(r * r))
-        return g * math.tanh(v / self.smooth_velocity_m_per_s) + fv * v + off
+    def _scalar_sign(self, v: float) -> float:
+        return math.tanh(v / self.smooth_velocity_m_per_s)
 
 
 class LuGreStaticBaseline(_StribeckCurveBaseline):
@@ -335,11 +341,8 @@ class LuGreStaticBaseline(_StribeckCurveBaseline):
     def _sign_array(self, v: np.ndarray) -> np.ndarray:
         return np.sign(v)
 
-    def _scalar_curve(self, v: float) -> float:
-        fv, fc, fs, vs, off = self._theta
-        r = v / vs          # r * r, not r ** 2: inf (exp → 0) instead of OverflowError
-        g = fc + (fs - fc) * math.exp(-(r * r))
-        return g * _sign(v) + fv * v + off
+    def _scalar_sign(self, v: float) -> float:
+        return _sign(v)
 
 
 #: Family name -> class.
