@@ -73,17 +73,27 @@ def _python_files() -> list[Path]:
     return sorted(p for p in ROOT.rglob("*.py") if "__pycache__" not in p.parts)
 
 
+def _statement_targets(path: Path, node: ast.AST, *, module_too: bool = False
+                       ) -> list[tuple[str, ...]]:
+    """The dotted names an import statement in the file at ``path`` imports: ``import a.b`` ->
+    ``(a, b)``; ``from m import x`` -> ``(*m, x)`` (never ``*``), and ``m`` itself with
+    ``module_too``; nothing for any other node.
+    """
+    if isinstance(node, ast.Import):
+        return [tuple(alias.name.split(".")) for alias in node.names]
+    if isinstance(node, ast.ImportFrom):
+        mod = _resolve(path, node)
+        names = [(*mod, alias.name) for alias in node.names if alias.name != "*"]
+        return [mod, *names] if module_too else names
+    return []
+
+
 def import_violations(path: Path, tree: ast.AST) -> list[str]:
     """Imports in ``tree`` (the file at ``path``) of another package's private parts."""
     found = []
     for node in ast.walk(tree):
-        targets: list[tuple[str, ...]] = []
-        if isinstance(node, ast.Import):
-            targets = [tuple(alias.name.split(".")) for alias in node.names]
-        elif isinstance(node, ast.ImportFrom):
-            mod = _resolve(path, node)
-            targets = [(*mod, alias.name) for alias in node.names if alias.name != "*"]
-        elif (isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute | ast.Name)
+        targets = _statement_targets(path, node)
+        if (isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute | ast.Name)
               and (getattr(node.func, "attr", None) == "import_module"
                    or getattr(node.func, "id", None) == "import_module")
               and node.args and isinstance(node.args[0], ast.Constant)
@@ -164,13 +174,8 @@ def stage_imports(path: Path, tree: ast.AST, forbidden: str) -> list[str]:
 
     found = []
     for node in ast.walk(tree):
-        targets: list[tuple[str, ...]] = []
-        if isinstance(node, ast.Import):
-            targets = [tuple(alias.name.split(".")) for alias in node.names]
-        elif isinstance(node, ast.ImportFrom):
-            mod = _resolve(path, node)
-            targets = [mod, *((*mod, alias.name) for alias in node.names)]
-        elif isinstance(node, ast.Constant) and isinstance(node.value, str) \
+        targets = _statement_targets(path, node, module_too=True)
+        if isinstance(node, ast.Constant) and isinstance(node.value, str) \
                 and node.value.startswith("frictionnet.") and " " not in node.value:
             targets = [tuple(node.value.split("."))]
         if any(hits(t) for t in targets):
