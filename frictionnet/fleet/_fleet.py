@@ -29,14 +29,8 @@ from typing import Any
 
 import pandas as pd
 
-from .._io import (
-    _clean_stale,
-    _Lock,
-    atomic_paths,
-    check_output_dir,
-    json_default,
-    staged_folder,
-)
+from .._io import atomic_paths, check_output_dir, clean_stale, json_default, staged_folder
+from .._staging import _Lock
 from .._version import __version__
 from ..errors import InputError
 from ._cache import cache_key, content_seed
@@ -259,7 +253,7 @@ def run_fleet(source: str | os.PathLike[str], out: str | os.PathLike[str], *,
                         interrupted = True
                 for i, job in todo:     # stage folders of tasks whose worker was stopped
                     if rows[i] is None or rows[i]["status"] == "failed":
-                        _clean_stale(Path(job["out"]))
+                        clean_stale(Path(job["out"]))
         finished = [r for r in rows if r is not None]
         table = merge_rows(old, finished)
         doc = analyse_drift(table, drift) if len(table) else {}
