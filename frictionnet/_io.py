@@ -21,6 +21,7 @@ from __future__ import annotations
 import contextlib
 import errno
 import json
+import math
 import os
 import re
 import shutil
@@ -34,9 +35,10 @@ from .errors import InputError
 #: names `frictionnet._staging` defines, re-exported here
 _STAGING = ("atomic_path", "atomic_paths", "staged_folder", "staged_outputs", "StagedFolder",
             "shown_path", "writing_error")
-__all__ = ["write_json", "read_json", "sidecar_json", "json_default", "check_output_file",
-           "check_output_dir", "check_input_file", "os_error_message", "human_seconds",
-           "is_special_file", "TMP_TAG", "LOG_FORMAT", "LOG_FORMAT_VERSION", *_STAGING]
+__all__ = ["write_json", "read_json", "sidecar_json", "json_default", "json_finite",
+           "check_output_file", "check_output_dir", "check_input_file", "os_error_message",
+           "human_seconds", "is_special_file", "TMP_TAG", "LOG_FORMAT", "LOG_FORMAT_VERSION",
+           *_STAGING]
 
 #: Marker in every temporary file or folder name this package creates.
 TMP_TAG = "frictionnet-tmp"
@@ -206,6 +208,17 @@ def json_default(obj: Any) -> Any:
     if isinstance(obj, Path):
         return str(obj)
     raise TypeError(f"not JSON serialisable: {type(obj).__name__}")
+
+
+def json_finite(v: Any) -> Any:
+    """``v`` with every non-finite float (NaN, ±inf) replaced by None, recursively (JSON)."""
+    if isinstance(v, float) and not math.isfinite(v):
+        return None
+    if isinstance(v, dict):
+        return {k: json_finite(x) for k, x in v.items()}
+    if isinstance(v, list | tuple):
+        return [json_finite(x) for x in v]
+    return v
 
 
 def write_json(path: str | os.PathLike[str], data: Any) -> None:

@@ -37,7 +37,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-from .._io import json_default, staged_folder
+from .._io import json_default, json_finite, staged_folder
 from .._version import __version__
 from ..errors import InputError
 
@@ -114,18 +114,8 @@ def _captured() -> Iterator[_Capture]:
             lg.setLevel(lv)
 
 
-def _finite(v: Any) -> Any:
-    if isinstance(v, float) and not math.isfinite(v):
-        return None
-    if isinstance(v, dict):
-        return {k: _finite(x) for k, x in v.items()}
-    if isinstance(v, list | tuple):
-        return [_finite(x) for x in v]
-    return v
-
-
 def _write_result(folder: Path, doc: dict[str, Any]) -> None:
-    text = json.dumps(_finite(doc), indent=2, default=json_default, allow_nan=False) + "\n"
+    text = json.dumps(json_finite(doc), indent=2, default=json_default, allow_nan=False) + "\n"
     (folder / RESULT_FILE).write_text(text, encoding="utf-8")
 
 

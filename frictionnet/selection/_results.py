@@ -13,7 +13,7 @@ from typing import Any
 
 import pandas as pd
 
-from .._io import atomic_path, write_json
+from .._io import atomic_path, json_finite, write_json
 from .._version import __version__
 from ._report import report_markdown, table
 
@@ -85,30 +85,19 @@ class ModelResult:
             "name": self.name, "family": self.kind, "inputs": list(self.inputs),
             "description": self.description,
             "represents_stick": "force" in self.inputs,
-            "selection": {"rms_friction_N": _finite(self.selection_rms_N),
+            "selection": {"rms_friction_N": json_finite(self.selection_rms_N),
                           "flags": list(self.selection_flags),
-                          "margin": _finite(self.selection_margin),
-                          "effective_rms_friction_N": _finite(self.selection_effective_N)},
-            "holdout": {k: _finite(v) for k, v in self.holdout.items()},
+                          "margin": json_finite(self.selection_margin),
+                          "effective_rms_friction_N": json_finite(self.selection_effective_N)},
+            "holdout": {k: json_finite(v) for k, v in self.holdout.items()},
         }
         if self.extrapolation:
-            d["extrapolation"] = _finite(self.extrapolation)
+            d["extrapolation"] = json_finite(self.extrapolation)
         if self.validation is not None:
-            d["validation"] = {k: _finite(v) for k, v in self.validation.items()}
+            d["validation"] = {k: json_finite(v) for k, v in self.validation.items()}
         d.update({"n_fit_rows": self.n_fit_rows, "fit_seconds": round(self.fit_seconds, 3),
-                  "details": _finite(self.details), "warnings": list(self.warnings)})
+                  "details": json_finite(self.details), "warnings": list(self.warnings)})
         return d
-
-
-def _finite(v: Any) -> Any:
-    """``v`` with every non-finite float (NaN, ±inf) replaced by None, recursively (JSON)."""
-    if isinstance(v, float) and not math.isfinite(v):
-        return None
-    if isinstance(v, dict):
-        return {k: _finite(x) for k, x in v.items()}
-    if isinstance(v, list | tuple):
-        return [_finite(x) for x in v]
-    return v
 
 
 @dataclass(frozen=True)
@@ -161,7 +150,7 @@ class ComparisonResult:
         return {"selected": self.selected, "selection_reason": self.reason,
                 "warnings": list(self.warnings),
                 "models": [m.to_dict() for m in self.models],
-                "settings": _finite(self.settings), "software_version": __version__}
+                "settings": json_finite(self.settings), "software_version": __version__}
 
     def write_json(self, path: str | os.PathLike[str]) -> Path:
         """Write `to_dict` as JSON, atomically."""
@@ -253,7 +242,7 @@ def _save_model(m: ModelResult, folder: Path, settings: Mapping[str, Any]) -> Pa
     note = {"selected_by": "frictionnet compare: " + str(settings.get("selection", "")),
             "selection_reason": settings.get("selection_reason"), "compare_name": m.name,
             "training_data": settings.get("patterns"), "warnings": list(m.warnings),
-            "compare_holdout": {k: _finite(v) for k, v in m.holdout.items()},
+            "compare_holdout": {k: json_finite(v) for k, v in m.holdout.items()},
             "compare_settings": dict(settings)}
     if m.kind == "network":
         from ..estimators import NetworkEstimator
