@@ -146,6 +146,21 @@ def _check_rig(path: Path) -> None:
     load_rig(path)           # InputError naming table.key and its line
 
 
+def _default_rig(rig: str | os.PathLike[str] | None) -> tuple[Path | None, set[Path]]:
+    """The ``--rig`` default of every log (checked: an error names ``--rig``) and the set of
+    rig files checked so far.
+    """
+    default_rig = None if rig is None else Path(rig)
+    rigs_checked: set[Path] = set()
+    if default_rig is not None:
+        try:
+            _check_rig(default_rig)
+        except InputError as exc:
+            raise InputError(f"--rig {exc}") from None
+        rigs_checked.add(default_rig)
+    return default_rig, rigs_checked
+
+
 def _entry(actuator: str, date: str, log: Path, rig: Path | None, columns: dict[str, str],
            units: dict[str, str], where: str, rigs_checked: set[Path]) -> LogEntry:
     if not _ACTUATOR.fullmatch(actuator):
@@ -216,14 +231,7 @@ def read_manifest(path: str | os.PathLike[str], *, rig: str | os.PathLike[str] |
     if p.stat().st_size > MAX_MANIFEST_BYTES:
         raise InputError(f"{p}: manifest larger than {MAX_MANIFEST_BYTES // 2**20} MiB")
     base = p.parent
-    default_rig = None if rig is None else Path(rig)
-    rigs_checked: set[Path] = set()
-    if default_rig is not None:
-        try:
-            _check_rig(default_rig)
-        except InputError as exc:
-            raise InputError(f"--rig {exc}") from None
-        rigs_checked.add(default_rig)
+    default_rig, rigs_checked = _default_rig(rig)
     entries: list[LogEntry] = []
     try:
         with open(p, newline="", encoding="utf-8-sig") as fh:
@@ -301,14 +309,7 @@ def read_folder(path: str | os.PathLike[str], *, rig: str | os.PathLike[str] | N
         raise InputError(f"{root}: not a folder (expected a manifest .csv or a folder of "
                          "ACTUATOR/DATE.csv logs)")
     skip = Path(exclude).resolve() if exclude is not None else None
-    rigs_checked: set[Path] = set()
-    default_rig = None if rig is None else Path(rig)
-    if default_rig is not None:
-        try:
-            _check_rig(default_rig)
-        except InputError as exc:
-            raise InputError(f"--rig {exc}") from None
-        rigs_checked.add(default_rig)
+    default_rig, rigs_checked = _default_rig(rig)
     cols, unts = dict(columns or {}), dict(units or {})
     entries: list[LogEntry] = []
     for sub in sorted(root.iterdir()):
