@@ -98,14 +98,20 @@ def test_standard_deviations_match_scatter() -> None:
     assert reported == pytest.approx(spread, rel=0.35)  # σ²(XᵀX)⁻¹ predicts the scatter
 
 
-def test_stribeck_recovers_parameters() -> None:
-    pat = _patterns(n=8000, stribeck=(320.0, 0.02), noise_N=2.0)
-    s = _fit(StribeckBaseline(), pat)
-    p = s.params_
+def _assert_stribeck_curve(p: dict[str, float]) -> None:
+    """The fitted Stribeck curve is the one `_patterns` draws with its default Fc, Fv and
+    ``stribeck=(320.0, 0.02)``: Fc 200 N, Fs 320 N, vs 0.02 m/s, Fv 800 N·s/m."""
     assert p["coulomb_N"] == pytest.approx(200.0, rel=0.01)
     assert p["static_N"] == pytest.approx(320.0, rel=0.02)
     assert p["stribeck_velocity_m_per_s"] == pytest.approx(0.02, rel=0.03)
     assert p["viscous_Ns_per_m"] == pytest.approx(800.0, rel=0.01)
+
+
+def test_stribeck_recovers_parameters() -> None:
+    pat = _patterns(n=8000, stribeck=(320.0, 0.02), noise_N=2.0)
+    s = _fit(StribeckBaseline(), pat)
+    p = s.params_
+    _assert_stribeck_curve(p)
     assert s.relative_error_ < 0.02
     assert all(np.isfinite(v) and v > 0 for v in s.std_.values())
 
@@ -197,10 +203,7 @@ def test_lugre_static_recovers_steady_state_lugre() -> None:
     pat = _patterns(n=8000, stribeck=(320.0, 0.02), lugre=True, noise_N=2.0, off=0.0)
     s = _fit(LuGreStaticBaseline(), pat)
     p = s.params_
-    assert p["coulomb_N"] == pytest.approx(200.0, rel=0.01)
-    assert p["static_N"] == pytest.approx(320.0, rel=0.02)
-    assert p["stribeck_velocity_m_per_s"] == pytest.approx(0.02, rel=0.03)
-    assert p["viscous_Ns_per_m"] == pytest.approx(800.0, rel=0.01)
+    _assert_stribeck_curve(p)
     assert abs(p["offset_N"]) < 0.5
     assert s.estimate(0.0, 0.0) == pytest.approx(p["offset_N"])      # exact sign: 0 at rest
     v = 0.01
