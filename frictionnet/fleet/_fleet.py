@@ -19,7 +19,6 @@ from __future__ import annotations
 import hashlib
 import json
 import logging
-import math
 import os
 import time
 from collections.abc import Callable, Mapping
@@ -29,7 +28,14 @@ from typing import Any
 
 import pandas as pd
 
-from .._io import atomic_paths, check_output_dir, clean_stale, json_default, staged_folder
+from .._io import (
+    atomic_paths,
+    check_output_dir,
+    clean_stale,
+    json_default,
+    json_finite,
+    staged_folder,
+)
 from .._staging import _Lock
 from .._version import __version__
 from ..errors import InputError
@@ -284,16 +290,6 @@ def _previous_key(out: Path) -> str | None:
         return None
 
 
-def _json_safe(v: Any) -> Any:
-    if isinstance(v, float) and not math.isfinite(v):
-        return None
-    if isinstance(v, dict):
-        return {k: _json_safe(x) for k, x in v.items()}
-    if isinstance(v, list | tuple):
-        return [_json_safe(x) for x in v]
-    return v
-
-
 def _write_outputs(out: Path, table: pd.DataFrame, drift: dict[str, Any],
                    run: dict[str, Any]) -> None:
     """The figures (a staged folder), then table, drift and report together (all or none)."""
@@ -303,7 +299,7 @@ def _write_outputs(out: Path, table: pd.DataFrame, drift: dict[str, Any],
     text = report_markdown(table, drift, figs, run=run)
     with atomic_paths(out / TABLE_FILE, out / DRIFT_FILE, out / REPORT_FILE) as (t, d, r):
         write_table(table, t)
-        d.write_text(json.dumps(_json_safe(drift), indent=2, default=json_default,
+        d.write_text(json.dumps(json_finite(drift), indent=2, default=json_default,
                                 allow_nan=False) + "\n", encoding="utf-8")
         r.write_text(text, encoding="utf-8")
 
