@@ -11,6 +11,9 @@ Every target (`TARGETS`) is stated twice: in the figure's unit on the reference 
 (`REFERENCE_HOST`, whose calibration figures are recorded), and as a ratio to one calibration
 figure of the host (`Target.calibration`), which is what ``--check`` compares when the
 calibration ran (otherwise the figure itself).
+
+`synthetic_patterns` is the training stage's workload (smooth friction-like patterns), public
+so that the tests train on the same data.
 """
 
 from __future__ import annotations
@@ -25,12 +28,17 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
+from .._lazy import lazy_exports as _lazy_exports
 from ..errors import InputError
 from ._cold import COLD_COMMANDS, ColdTime, time_cold
 
 __all__ = ["COLD_COMMANDS", "REFERENCE_HOST", "TARGETS", "ColdTime", "Target",
            "available_stages", "check_targets", "figure_names", "format_table",
-           "run_benchmarks", "time_cold", "unmet_targets"]
+           "run_benchmarks", "synthetic_patterns", "time_cold", "unmet_targets"]
+
+# the training stage's workload, also the tests' training patterns (loads NumPy and pandas)
+__getattr__, __dir__ = _lazy_exports(__name__, {"synthetic_patterns": "._training"},
+                                     eager=tuple(__all__))
 
 
 @dataclass(frozen=True)

@@ -8,11 +8,20 @@ import time
 import numpy as np
 import pandas as pd
 
-__all__ = ["bench_training", "plain_torch_seconds"]
+__all__ = ["bench_training", "plain_torch_seconds", "synthetic_patterns"]
 
 
-def _synthetic_patterns(n: int, seed: int = 0) -> pd.DataFrame:
-    """Smooth friction-like patterns: Stribeck + viscous friction of a sinusoidal motion."""
+def synthetic_patterns(n: int, seed: int = 0) -> pd.DataFrame:
+    """Smooth friction-like patterns (t [s], force [N], velocity [m/s], friction [N]): Stribeck
+    + viscous friction of a sinusoidal motion at 1 kHz, with measurement noise.
+
+    Parameters
+    ----------
+    n : int
+        Number of samples (rows).
+    seed : int
+        Seed of the measurement noise.
+    """
     rng = np.random.default_rng(seed)
     t = np.arange(n) * 1e-3
     v = 0.5 * np.sin(2 * np.pi * 0.5 * t) + 0.1 * np.sin(2 * np.pi * 1.7 * t)
@@ -62,7 +71,7 @@ def plain_torch_seconds(*, iterations: int, n_patterns: int = 8000, threads: int
     """Wall time [s] of ``iterations`` plain-PyTorch iterations on ``n_patterns`` training
     patterns (the loop `bench_training` compares with; the host calibration uses it too).
     """
-    patterns = _synthetic_patterns(int(round(n_patterns / 0.8)))
+    patterns = synthetic_patterns(int(round(n_patterns / 0.8)))
     return _plain_torch(patterns, iterations=iterations, lr=0.5, momentum=0.9,
                         target_error=0.0, seed=0, dtype=dtype, threads=threads)
 
@@ -96,7 +105,7 @@ def bench_training(n_patterns: int = 8000, iterations: int = 10000, *,
     )
 
     n_total = int(round(n_patterns / 0.8))              # n_patterns in the training block
-    patterns = _synthetic_patterns(n_total)
+    patterns = synthetic_patterns(n_total)
     plain = _plain_torch(patterns, iterations=iterations, lr=0.5, momentum=0.9,
                          target_error=0.0, seed=0, dtype=dtype, threads=threads)
     log = logging.getLogger("lightning.pytorch")
