@@ -8,9 +8,8 @@ import importlib.util
 from collections.abc import Sequence
 from pathlib import Path
 
-import pytest
+from _helpers import run_main as run_main  # re-exported for the tests that use it
 
-from frictionnet.cli import main
 from frictionnet.rig import LuGreFriction, RigConfig, paper_rig, save_rig, simulate
 from frictionnet.trajectory import excitation_trajectory
 
@@ -49,18 +48,6 @@ def make_fleet(root: Path, plan: dict[str, Sequence[str]], *, seconds: float = 1
             if (actuator, date) in corrupt_logs:
                 corrupt(p)
     return root
-
-
-def run_main(argv: Sequence[object], capsys: pytest.CaptureFixture[str]
-             ) -> tuple[int, str, str]:
-    """``frictionnet ARGV`` in this process: (status, stdout, stderr)."""
-    capsys.readouterr()
-    try:
-        status = main([str(a) for a in argv])
-    except SystemExit as exc:
-        status = exc.code
-    cap = capsys.readouterr()
-    return int(status or 0), cap.out, cap.err
 
 
 def demo_script():

@@ -12,7 +12,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-import pytest
+from _helpers import run_main as run_main  # re-exported for the tests that use it
 from _synthlog import make_log
 
 from frictionnet._io import TMP_TAG
@@ -47,17 +47,6 @@ def tree(d: Path) -> dict[str, bytes | None]:
 def leftovers(d: Path) -> list[str]:
     """Temporary, stage or lock files under ``d``."""
     return [str(p) for p in d.rglob("*") if TMP_TAG in p.name or "frictionnet-lock" in p.name]
-
-
-def run_main(argv: Sequence[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str, str]:
-    """``frictionnet ARGV`` in this process: (status, stdout, stderr)."""
-    capsys.readouterr()
-    try:
-        status = main(list(argv))
-    except SystemExit as exc:      # argparse usage errors
-        status = exc.code
-    cap = capsys.readouterr()
-    return int(status), cap.out, cap.err
 
 
 def run_cli(argv: Sequence[str], *, cwd: Path | None = None, timeout: float = 300,

@@ -6,8 +6,8 @@ import json
 
 import numpy as np
 import pytest
+from _helpers import run_main
 
-from frictionnet.cli import main
 from frictionnet.errors import InputError
 from frictionnet.estimators import TABLE1
 from frictionnet.params import CylinderParams, ValveParams
@@ -18,16 +18,6 @@ from frictionnet.trajectory import (
     read_reference_csv,
     reference_trajectory,
 )
-
-
-def _run(argv, capsys):
-    capsys.readouterr()
-    try:
-        status = main([str(a) for a in argv])
-    except SystemExit as exc:
-        status = exc.code
-    out = capsys.readouterr()
-    return status, out.out, out.err
 
 
 def _paper_csv(path, dt=1e-3, header=True):
@@ -42,9 +32,9 @@ def _paper_csv(path, dt=1e-3, header=True):
 
 def test_simulate_with_paper_rig_file_is_the_default_run(tmp_path, capsys):
     rig = save_rig(paper_rig(), tmp_path / "paper.toml")
-    assert _run(["simulate", "--out", tmp_path / "a.csv", "--no-plot"], capsys)[0] == 0
-    assert _run(["simulate", "--out", tmp_path / "b.csv", "--no-plot", "--rig", rig],
-                capsys)[0] == 0
+    assert run_main(["simulate", "--out", tmp_path / "a.csv", "--no-plot"], capsys)[0] == 0
+    assert run_main(["simulate", "--out", tmp_path / "b.csv", "--no-plot", "--rig", rig],
+                    capsys)[0] == 0
     assert (tmp_path / "a.csv").read_bytes() == (tmp_path / "b.csv").read_bytes()
     meta = json.loads((tmp_path / "b.json").read_text())
     assert meta["rig_file"] == str(rig)
@@ -56,8 +46,8 @@ def test_options_override_the_rig_file(tmp_path, capsys):
         cylinder=CylinderParams(mass_kg=30.0))
     rig = save_rig(changed, tmp_path / "heavy.toml")
     # --lambda 25 restores the paper's gain, the file's mass stays
-    assert _run(["simulate", "--out", tmp_path / "a.csv", "--no-plot", "--rig", rig,
-                 "--lambda", "25"], capsys)[0] == 0
+    assert run_main(["simulate", "--out", tmp_path / "a.csv", "--no-plot", "--rig", rig,
+                     "--lambda", "25"], capsys)[0] == 0
     meta = json.loads((tmp_path / "a.json").read_text())
     assert meta["rig_config"]["controller"]["lambda_per_s"] == 25.0
     assert meta["rig_config"]["cylinder"]["mass_kg"] == 30.0
@@ -65,12 +55,12 @@ def test_options_override_the_rig_file(tmp_path, capsys):
     assert meta["controller"]["gains"]["lambda_per_s"] == 25.0
     assert meta["controller"]["law_params"]["mass_kg"] == 30.0  # it knows the rig
     # --friction stribeck replaces the file's model
-    assert _run(["simulate", "--out", tmp_path / "b.csv", "--no-plot", "--rig", rig,
-                 "--friction", "stribeck"], capsys)[0] == 0
+    assert run_main(["simulate", "--out", tmp_path / "b.csv", "--no-plot", "--rig", rig,
+                     "--friction", "stribeck"], capsys)[0] == 0
     assert json.loads((tmp_path / "b.json").read_text())["friction"]["model"] == "stribeck"
     # a bad override names the option
-    status, _, err = _run(["simulate", "--out", tmp_path / "c.csv", "--no-plot", "--rig", rig,
-                           "--lambda", "-1"], capsys)
+    status, _, err = run_main(["simulate", "--out", tmp_path / "c.csv", "--no-plot", "--rig", rig,
+                               "--lambda", "-1"], capsys)
     assert status == 2 and "--lambda" in err and not (tmp_path / "c.csv").exists()
 
 
@@ -79,7 +69,7 @@ def test_bad_rig_file_on_a_command_exits_2_naming_key(tmp_path, capsys):
     rig.write_text(rig.read_text().replace("mass_kg = 20.66", "mass_kg = 0.0"))
     for argv in (["simulate", "--out", tmp_path / "a.csv", "--no-plot"],
                  ["stability"], ["evaluate", "--weights", tmp_path / "W.npz"]):
-        status, _, err = _run([*argv, "--rig", rig], capsys)
+        status, _, err = run_main([*argv, "--rig", rig], capsys)
         assert status == 2 and "cylinder.mass_kg" in err and str(rig) in err, err
     assert not (tmp_path / "a.csv").exists()
 
@@ -90,7 +80,7 @@ def test_stability_rig_uses_its_gains_and_area(tmp_path, capsys):
     rig = paper_rig().with_gains(kd_N_s_per_m=5000.0).replace(
         cylinder=CylinderParams(area_m2=1e-3))
     path = save_rig(rig, tmp_path / "rig.toml")
-    status, out, _ = _run(["stability", "--rig", path, "--json", tmp_path / "s.json"], capsys)
+    status, out, _ = run_main(["stability", "--rig", path, "--json", tmp_path / "s.json"], capsys)
     assert status == 0
     assert "KD = 5000 N·s/m" in out and "A = 0.001 m²" in out
     # λmin of N2 = [[λ²KD, 0, −λA/2], [0, KD, −A/2], [−λA/2, −A/2, KP]]
@@ -100,10 +90,10 @@ def test_stability_rig_uses_its_gains_and_area(tmp_path, capsys):
     assert doc["lambda_min"] == pytest.approx(np.linalg.eigvalsh(n2)[0], rel=1e-12)
     assert doc["rig_config"]["controller"]["kd_N_s_per_m"] == 5000.0
     # options override the file
-    status, out, _ = _run(["stability", "--rig", path, "--kd", "11000", "--area", "7.6576e-4"],
-                          capsys)
+    status, out, _ = run_main(["stability", "--rig", path, "--kd", "11000", "--area", "7.6576e-4"],
+                              capsys)
     assert status == 0
-    assert out == _run(["stability"], capsys)[1]
+    assert out == run_main(["stability"], capsys)[1]
 
 
 # -- prepare ---------------------------------------------------------------------------------
@@ -114,14 +104,14 @@ def test_prepare_takes_mass_and_area_from_the_rig(tmp_path, capsys):
     make_log(tmp_path / "LOG.csv", n=600, sidecar=False)
     rig = save_rig(RigConfig(cylinder=CylinderParams(mass_kg=31.0, area_m2=1e-3)),
                    tmp_path / "rig.toml")
-    assert _run(["prepare", tmp_path / "LOG.csv", "--out", tmp_path / "P.csv", "--no-plot",
-                 "--rig", rig], capsys)[0] == 0
+    assert run_main(["prepare", tmp_path / "LOG.csv", "--out", tmp_path / "P.csv", "--no-plot",
+                     "--rig", rig], capsys)[0] == 0
     md = json.loads((tmp_path / "P.json").read_text())
     assert md["mass_kg"] == 31.0 and md["area_m2"] == 1e-3
     assert md["mass_source"] == f"rig file {rig}"
     assert md["rig_config"]["cylinder"]["mass_kg"] == 31.0
-    assert _run(["prepare", tmp_path / "LOG.csv", "--out", tmp_path / "Q.csv", "--no-plot",
-                 "--rig", rig, "--mass", "20"], capsys)[0] == 0
+    assert run_main(["prepare", tmp_path / "LOG.csv", "--out", tmp_path / "Q.csv", "--no-plot",
+                     "--rig", rig, "--mass", "20"], capsys)[0] == 0
     md = json.loads((tmp_path / "Q.json").read_text())
     assert md["mass_kg"] == 20.0 and md["area_m2"] == 1e-3
 
@@ -168,8 +158,8 @@ def test_irregular_sampling_is_accepted(tmp_path):
 def test_bad_reference_csv_exits_2_naming_file_and_row(tmp_path, capsys, text, needles):
     ref = tmp_path / "REF.csv"
     ref.write_text(text)
-    status, _, err = _run(["simulate", "--out", tmp_path / "a.csv", "--no-plot",
-                           "--trajectory", ref], capsys)
+    status, _, err = run_main(["simulate", "--out", tmp_path / "a.csv", "--no-plot",
+                               "--trajectory", ref], capsys)
     assert status == 2, err
     assert str(ref) in err and err.count("\n") == 1
     for needle in needles:
@@ -184,8 +174,8 @@ def test_reference_too_fast_or_beyond_the_stroke_exits_2(tmp_path, capsys):
     path = tmp_path / "fast.csv"
     np.savetxt(path, np.column_stack([t, fast]), delimiter=",", header="t,yd", comments="",
                fmt="%.12g")
-    status, _, err = _run(["simulate", "--out", tmp_path / "a.csv", "--no-plot",
-                           "--trajectory", path], capsys)
+    status, _, err = run_main(["simulate", "--out", tmp_path / "a.csv", "--no-plot",
+                               "--trajectory", path], capsys)
     assert status == 2 and "too fast for the rig" in err and str(path) in err and "row " in err
     # extending first: Ks·(u_max − cd)·√ps/A = 6.55e-8·9.1·√1e7/7.6576e-4 = 2.461 m/s
     assert "full valve opening 2.461 m/s" in err
@@ -194,8 +184,8 @@ def test_reference_too_fast_or_beyond_the_stroke_exits_2(tmp_path, capsys):
     path = tmp_path / "far.csv"
     np.savetxt(path, np.column_stack([t * 4, far]), delimiter=",", header="t,yd",
                comments="", fmt="%.12g")
-    status, _, err = _run(["simulate", "--out", tmp_path / "a.csv", "--no-plot",
-                           "--trajectory", path], capsys)
+    status, _, err = run_main(["simulate", "--out", tmp_path / "a.csv", "--no-plot",
+                               "--trajectory", path], capsys)
     assert status == 2 and "beyond the usable stroke ±0.5617 m" in err
     row = int(np.flatnonzero(np.abs(far) >= 0.9 * CylinderParams().singular_position_m)[0]) + 2
     assert f"row {row}:" in err
@@ -206,10 +196,10 @@ def test_reference_too_fast_or_beyond_the_stroke_exits_2(tmp_path, capsys):
 def test_csv_copy_of_the_paper_trajectory_is_tracked_like_it(tmp_path, capsys):
     ref = _paper_csv(tmp_path / "ref.csv", dt=2e-3)
     for controller in ("cc", "oracle"):
-        assert _run(["simulate", "--out", tmp_path / "p.csv", "--no-plot", "--controller",
-                     controller], capsys)[0] == 0
-        assert _run(["simulate", "--out", tmp_path / "r.csv", "--no-plot", "--controller",
-                     controller, "--trajectory", ref], capsys)[0] == 0
+        assert run_main(["simulate", "--out", tmp_path / "p.csv", "--no-plot", "--controller",
+                         controller], capsys)[0] == 0
+        assert run_main(["simulate", "--out", tmp_path / "r.csv", "--no-plot", "--controller",
+                         controller, "--trajectory", ref], capsys)[0] == 0
         rms = []
         for name in ("p", "r"):
             meta = json.loads((tmp_path / f"{name}.json").read_text())
@@ -235,9 +225,9 @@ def test_evaluate_on_a_twin_with_a_reference_reports_rig_and_provenance(tmp_path
                               source="run7.csv", std={"cylinder.mass_kg": 0.8}))
     rig = save_rig(twin, tmp_path / "TWIN.toml")
     ref = _paper_csv(tmp_path / "REF.csv", dt=5e-3)
-    status, out, err = _run(["evaluate", "--weights", tmp_path / "W.npz", "--rig", rig,
-                             "--trajectory", ref, "--no-second", "--json", tmp_path / "m.json",
-                             "--report", tmp_path / "rep" / "report.md"], capsys)
+    status, out, err = run_main(["evaluate", "--weights", tmp_path / "W.npz", "--rig", rig,
+                                 "--trajectory", ref, "--no-second", "--json", tmp_path / "m.json",
+                                 "--report", tmp_path / "rep" / "report.md"], capsys)
     assert status == 0, err
     doc = json.loads((tmp_path / "m.json").read_text())
     s = doc["settings"]
@@ -249,8 +239,8 @@ def test_evaluate_on_a_twin_with_a_reference_reports_rig_and_provenance(tmp_path
     assert "Assumed (not identified): `cylinder.volume_m3`, `friction.sigma0_N_per_m`" in report
     assert "## Tracking on `csv(REF.csv)`" in report
     # the twin's numbers are its own: the same run on the paper rig differs
-    assert _run(["evaluate", "--weights", tmp_path / "W.npz", "--trajectory", ref,
-                 "--no-second", "--json", tmp_path / "p.json"], capsys)[0] == 0
+    assert run_main(["evaluate", "--weights", tmp_path / "W.npz", "--trajectory", ref,
+                     "--no-second", "--json", tmp_path / "p.json"], capsys)[0] == 0
     paper = json.loads((tmp_path / "p.json").read_text())
     assert paper["cc"]["rms_error_m"] != doc["cc"]["rms_error_m"]
     assert paper["cc"]["rms_error_m"] == pytest.approx(1.542e-3, rel=0.01)
@@ -261,9 +251,9 @@ def test_evaluate_on_a_twin_with_a_reference_reports_rig_and_provenance(tmp_path
 def test_demo_with_the_paper_rig_file_gives_the_same_numbers(tmp_path, capsys):
     rig = save_rig(paper_rig(), tmp_path / "paper.toml")
     small = ["--duration", "4", "--max-iterations", "30", "--restarts", "1", "--no-sweep"]
-    status, out_a, _ = _run(["demo", "--out", tmp_path / "a", *small], capsys)
+    status, out_a, _ = run_main(["demo", "--out", tmp_path / "a", *small], capsys)
     assert status == 0
-    status, out_b, _ = _run(["demo", "--out", tmp_path / "b", *small, "--rig", rig], capsys)
+    status, out_b, _ = run_main(["demo", "--out", tmp_path / "b", *small, "--rig", rig], capsys)
     assert status == 0
     assert out_a.splitlines()[0] == out_b.splitlines()[0]  # the printed table
     a = json.loads((tmp_path / "a" / "metrics.json").read_text())
