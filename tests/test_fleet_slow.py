@@ -146,29 +146,28 @@ def _kill_when_running(engine, key_prefix, times, killed):
         time.sleep(0.1)
 
 
-def test_a_worker_killed_mid_task_is_retried_once_and_the_fleet_completes(tmp_path,
-                                                                          small_fleet):
+def _run_killing(fleet, out, key_prefix, times):
+    """(result, killed pids) of `run_fleet` on a 2-worker engine while a thread SIGKILLs the
+    worker running ``key_prefix`` ``times`` times."""
     killed: list[int] = []
     with Engine(None, 2) as engine:
         t = threading.Thread(target=_kill_when_running,
-                             args=(engine, "fleet-b1-2026-02-01", 1, killed))
+                             args=(engine, key_prefix, times, killed))
         t.start()
-        res = run_fleet(small_fleet, tmp_path / "out", settings=FAST_SETTINGS,
-                        engine=engine)
+        res = run_fleet(fleet, out, settings=FAST_SETTINGS, engine=engine)
         t.join()
+    return res, killed
+
+
+def test_a_worker_killed_mid_task_is_retried_once_and_the_fleet_completes(tmp_path,
+                                                                          small_fleet):
+    res, killed = _run_killing(small_fleet, tmp_path / "out", "fleet-b1-2026-02-01", 1)
     assert len(killed) == 1
     assert (res.table["status"] == "ok").all() and len(res.table) == 4
 
 
 def test_a_log_whose_worker_dies_twice_is_a_failed_row(tmp_path, small_fleet):
-    killed: list[int] = []
-    with Engine(None, 2) as engine:
-        t = threading.Thread(target=_kill_when_running,
-                             args=(engine, "fleet-b2-2026-01-01", 2, killed))
-        t.start()
-        res = run_fleet(small_fleet, tmp_path / "out", settings=FAST_SETTINGS,
-                        engine=engine)
-        t.join()
+    res, killed = _run_killing(small_fleet, tmp_path / "out", "fleet-b2-2026-01-01", 2)
     assert len(killed) == 2
     row = res.table.set_index(["actuator", "date"]).loc[("b2", "2026-01-01")]
     assert row["status"] == "failed" and "died twice" in row["error"]
