@@ -40,6 +40,16 @@ def _wait_for(pattern: str, d: Path, proc: subprocess.Popen[bytes], timeout: flo
     time.sleep(0.3)
 
 
+def _training(patterns: Path, run: Path, tmp_path: Path, *options: str
+              ) -> subprocess.Popen[bytes]:
+    """``frictionnet train PATTERNS --out RUN [OPTIONS]`` for long (`LONG_TRAIN`), once it
+    trains: its stage folder below ``tmp_path`` has a TensorBoard event file."""
+    proc = popen_cli(["train", str(patterns), "--out", str(run), *options, *LONG_TRAIN])
+    stage = run.parent.relative_to(tmp_path) / f".{run.name}.*stage*/tensorboard/*/events*"
+    _wait_for(str(stage), tmp_path, proc)
+    return proc
+
+
 def _one_error_line(err: str, command: str, word: str) -> None:
     assert "Traceback" not in err, err
     assert err.strip().splitlines()[-1].startswith(f"frictionnet {command}: {word}"), err
@@ -52,8 +62,7 @@ def _one_error_line(err: str, command: str, word: str) -> None:
 def test_signal_during_training_writes_nothing(sig: int, status: int, word: str,
                                                patterns: Path, tmp_path: Path) -> None:
     run = tmp_path / "new" / "RUN"
-    proc = popen_cli(["train", str(patterns), "--out", str(run), *LONG_TRAIN])
-    _wait_for("new/.RUN.*stage*/tensorboard/*/events*", tmp_path, proc)
+    proc = _training(patterns, run, tmp_path)
     proc.send_signal(sig)
     out, err = proc.communicate(timeout=120)
     assert proc.returncode == status, err.decode()
@@ -69,8 +78,7 @@ def test_interrupted_overwrite_keeps_the_previous_run(patterns: Path, tmp_path: 
     done = run_cli(["train", str(patterns), "--out", str(run), "--max-iterations", "20"])
     assert done.returncode == 0, done.stderr.decode()
     before = tree(run)
-    proc = popen_cli(["train", str(patterns), "--out", str(run), "--overwrite", *LONG_TRAIN])
-    _wait_for(".RUN.*stage*/tensorboard/*/events*", tmp_path, proc)
+    proc = _training(patterns, run, tmp_path, "--overwrite")
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, err.decode()
@@ -86,8 +94,7 @@ def test_killed_run_leaves_old_folder_and_next_run_cleans_up(patterns: Path,
     assert run_cli(["train", str(patterns), "--out", str(run),
                     "--max-iterations", "20"]).returncode == 0
     before = tree(run)
-    proc = popen_cli(["train", str(patterns), "--out", str(run), "--overwrite", *LONG_TRAIN])
-    _wait_for(".RUN.*stage*/tensorboard/*/events*", tmp_path, proc)
+    proc = _training(patterns, run, tmp_path, "--overwrite")
     proc.kill()
     proc.communicate(timeout=60)
     assert tree(run) == before
@@ -138,8 +145,7 @@ def test_interrupted_demo_keeps_the_previous_folder(tmp_path: Path) -> None:
 @pytest.mark.slow
 def test_weights_file_never_half_written_on_interrupt(patterns: Path, tmp_path: Path) -> None:
     """An interrupted run writes no weights anywhere (not even in the stage folder it drops)."""
-    proc = popen_cli(["train", str(patterns), "--out", str(tmp_path / "RUN"), *LONG_TRAIN])
-    _wait_for(".RUN.*stage*/tensorboard/*/events*", tmp_path, proc)
+    proc = _training(patterns, tmp_path / "RUN", tmp_path)
     proc.send_signal(signal.SIGINT)
     proc.communicate(timeout=120)
     assert proc.returncode == 130
@@ -295,8 +301,7 @@ def test_interrupted_evaluate_keeps_the_previous_figures_and_report(tmp_path: Pa
 
 @pytest.mark.slow
 def test_no_lock_file_after_an_interrupted_train(patterns: Path, tmp_path: Path) -> None:
-    proc = popen_cli(["train", str(patterns), "--out", str(tmp_path / "RUN"), *LONG_TRAIN])
-    _wait_for(".RUN.*stage*/tensorboard/*/events*", tmp_path, proc)
+    proc = _training(patterns, tmp_path / "RUN", tmp_path)
     proc.send_signal(signal.SIGTERM)
     proc.communicate(timeout=120)
     assert proc.returncode == 143
