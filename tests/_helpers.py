@@ -1,26 +1,18 @@
 """Helpers the tests share (not a test module): synthetic training patterns, copies of
-session fixtures' files."""
+session fixtures' files, the command line run in this process."""
 
 from __future__ import annotations
 
 import shutil
+from collections.abc import Sequence
 from pathlib import Path
 
-import numpy as np
-import pandas as pd
+import pytest
 
+from frictionnet.bench import synthetic_patterns
+from frictionnet.cli import main
 
-def synthetic_patterns(n: int, seed: int = 0) -> pd.DataFrame:
-    """Smooth friction-like patterns (t [s], force [N], velocity [m/s], friction [N]): Stribeck
-    + viscous friction of a sinusoidal motion at 1 kHz, with measurement noise.
-    """
-    rng = np.random.default_rng(seed)
-    t = np.arange(n) * 1e-3
-    v = 0.5 * np.sin(2 * np.pi * 0.5 * t) + 0.1 * np.sin(2 * np.pi * 1.7 * t)
-    fr = (250 + 100 * np.exp(-(v / 0.01) ** 2)) * np.tanh(v / 1e-3) + 1000 * v
-    force = fr + 2000 * np.sin(2 * np.pi * 0.8 * t) + rng.normal(0, 20, n)
-    return pd.DataFrame({"t": t, "force": force, "velocity": v,
-                         "friction": fr + rng.normal(0, 5, n)})
+__all__ = ["copy_to", "run_main", "synthetic_patterns"]
 
 
 def copy_to(src: Path, dst: Path) -> Path:
@@ -30,3 +22,16 @@ def copy_to(src: Path, dst: Path) -> Path:
     if side.is_file():
         shutil.copy(side, dst / side.name)
     return out
+
+
+def run_main(argv: Sequence[object], capsys: pytest.CaptureFixture[str]
+             ) -> tuple[int, str, str]:
+    """``frictionnet ARGV`` in this process, every argument as ``str``: (status, stdout,
+    stderr)."""
+    capsys.readouterr()
+    try:
+        status = main([str(a) for a in argv])
+    except SystemExit as exc:      # argparse usage errors
+        status = exc.code
+    cap = capsys.readouterr()
+    return int(status), cap.out, cap.err
