@@ -284,13 +284,19 @@ def test_interrupted_evaluate_keeps_the_previous_figures_and_report(tmp_path: Pa
     from frictionnet.estimators import TABLE1
 
     TABLE1.save(tmp_path / "W.npz")
+    # a 60 s reference: the run takes about 15 s warm (the paper's 8 s one, 5 s, can end
+    # before the signal arrives)
+    t = np.arange(0.0, 60.0, 1e-3)
+    np.savetxt(tmp_path / "REF.csv", np.c_[t, 0.2 * np.sin(2 * np.pi * 0.25 * t)],
+               delimiter=",", header="t,yd", comments="")
     figs = tmp_path / "figs"
     figs.mkdir()
     (figs / "fig13_tracking_error.png").write_bytes(b"earlier figure")
     (tmp_path / "E.md").write_text("earlier report")
     before = tree(tmp_path)
     proc = popen_cli(["evaluate", "--weights", str(tmp_path / "W.npz"), "--plots", str(figs),
-                      "--report", str(tmp_path / "E.md"), "--sweep"], cwd=tmp_path)
+                      "--report", str(tmp_path / "E.md"), "--sweep", "--trajectory",
+                      str(tmp_path / "REF.csv")], cwd=tmp_path)
     time.sleep(6.0)
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=300)
