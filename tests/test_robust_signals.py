@@ -330,10 +330,13 @@ def test_signal_at_every_moment_of_a_simulation(sig: int, status: int, tmp_path:
         _, err = proc.communicate(timeout=300)
         text = err.decode()
         assert "Traceback" not in text and "Exception ignored" not in text, text
-        if proc.returncode == -sig and not text:    # before the interpreter ran frictionnet
+        done = proc.returncode == 0 or (proc.returncode == -sig and not text and out.exists())
+        if proc.returncode == -sig and not text and not done:   # before frictionnet ran
             assert not out.exists() and not leftovers(tmp_path)
             continue
-        if proc.returncode == 0:          # finished before the signal
+        if done:      # finished before the signal (or it hit the interpreter's shut-down)
+            assert out.with_suffix(".json").exists() and out.with_suffix(".png").exists()
+            assert not leftovers(tmp_path)
             out.unlink()
             out.with_suffix(".json").unlink()
             out.with_suffix(".png").unlink()

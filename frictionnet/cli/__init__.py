@@ -250,6 +250,11 @@ def _one_line(text: str) -> str:
     return " ".join(str(text).split())
 
 
+def _interrupt_status() -> int:
+    """Exit status of a run stopped by a signal: 143 after SIGTERM, else 130."""
+    return 128 + signal.SIGTERM if _signals and _signals[-1] == signal.SIGTERM else 130
+
+
 def _stopped(prog: str, outputs: object) -> int:
     """The one line and exit status of a run stopped by a signal: 143 for SIGTERM, else 130."""
     _forget_unhandled_interrupt()
@@ -290,7 +295,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             with _logging(args.quiet, args.verbose), _thread_errors(), \
                     staged_outputs() as outputs:
                 result = args._run(args)
-                if _signals:        # a signal whose KeyboardInterrupt a finalizer swallowed
+                # a signal whose KeyboardInterrupt a finalizer swallowed (a command that
+                # handled the interrupt itself returns 130 / 143, keeping what it kept)
+                if _signals and result not in (130, 143):
                     raise KeyboardInterrupt
                 if _background:     # an output a library thread could not write
                     from .._io import writing_error

@@ -178,9 +178,9 @@ def run(args: argparse.Namespace) -> int:
         print(f"frictionnet fleet: interrupted; kept the {result.computed} log(s) that "
               f"finished (and the {result.reused} unchanged), written to {result.out}; run "
               "the same command again to do the rest", file=sys.stderr)
-        from . import _terminated
+        from . import _interrupt_status
 
-        return 143 if _terminated else 130
+        return _interrupt_status()
     return 0
 
 
