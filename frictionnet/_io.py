@@ -34,7 +34,7 @@ from .errors import InputError
 
 #: names `frictionnet._staging` defines, re-exported here
 _STAGING = ("atomic_path", "atomic_paths", "staged_folder", "staged_outputs", "StagedFolder",
-            "FolderLock", "shown_path", "writing_error")
+            "FolderLock", "shown_path", "unstaged", "writing_error")
 __all__ = ["write_json", "read_json", "sidecar_json", "json_default", "json_finite",
            "check_output_file", "check_output_dir", "check_input_file", "os_error_message",
            "human_seconds", "is_special_file", "TMP_TAG", "LOG_FORMAT", "LOG_FORMAT_VERSION",

@@ -43,7 +43,7 @@ from ._io import (
 from .errors import InputError
 
 __all__ = ["atomic_path", "atomic_paths", "staged_folder", "staged_outputs", "StagedFolder",
-           "FolderLock", "shown_path", "writing_error"]
+           "FolderLock", "shown_path", "unstaged", "writing_error"]
 
 #: errno values that mean the disk (or a quota, or a file-size limit) is full
 _FULL = {errno.ENOSPC, errno.EFBIG, errno.EDQUOT}
@@ -296,6 +296,20 @@ def staged_outputs() -> Iterator[_Unit]:
         raise
     _LOCAL.unit = None
     unit.commit()
+
+
+@contextlib.contextmanager
+def unstaged() -> Iterator[None]:
+    """Work whose files go straight to their destinations, outside the surrounding
+    `staged_outputs` block: a command's scratch work in its own temporary folder (the
+    bench's inputs and runs), which later steps read back at once.
+    """
+    unit = _unit()
+    _LOCAL.unit = None
+    try:
+        yield
+    finally:
+        _LOCAL.unit = unit
 
 
 # ----------------------------------------------------------------------------- atomic files

@@ -72,6 +72,25 @@ def test_a_dropped_stage_module_is_discovered_and_checked(extra_stage, tmp_path,
     assert main(["bench", "--only", name, "--no-calibration"]) == 0
 
 
+def test_a_stage_reads_back_what_it_wrote_through_the_cli(tmp_path, monkeypatch, capsys):
+    """The command's staged outputs do not hold back a stage's scratch files: a stage that
+    writes a log and reads it back (the fleet stage does) works from `frictionnet bench`."""
+    monkeypatch.setattr(bench, "__path__", [*bench.__path__, str(tmp_path)])
+    (tmp_path / "_readback.py").write_text(textwrap.dedent(f"""
+        from pathlib import Path
+        from frictionnet._io import write_json
+
+        def bench_readback():
+            p = Path({str(tmp_path / "scratch.json")!r})
+            write_json(p, {{"x": 1.5}})
+            return {{"readback_x": __import__("json").loads(p.read_text())["x"]}}
+    """))
+    monkeypatch.delitem(sys.modules, "frictionnet.bench._readback", raising=False)
+    out = tmp_path / "b.json"
+    assert main(["bench", "--only", "readback", "--no-calibration", "--json", str(out)]) == 0
+    assert json.loads(out.read_text())["readback_x"] == 1.5
+
+
 def test_check_passes_when_every_listed_target_is_met(extra_stage, capsys):
     name = extra_stage("fastident", {"identify_s": 12.0, "sim_realtime_factor": 800.0})
     assert main(["bench", "--only", name, "--check", "--no-calibration"]) == 0

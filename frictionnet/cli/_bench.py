@@ -34,15 +34,16 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
 
 def run(args: argparse.Namespace) -> int:
     """Run the benchmarks, print a table; with ``--check`` exit 3 on a missed target."""
-    from .._io import check_output_file, write_json
+    from .._io import check_output_file, unstaged, write_json
     from ..bench import format_table, run_benchmarks, unmet_targets
 
     if args.json:
         check_output_file(args.json, option="--json")
     progress = sys.stderr.isatty()
-    res = run_benchmarks(only=tuple(args.only), calibrate=not args.no_calibration,
-                         progress=(lambda s: print(s, file=sys.stderr, flush=True))
-                         if progress else None)
+    with unstaged():        # the stages' scratch files are read back at once, not staged
+        res = run_benchmarks(only=tuple(args.only), calibrate=not args.no_calibration,
+                             progress=(lambda s: print(s, file=sys.stderr, flush=True))
+                             if progress else None)
     print(format_table(res))
     if args.json:
         write_json(args.json, res)
