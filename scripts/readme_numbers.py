@@ -1,14 +1,16 @@
 """Measure the README's numbers and rewrite its marked regions from them.
 
 Usage:
-    .venv/bin/python scripts/readme_numbers.py --measure [--make-test]   # measure, then write
+    .venv/bin/python scripts/readme_numbers.py --measure      # measure, then write
+    .venv/bin/python scripts/readme_numbers.py --make-test    # time make test (after a commit)
     .venv/bin/python scripts/readme_numbers.py                           # write from the JSON
     .venv/bin/python scripts/readme_numbers.py --check                   # exit 1 on drift
 
 ``--measure`` runs, each command in a fresh process as a user would: ``frictionnet bench``
 (cold and warm figures, host calibration, load), ``frictionnet demo`` (timed; its
 ``metrics.json``, held-out errors and report) and the README's "Bring your own rig" commands in
-a fresh folder (timed one by one); with ``--make-test`` also ``make test`` in a fresh clone.
+a fresh folder (timed one by one). ``--make-test`` times ``make test`` in a fresh clone of the
+committed tree (run it once the measured JSON is committed: the clone's test checks it).
 Everything goes to docs/readme_numbers.json (with the machine and the load), which is
 committed. Without ``--measure`` the regions between ``<!-- numbers:NAME -->`` and
 ``<!-- /numbers:NAME -->`` in README.md are rewritten from that JSON; tests/test_readme.py
@@ -66,10 +68,12 @@ def render_quickstart(data: dict[str, Any]) -> str:
     mt = data.get("make_test")
     text = (f"`make demo` simulates a 40 s training log on the excitation trajectory (cascade "
             f"controller, LuGre friction, sensor noise), builds the training patterns, trains "
-            f"the network (TensorBoard logs in `demo-output/run/`), exports the weights (npz, "
-            f"json, C header, Table 1 layout) and evaluates CC, CCNN and the oracle on the "
-            f"paper trajectory, with a robustness sweep into `demo-output/report.md`. After "
-            f"the installation it took {_s(demo['wall_s'])} (CPU {_s(demo['cpu_s'])}) on "
+            f"the network (4 restarts, the one best on inner validation rows spread across "
+            f"the training part kept; TensorBoard logs in `demo-output/run/`), exports the "
+            f"weights (npz, json, C header, Table 1 layout) and evaluates CC, CCNN and the "
+            f"oracle on the paper trajectory, with a robustness sweep into "
+            f"`demo-output/report.md`. After the installation it took {_s(demo['wall_s'])} "
+            f"(CPU {_s(demo['cpu_s'])}) on "
             f"{data['machine_name']}")
     if mt:
         text += (f"; `make test` took {_s(mt['wall_s'])} in a fresh clone, the installation "
@@ -290,12 +294,16 @@ def measure_make_test(work: Path) -> dict[str, Any]:
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")}
     load = os.getloadavg()
     t0 = time.perf_counter()
-    subprocess.run(["make", "test"], cwd=clone, env=env, check=True)
+    proc = subprocess.run(["make", "test"], cwd=clone, env=env, check=False,
+                          capture_output=True, text=True)
+    summary = [line for line in proc.stdout.splitlines() if " in " in line and (
+        "passed" in line or "failed" in line)]
     return {"wall_s": time.perf_counter() - t0, "load_average_before": list(load),
-            "load_average_after": list(os.getloadavg()), "date": _today()}
+            "load_average_after": list(os.getloadavg()), "date": _today(),
+            "returncode": proc.returncode, "summary": summary[-1].strip("= ") if summary else ""}
 
 
-def measure(*, make_test: bool, machine_name: str) -> dict[str, Any]:
+def measure(*, machine_name: str) -> dict[str, Any]:
     sys.path.insert(0, str(ROOT))
     from frictionnet.bench import REFERENCE_HOST
 
@@ -313,9 +321,6 @@ def measure(*, make_test: bool, machine_name: str) -> dict[str, Any]:
         (work / "byor").mkdir()
         data["byor"] = measure_byor(work / "byor")
         data["byor_date"] = _today()
-        if make_test:
-            print("make test in a fresh clone ...", file=sys.stderr)
-            data["make_test"] = measure_make_test(work)
     return data
 
 
@@ -323,8 +328,8 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--measure", action="store_true", help="measure, write the JSON, then "
                                                            "rewrite the README")
-    ap.add_argument("--make-test", action="store_true", help="with --measure: also time "
-                                                             "`make test` in a fresh clone")
+    ap.add_argument("--make-test", action="store_true", help="time `make test` in a fresh "
+                                                             "clone of the committed tree")
     ap.add_argument("--machine", default="the project's 2-core test VM",
                     help="how the README names the machine measured on")
     ap.add_argument("--json", type=Path, default=JSON, help="the numbers (default %(default)s)")
@@ -333,9 +338,15 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     if args.measure:
         old = json.loads(args.json.read_text()) if args.json.is_file() else {}
-        data = measure(make_test=args.make_test, machine_name=args.machine)
-        if "make_test" not in data and "make_test" in old:
+        data = measure(machine_name=args.machine)
+        if "make_test" in old:
             data["make_test"] = old["make_test"]
+        args.json.write_text(json.dumps(data, indent=1, ensure_ascii=False) + "\n")
+    if args.make_test:      # a fresh clone of the committed tree (its JSON included)
+        data = json.loads(args.json.read_text())
+        with tempfile.TemporaryDirectory(prefix="readme-numbers-") as tmp:
+            print("make test in a fresh clone ...", file=sys.stderr)
+            data["make_test"] = measure_make_test(Path(tmp))
         args.json.write_text(json.dumps(data, indent=1, ensure_ascii=False) + "\n")
     data = json.loads(args.json.read_text())
     text = README.read_text(encoding="utf-8")
