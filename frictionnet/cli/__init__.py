@@ -260,11 +260,10 @@ def _stopped(prog: str, outputs: object) -> int:
     _forget_unhandled_interrupt()
     done = getattr(outputs, "committed", False)
     what = "its outputs were already complete and in place" if done else "no output written"
-    if _signals and _signals[-1] == signal.SIGTERM:
-        print(f"{prog}: terminated (SIGTERM); {what}", file=sys.stderr)
-        return 128 + signal.SIGTERM
-    print(f"{prog}: interrupted; {what}", file=sys.stderr)
-    return 130
+    status = _interrupt_status()
+    how = "interrupted" if status == 130 else "terminated (SIGTERM)"
+    print(f"{prog}: {how}; {what}", file=sys.stderr)
+    return status
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -13,9 +13,9 @@ import numpy as np
 import pandas as pd
 
 from .._csv import column_label, read_csv_file
-from .._io import LOG_FORMAT, read_json, sidecar_json
+from .._io import LOG_FORMAT, sidecar_json
 from .._parquet import open_parquet
-from .._sidecar import check_sidecar
+from .._sidecar import read_sidecar
 from ..bounds import check_bounds
 from ..errors import InputError
 from ._plausibility import log_plausibility
@@ -169,9 +169,8 @@ def _read_source(source: Any) -> tuple[str, Path | None, list[str], Any, dict[st
         raise InputError(f"{p}: is a directory, expected a CSV log")
     side = sidecar_json(p)
     metadata: dict[str, Any] = {}
-    if side != p and side.exists():     # a FIFO there is refused by read_json
-        metadata = check_sidecar(read_json(side), source=side, expected=LOG_FORMAT,
-                                 what="the log's metadata")
+    if side != p:
+        metadata = read_sidecar(side, expected=LOG_FORMAT, what="the log's metadata")
     if p.suffix.lower() == ".parquet":
         table = open_parquet(p, what="a Parquet log")
 
