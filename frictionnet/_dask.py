@@ -2,9 +2,10 @@
 independent, small tasks run.
 
 * ``scheduler=None`` (default): an embedded ``distributed.LocalCluster`` — worker processes
-  with one thread each (as many as this process may use cores, or ``workers``), dashboards
-  off, everything bound to 127.0.0.1; a task whose worker dies is re-run once on another
-  worker (``distributed.scheduler.allowed-failures = 1``), a second death is a failure.
+  with one thread each (as many as this process may use cores, or ``workers``), started by a
+  fork server where the OS has one, dashboards off, everything bound to 127.0.0.1; a task
+  whose worker dies is re-run once on another worker
+  (``distributed.scheduler.allowed-failures = 1``), a second death is a failure.
 * ``scheduler="tcp://HOST:PORT"`` (or ``HOST:PORT``): a ``distributed.Client`` on a running
   cluster (``dask scheduler`` / ``dask worker``); the workers must import the same
   frictionnet version and see the same file system. Its own ``allowed-failures`` applies.
@@ -139,7 +140,7 @@ class Engine:
     def describe(self) -> str:
         """One line: what runs the tasks."""
         if self.kind == "synchronous":
-            return "in this process (synchronous)"
+            return "this process, one task after another (synchronous)"
         n = self.n_workers
         where = "embedded LocalCluster on 127.0.0.1" if self.kind == "local" \
             else f"scheduler {self.scheduler}"
@@ -175,7 +176,8 @@ class Engine:
                 # against the task it was running, not against one queued behind it
                 "distributed.scheduler.worker-saturation": 1.0,
                 # long pure-Python tasks hold the GIL: no "event loop unresponsive" noise
-                "distributed.admin.tick.limit": "1h"}):
+                "distributed.admin.tick.limit": "1h",
+                "distributed.worker.multiprocessing-method": _start_method()}):
             self.cluster = self._stack.enter_context(LocalCluster(
                 n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
                 scheduler_port=0, dashboard_address=None, worker_dashboard_address=None,
@@ -274,6 +276,18 @@ class Engine:
                 yield TaskOutcome(i, error=exc)
             else:
                 yield TaskOutcome(i, value=value)
+
+
+def _start_method() -> str:
+    """How the embedded cluster starts its worker processes: ``forkserver`` where the OS has
+    it (workers forked from a clean server that has imported Dask, NumPy and pandas once; a
+    worker's exit skips the interpreter's tear-down of torch and Lightning, which costs about
+    1.5 s per worker with ``spawn``), else ``spawn``.
+    """
+    import multiprocessing
+
+    return "forkserver" if "forkserver" in multiprocessing.get_all_start_methods() \
+        else "spawn"
 
 
 def _frictionnet_version() -> str:

@@ -119,6 +119,8 @@ def test_rerun_with_nothing_changed_reuses_every_log(fleet, capsys):
                                   SYNCHRONOUS], capsys)
     assert status == 0
     assert "computed 0, reused 2 unchanged" in stdout
+    # the refused log is counted as what its row says (an error in its input)
+    assert "2 logs of 1 actuator, 1 complete, 1 error; " in stdout
     assert {p: p.stat().st_mtime_ns for p in out.rglob("result.json")} == before
     again = read_table(out / "fleet.parquet")
     assert compare_rows(table, again) == []

@@ -187,8 +187,13 @@ def run(args: argparse.Namespace) -> int:
 def _summary(result: Any) -> None:
     table, drift = result.table, result.drift
     n_ok = int((table["status"] == "ok").sum())
-    print(f"{result.out}: {len(table)} logs of {table['actuator'].nunique()} actuators, "
-          f"{n_ok} complete, {len(table) - n_ok} failed; this run computed {result.computed}, "
+    others = table.loc[table["status"] != "ok", "status"].value_counts().sort_index()
+    # "error": the log itself was refused (bad input); "failed": the chain or its worker
+    not_ok = "".join(f", {n} {status}" for status, n in others.items())
+    n_act = table["actuator"].nunique()
+    print(f"{result.out}: {len(table)} log{'s' if len(table) != 1 else ''} of {n_act} "
+          f"actuator{'s' if n_act != 1 else ''}, "
+          f"{n_ok} complete{not_ok}; this run computed {result.computed}, "
           f"reused {result.reused} unchanged, {result.wall_s:.1f} s ({result.engine})")
     flags = drift.get("flags", [])
     if flags:

@@ -42,7 +42,7 @@ from ..errors import InputError
 from ._cache import cache_key, content_seed
 from ._drift import DriftSettings, analyse_drift
 from ._manifest import LogEntry, read_fleet_source
-from ._report import report_markdown, write_figures
+from ._report import draw_figure, figure_jobs, report_markdown
 from ._settings import FleetSettings
 from ._table import TABLE_FILE, merge_rows, read_table, write_table
 from ._task import TIMING_COLUMNS, error_result, read_result, run_log
@@ -231,16 +231,18 @@ def run_fleet(source: str | os.PathLike[str], out: str | os.PathLike[str], *,
         interrupted = False
         described = "nothing to compute"
         done = 0
-        if todo:
-            try:
-                if own:
-                    eng.__enter__()
-                eng.check_visible(out_dir.parent, option="--out")
-                described = eng.describe()
-                _log.info("fleet: running on %s", described)
-                jobs = [j for _, j in todo]
-                keys = [f"fleet-{j['actuator']}-{j['date']}-{j['key'][:8]}" for j in jobs]
+        opened = False       # this call started the engine and has not closed it yet
+        try:
+            if todo:
                 try:
+                    if own:
+                        eng.__enter__()
+                        opened = True
+                    eng.check_visible(out_dir.parent, option="--out")
+                    described = eng.describe()
+                    _log.info("fleet: running on %s", described)
+                    jobs = [j for _, j in todo]
+                    keys = [f"fleet-{j['actuator']}-{j['date']}-{j['key'][:8]}" for j in jobs]
                     for outcome in eng.run(run_log, jobs, keys=keys):
                         i, job = todo[outcome.index]
                         row = outcome.value if outcome.error is None \
@@ -251,35 +253,48 @@ def run_fleet(source: str | os.PathLike[str], out: str | os.PathLike[str], *,
                             on_result(row, done, len(todo))
                 except KeyboardInterrupt:
                     interrupted = True
-            finally:
-                if own:
-                    try:
-                        eng.close()
-                    except KeyboardInterrupt:
-                        interrupted = True
-                for i, job in todo:     # stage folders of tasks whose worker was stopped
-                    if rows[i] is None or rows[i]["status"] == "failed":
-                        clean_stale(Path(job["out"]))
-        finished = [r for r in rows if r is not None]
-        table = merge_rows(old, finished)
-        doc = analyse_drift(table, drift) if len(table) else {}
-        wall = time.perf_counter() - t0
-        key = _table_key(table, drift)
-        previous = _previous_key(out_dir)
-        if not len(table):
-            pass                        # interrupted before the first log came back
-        elif key != previous or not (out_dir / REPORT_FILE).exists():
-            doc["table_key"] = key
-            _write_outputs(out_dir, table, doc, run={
-                "engine": described, "computed": done, "reused": n_reused, "wall_s": wall,
-                "source": str(src)})
-        else:
-            doc["table_key"] = key
+                finally:
+                    if interrupted or any(r is None or r["status"] == "failed"
+                                          for r in (rows[i] for i, _ in todo)):
+                        # stop every worker before cleaning the folders of their tasks
+                        interrupted = _close(eng, own and opened) or interrupted
+                        opened = False
+                        for i, job in todo:
+                            if rows[i] is None or rows[i]["status"] == "failed":
+                                clean_stale(Path(job["out"]))
+            finished = [r for r in rows if r is not None]
+            table = merge_rows(old, finished)
+            doc = analyse_drift(table, drift) if len(table) else {}
+            key = _table_key(table, drift)
+            doc_key = {"table_key": key}
+            if len(table) and (key != _previous_key(out_dir)
+                               or not (out_dir / REPORT_FILE).exists()):
+                # the figures on the engine's workers while it is up, else in this process
+                draw = eng if (opened or not own) and not interrupted else None
+                doc.update(doc_key)
+                _write_outputs(out_dir, table, doc, run={
+                    "engine": described, "computed": done, "reused": n_reused,
+                    "wall_s": time.perf_counter() - t0, "source": str(src)}, engine=draw)
+            elif len(table):
+                doc.update(doc_key)
+        finally:
+            interrupted = _close(eng, own and opened) or interrupted
         return FleetResult(out=out_dir, table=table, drift=doc, rows=finished,
                            computed=done, reused=n_reused, interrupted=interrupted,
                            wall_s=time.perf_counter() - t0, engine=described)
     finally:
         lock.release()
+
+
+def _close(engine: Any, close: bool) -> bool:
+    """Close ``engine`` if ``close``; True if a Ctrl-C arrived meanwhile."""
+    if not close:
+        return False
+    try:
+        engine.close()
+    except KeyboardInterrupt:
+        return True
+    return False
 
 
 def _previous_key(out: Path) -> str | None:
@@ -291,11 +306,21 @@ def _previous_key(out: Path) -> str | None:
 
 
 def _write_outputs(out: Path, table: pd.DataFrame, drift: dict[str, Any],
-                   run: dict[str, Any]) -> None:
-    """The figures (a staged folder), then table, drift and report together (all or none)."""
+                   run: dict[str, Any], engine: Any = None) -> None:
+    """The figures (a staged folder; drawn by ``engine``'s workers if given), then table,
+    drift and report together (all or none).
+    """
     with staged_folder(out / FIGURES_FOLDER, overwrite=True, option="--out") as st:
-        stage = Path(st.stage)
-        figs = write_figures(drift, table, stage, link=FIGURES_FOLDER)
+        jobs, figs = figure_jobs(drift, table, Path(st.stage), link=FIGURES_FOLDER)
+        if engine is None:
+            for job in jobs:
+                draw_figure(job)
+        else:
+            for outcome in engine.run(draw_figure, jobs,
+                                      keys=[f"fleet-figure-{Path(j['path']).stem}-"
+                                            f"{drift['table_key'][:8]}" for j in jobs]):
+                if outcome.error is not None:
+                    raise outcome.error
     text = report_markdown(table, drift, figs, run=run)
     with atomic_paths(out / TABLE_FILE, out / DRIFT_FILE, out / REPORT_FILE) as (t, d, r):
         write_table(table, t)

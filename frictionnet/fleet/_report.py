@@ -16,7 +16,7 @@ import pandas as pd
 from .._version import __version__
 
 __all__ = ["plot_trend", "plot_distribution", "plot_gain", "report_markdown",
-           "write_figures", "MAX_TREND_FIGURES"]
+           "write_figures", "figure_jobs", "draw_figure", "MAX_TREND_FIGURES"]
 
 #: Trend figures drawn (drifting actuators first, then those with errors, then the rest).
 MAX_TREND_FIGURES = 40
@@ -188,21 +188,61 @@ def _trend_order(drift: dict[str, Any]) -> list[str]:
     return sorted(acts, key=lambda a: (not acts[a]["flagged"], not acts[a]["errors"], a))
 
 
-def write_figures(drift: dict[str, Any], table: pd.DataFrame, folder: Path, *,
-                  link: str = "figures") -> dict[str, Any]:
-    """Every figure into ``folder``; returns ``{"gain", "distribution", "trends": {actuator:
-    path}}``, the paths as the report links them (``link/NAME.png``).
+def figure_jobs(drift: dict[str, Any], table: pd.DataFrame, folder: Path, *,
+                link: str = "figures") -> tuple[list[dict[str, Any]], dict[str, Any]]:
+    """The report's figures as independent jobs for `draw_figure`, and their links.
+
+    Each job carries only what its figure shows (one actuator's trends for a trend figure),
+    so that a cluster's workers can draw them side by side.
+
+    Returns
+    -------
+    jobs : list of dict
+        One per figure (the fleet-wide ones first, then the trends in `MAX_TREND_FIGURES`
+        order); ``job["path"]`` is the PNG to write into ``folder``.
+    links : dict
+        ``{"gain", "distribution", "trends": {actuator: link}}``, the paths as the report
+        links them (``link/NAME.png``).
     """
-    figs: dict[str, Any] = {"trends": {}}
-    plot_gain(table, folder / "gain.png")
-    figs["gain"] = f"{link}/gain.png"
-    plot_distribution(drift, table, folder / "distribution.png")
-    figs["distribution"] = f"{link}/distribution.png"
+    jobs: list[dict[str, Any]] = [
+        {"figure": "distribution", "drift": drift, "table": table,
+         "path": str(folder / "distribution.png")},
+        {"figure": "gain", "table": table, "path": str(folder / "gain.png")}]
+    links: dict[str, Any] = {"gain": f"{link}/gain.png",
+                             "distribution": f"{link}/distribution.png", "trends": {}}
     for a in _trend_order(drift)[:MAX_TREND_FIGURES]:
         if drift["actuators"][a]["trends"]:
-            plot_trend(drift, a, folder / f"trend_{a}.png")
-            figs["trends"][a] = f"{link}/trend_{a}.png"
-    return figs
+            jobs.append({"figure": "trend", "actuator": a,
+                         "drift": {"actuators": {a: drift["actuators"][a]},
+                                   "settings": drift["settings"]},
+                         "path": str(folder / f"trend_{a}.png")})
+            links["trends"][a] = f"{link}/trend_{a}.png"
+    return jobs, links
+
+
+def draw_figure(job: dict[str, Any]) -> str:
+    """Draw one job of `figure_jobs` (a task a Dask worker can run); returns its path."""
+    path = Path(job["path"])
+    if job["figure"] == "trend":
+        plot_trend(job["drift"], job["actuator"], path)
+    elif job["figure"] == "distribution":
+        plot_distribution(job["drift"], job["table"], path)
+    elif job["figure"] == "gain":
+        plot_gain(job["table"], path)
+    else:
+        raise ValueError(f"unknown fleet figure {job['figure']!r}")
+    return str(path)
+
+
+def write_figures(drift: dict[str, Any], table: pd.DataFrame, folder: Path, *,
+                  link: str = "figures") -> dict[str, Any]:
+    """Every figure into ``folder``, one after another in this process; returns the links
+    of `figure_jobs`.
+    """
+    jobs, links = figure_jobs(drift, table, folder, link=link)
+    for job in jobs:
+        draw_figure(job)
+    return links
 
 
 def _pct(x: float) -> str:
