@@ -135,6 +135,11 @@ def _lugre_rhs(v, z, f_applied, p):
     return s0 * z + s1 * dz + s2 * v, dz
 
 
+def _lugre_params(p):
+    """`LuGreFriction.params_array` ``p`` as a tuple (what the plant's loop passes `_lugre_rhs`)."""
+    return p[0], p[1], p[2], p[3], p[4], p[5], p[6]
+
+
 def _stribeck_rhs(v, z, f_applied, p):
     """Static Stribeck + viscous friction with a smooth sign and a stick rule."""
     fc, fs, vs, s2, eps, v_stick, d_stick = p[0], p[1], p[2], p[3], p[4], p[5], p[6]
@@ -149,6 +154,11 @@ def _stribeck_rhs(v, z, f_applied, p):
     x = v / eps
     sign = math.copysign(1.0, x) if abs(x) > _TANH_ONE_ABOVE else math.tanh(x)
     return gs * sign + s2 * v, 0.0
+
+
+def _stribeck_params(p):
+    """`StribeckFriction.params_array` ``p`` as a tuple (for `_stribeck_rhs`)."""
+    return p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7]
 
 
 _JIT: dict[str, Any] = {}

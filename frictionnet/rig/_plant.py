@@ -17,7 +17,14 @@ from numba.extending import overload
 from scipy.linalg import expm
 
 from ..params import CylinderParams, ValveParams
-from ._friction import FRICTION_RHS_TYPE, _compiled, _lugre_rhs, _stribeck_rhs
+from ._friction import (
+    FRICTION_RHS_TYPE,
+    _compiled,
+    _lugre_params,
+    _lugre_rhs,
+    _stribeck_params,
+    _stribeck_rhs,
+)
 from ._jit import CachedKernel
 
 __all__ = ["SQRT_LINEAR_BELOW_PA", "HYDRAULICS", "STATE_SIZE", "plant_params",
@@ -104,27 +111,29 @@ def _signed_sqrt(d, d0):
 _compiled("_lugre_rhs")      # compiles `_friction._stribeck`, which both right-hand sides call
 _lugre_inline = numba.njit(inline="always")(_lugre_rhs)
 _stribeck_inline = numba.njit(inline="always")(_stribeck_rhs)
+_lugre_args = numba.njit(inline="always")(_lugre_params)
+_stribeck_args = numba.njit(inline="always")(_stribeck_params)
 
 
 @numba.njit(inline="always")
-def _friction(v, z, f_applied, pp, fric, fp):
-    """The friction right-hand side: a built-in model's inline, any other through ``fric``."""
-    code = pp[_FRICTION]
-    if code == 1.0:
-        return _lugre_inline(v, z, f_applied, fp)
-    if code == 2.0:
-        return _stribeck_inline(v, z, f_applied, fp)
-    return _custom(fric, v, z, f_applied, fp)
+def _params_tuple(pp):
+    """The plant parameters as a tuple of floats: the integration loop then holds no array
+    (numba counts references to arrays, an atomic operation at each use of one).
+    """
+    return (pp[0], pp[1], pp[2], pp[3], pp[4], pp[5], pp[6], pp[7], pp[8], pp[9], pp[10],
+            pp[11], pp[12], pp[13], pp[14], pp[15], pp[16], pp[17], pp[18], pp[19], pp[20],
+            pp[21])
 
 
-def _custom(fric, v, z, f_applied, fp):
-    """``fric(v, z, f_applied, fp)``; with ``fric`` None (compiled for the built-in models
-    only, see `plant_period_builtin`) never reached.
+def _friction(fric, v, z, f_applied, fp):
+    """``fric(v, z, f_applied, fp)``: a compiled right-hand side (a built-in model's, its
+    parameters a tuple) or a first-class function; with ``fric`` None (compiled for the
+    built-in models only, see `plant_period_builtin`) never reached.
     """
 
 
-@overload(_custom, inline="always")
-def _custom_impl(fric, v, z, f_applied, fp):
+@overload(_friction, inline="always")
+def _friction_impl(fric, v, z, f_applied, fp):
     if isinstance(fric, types.NoneType):
         return lambda fric, v, z, f_applied, fp: (math.nan, math.nan)
     return lambda fric, v, z, f_applied, fp: fric(v, z, f_applied, fp)
@@ -136,7 +145,7 @@ def _rhs(y, v, pa, pb, z, ue, pp, fric, fp):
     area, volume, beta = pp[1], pp[2], pp[3]
     ps, p0, ks, cl, load, d0 = pp[4], pp[5], pp[6], pp[7], pp[8], pp[10]
     f_applied = area * (pa - pb) - load
-    fa, dz = _friction(v, z, f_applied, pp, fric, fp)
+    fa, dz = _friction(fric, v, z, f_applied, fp)
     acc = (f_applied - fa) * pp[_INV_MASS]
     ql = cl * (pa - pb)
     if pp[9] < 0.5:  # two chambers
@@ -171,11 +180,34 @@ def _advance(x, ue, dt, n_sub, pp, fric, fp):
     """Advance the state array ``x`` in place by ``n_sub`` RK4 steps of ``dt`` at command ue.
 
     The valve opening the flow sees is ue itself (ideal valve) or the spool position, whose
-    exact path the stages read (docs/SPEC.md §2, *valve spool*).
+    exact path the stages read (docs/SPEC.md §2, *valve spool*). A built-in friction model
+    (``pp``'s friction code) runs inline, its parameters a tuple; any other through ``fric``.
     """
+    c = _params_tuple(pp)
+    s = (x[0], x[1], x[2], x[3], x[4], x[5], x[6])
+    code = c[_FRICTION]
+    if code == 1.0:
+        s = _substeps(s, ue, dt, n_sub, c, _lugre_inline, _lugre_args(fp))
+    elif code == 2.0:
+        s = _substeps(s, ue, dt, n_sub, c, _stribeck_inline, _stribeck_args(fp))
+    else:
+        s = _substeps(s, ue, dt, n_sub, c, fric, fp)
+    for i in range(5):
+        x[i] = s[i]
+    if c[_SPOOL] > 0.5:
+        x[5] = s[5]
+        x[6] = s[6]
+
+
+@numba.njit(inline="always")
+def _substeps(s, ue, dt, n_sub, pp, fric, fp):
+    """``n_sub`` RK4 steps of ``dt`` at command ue from the state tuple ``s``; returns the new
+    state tuple (the spool's entries unchanged for an ideal valve).
+    """
+    y, v, pa, pb, z, xv, xvd = s
     spool = pp[_SPOOL] > 0.5
-    y, v, pa, pb, z = x[0], x[1], x[2], x[3], x[4]
-    xv, xvd = (x[5], x[6]) if spool else (ue, 0.0)
+    if not spool:
+        xv, xvd = ue, 0.0
     for _ in range(n_sub):
         if spool:  # the stages see the spool's path: start, middle, end of the sub-step
             o1 = xv
@@ -183,14 +215,9 @@ def _advance(x, ue, dt, n_sub, pp, fric, fp):
             y, v, pa, pb, z = _rk4_step(y, v, pa, pb, z, o1, oh, xv, dt, pp, fric, fp)
         else:
             y, v, pa, pb, z = _rk4_step(y, v, pa, pb, z, ue, ue, ue, dt, pp, fric, fp)
-    x[0] = y
-    x[1] = v
-    x[2] = pa
-    x[3] = pb
-    x[4] = z
-    if spool:
-        x[5] = xv
-        x[6] = xvd
+    if not spool:
+        xv, xvd = s[5], s[6]
+    return y, v, pa, pb, z, xv, xvd
 
 
 @numba.njit(inline="always")
@@ -288,8 +315,15 @@ def spool_mean_opening(ue_V: np.ndarray, valve: ValveParams, ts_s: float,
 @numba.njit
 def _truth(x, pp, fric, fp):
     """(acceleration [m/s²], friction [N]) of state ``x`` (independent of the valve)."""
-    _v, acc, _a, _b, _z, fa = _rhs(x[0], x[1], x[2], x[3], x[4], 0.0, pp, fric, fp)
-    return acc, fa
+    c = _params_tuple(pp)
+    code = c[_FRICTION]
+    if code == 1.0:
+        r = _rhs(x[0], x[1], x[2], x[3], x[4], 0.0, c, _lugre_inline, _lugre_args(fp))
+    elif code == 2.0:
+        r = _rhs(x[0], x[1], x[2], x[3], x[4], 0.0, c, _stribeck_inline, _stribeck_args(fp))
+    else:
+        r = _rhs(x[0], x[1], x[2], x[3], x[4], 0.0, c, fric, fp)
+    return r[1], r[5]
 
 
 @numba.njit
