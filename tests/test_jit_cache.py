@@ -11,6 +11,7 @@ import stat
 import subprocess
 import sys
 import textwrap
+import time
 from pathlib import Path
 
 import pytest
@@ -110,6 +111,62 @@ def test_a_changed_dependency_recompiles(tmp_path):
     assert _run(code, env) == [6.0, 2]        # the change seen: compiled again
     assert _run(code, env) == [6.0, 0]
     assert (tmp_path / "cache").is_dir()
+
+
+def test_two_processes_on_an_empty_cache_compile_once(tmp_path):
+    """Two processes that need the same kernel at the same moment: one compiles it, the other
+    waits for the compile lock and loads what the first cached."""
+    pkg = tmp_path / "mods"
+    pkg.mkdir()
+    (pkg / "kern.py").write_text(textwrap.dedent(f"""
+        import numba
+        from numba import types
+        from frictionnet.rig._jit import CachedKernel
+
+        @numba.njit
+        def helper(x):
+            return x + 1.0
+
+        def twice(x):
+            return 2.0 * helper(x)
+
+        kernel = CachedKernel(twice, types.float64(types.float64), name="kern.twice",
+                              dependencies=({str(pkg / 'kern.py')!r},))
+    """))
+    code = textwrap.dedent("""
+        import json, sys, time
+        from pathlib import Path
+        from numba.core import event
+        import kern
+        Path(sys.argv[1] + ".ready").touch()
+        while not Path(sys.argv[2]).exists():      # both start compiling together
+            time.sleep(0.001)
+        with event.install_recorder("numba:compile") as rec:
+            value = kern.kernel()(1.0)
+        print(json.dumps([value, sum(1 for _, e in rec.buffer if e.is_start)]))
+    """)
+    env = _env(PYTHONPATH=os.pathsep.join([str(pkg), str(ROOT)]),
+               NUMBA_CACHE_DIR=str(tmp_path / "cache"))
+    go = tmp_path / "go"
+    procs = [subprocess.Popen([sys.executable, "-c", code, str(tmp_path / f"p{i}"), str(go)],
+                              env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                              text=True) for i in range(2)]
+    try:
+        deadline = time.monotonic() + 300
+        while not all((tmp_path / f"p{i}.ready").exists() for i in range(2)):
+            assert time.monotonic() < deadline and all(p.poll() is None for p in procs), \
+                [p.communicate()[1][-2000:] for p in procs if p.poll() is not None]
+            time.sleep(0.01)
+        go.touch()
+        results = []
+        for p in procs:
+            out, err = p.communicate(timeout=300)
+            assert p.returncode == 0, err[-3000:]
+            results.append(json.loads(out.strip().splitlines()[-1]))
+    finally:
+        for p in procs:
+            p.kill()
+    assert sorted(results) == [[4.0, 0], [4.0, 2]]     # twice and helper compiled once
 
 
 @pytest.mark.slow

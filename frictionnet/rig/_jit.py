@@ -5,14 +5,17 @@ not writable, in numba's user-wide cache folder (``NUMBA_CACHE_DIR``, else
 
 numba invalidates a cached function only when *its own* source file changes, not the files
 of the functions it inlines; `CachedKernel` therefore keeps a digest of every source file the
-kernel depends on next to the cache and drops a stale cache before compiling.
+kernel depends on next to the cache and drops a stale cache before compiling. Processes that
+start on an empty cache take turns (a file lock beside the cache): the first compiles, the
+others load what it wrote.
 """
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import threading
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -70,19 +73,49 @@ class CachedKernel:
         disp = numba.njit(cache=True)(self._py_func)
         cache = getattr(disp, "_cache", None)
         cache_dir = getattr(cache, "cache_path", None)  # numba's chosen cache folder
-        stamp = Path(cache_dir or ".") / f"{self._name}.deps"
-        digest = self.digest()
-        try:
-            stale = stamp.read_text() != digest
-        except OSError:
-            stale = True
-        if stale and cache is not None:
-            cache.flush()  # drop every cached overload of the kernel
-        disp.compile(self._signature)
-        disp.disable_compile()
-        if stale and cache_dir:
+        folder = Path(cache_dir or ".")
+        with _folder_lock(folder / f"{self._name}.lock"):
+            # one process compiles, the others wait here and then load what it cached
+            stamp = folder / f"{self._name}.deps"
+            digest = self.digest()
             try:
-                stamp.write_text(digest)
-            except OSError:  # read-only cache folder: recompile next time, still correct
-                pass
+                stale = stamp.read_text() != digest
+            except OSError:
+                stale = True
+            if stale and cache is not None:
+                cache.flush()  # drop every cached overload of the kernel
+            disp.compile(self._signature)
+            disp.disable_compile()
+            if stale and cache_dir:
+                try:
+                    stamp.write_text(digest)
+                except OSError:  # read-only cache folder: recompile next time, still correct
+                    pass
         return disp
+
+
+@contextlib.contextmanager
+def _folder_lock(path: Path) -> Iterator[None]:
+    """An exclusive lock between processes on ``path`` (``fcntl.flock``) while compiling:
+    two processes that start on an empty cache compile a kernel once, not twice (and neither
+    drops the other's fresh cache as stale). Without ``fcntl`` or a writable cache folder,
+    no lock (each process compiles, as numba alone would).
+    """
+    try:
+        import fcntl
+    except ImportError:          # not POSIX
+        yield
+        return
+    try:
+        fh = open(path, "a+b")  # noqa: SIM115 - held open for the lock's lifetime
+    except OSError:
+        yield
+        return
+    try:
+        try:
+            fcntl.flock(fh.fileno(), fcntl.LOCK_EX)
+        except OSError:          # a file system without locks
+            pass
+        yield
+    finally:
+        fh.close()               # releases the lock
