@@ -254,6 +254,27 @@ def test_outputs_written(tmp_path):
     assert summary["iterations"] == 200 and summary["stop_reason"] == "max_iterations"
 
 
+def test_training_curve_log_labels_are_matplotlibs_in_plain_text():
+    """The curve's log axis keeps matplotlib's ticks and labels, in Unicode instead of
+    mathtext: 10⁻² for decades, 2×10⁻² between them on a short span."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    from frictionnet.network._plots import curve_figure
+
+    def labels(history):
+        fig = curve_figure(history, [], 0.0)
+        FigureCanvasAgg(fig).draw()
+        ax = fig.axes[0]
+        return ([t.get_text() for t in ax.get_yticklabels() if t.get_text()],
+                [t.get_text() for t in ax.get_yticklabels(minor=True) if t.get_text()])
+
+    major, minor = labels(np.geomspace(0.5, 2e-3, 100))
+    assert major == ["10⁻³", "10⁻²", "10⁻¹", "10⁰"] and minor == []
+    major, minor = labels(np.linspace(0.03, 0.021, 100))
+    assert all("$" not in t for t in major + minor)
+    assert {"2×10⁻²", "3×10⁻²"} <= set(major + minor)
+
+
 # -- NetworkRegressor: the in-memory fit --------------------------------------------------
 @pytest.mark.parametrize("optimizer,iterations", [("sgd", 150), ("lm", 20)])
 def test_regressor_fit_equals_train_network_on_the_training_part(tmp_path, monkeypatch,

@@ -437,43 +437,51 @@ class FrictionLightningModule(L.LightningModule):
                            ) -> tuple[int, int, float, float, float]:
         """`_full_batch_iteration` up to ``iterations_per_step`` times, in one process, with
         the closed-form gradient: the same operations in the same order, with the loop's
-        Python overhead out of the way (locals for every attribute, one ``.item()`` per
+        Python overhead out of the way (the workspace's step bound to its operands once per
+        chunk, locals for every attribute, the scalars as 0-d tensors, one ``.item()`` per
         iteration: the squared errors are read once at the end of the chunk).
 
         Returns (iterations, optimizer steps, last error, Σ error, Σ mean squared error).
         """
-        ws_step = self._ws.step
-        hidden, output = self._hidden, self._output
-        gh, go = self._grad_views
         n = self._n_total
-        scale = 2.0 / n
         p = self.net.weights
         grad = p.grad
         state = opt.state[p]
         lr, momentum = self._lr, self._momentum
         neg_lr = -lr
         buf = state.get("momentum_buffer")
+        # the first update's momentum buffer, a normal tensor (one made inside inference mode
+        # could not be updated in place outside it, e.g. by SGD.step after training)
+        fresh = torch.empty_like(grad) if buf is None and momentum != 0.0 else None
         squares = []
+        append = squares.append
         err_sum = err = 0.0
         k = 0
-        for k in range(1, self.hparams.iterations_per_step + 1):  # noqa: B007
-            a, sq = ws_step(hidden, output, scale, gh, go)
-            err = a.item() / n
-            squares.append(sq)
-            # the update of `_update`, i.e. of torch.optim.SGD.step
-            if momentum == 0.0:
-                p.add_(grad, alpha=neg_lr)
-            elif buf is None:
-                buf = state["momentum_buffer"] = torch.clone(grad).detach()
-                p.add_(buf, alpha=neg_lr)
-            else:
-                buf.mul_(momentum).add_(grad)
-                p.add_(buf, alpha=neg_lr)
-            err_sum += err
-            if record(err):
-                break
+        # inference mode: the kernels of no_grad (same results) without the autograd
+        # dispatch, ~1 µs less per operation; every tensor made inside stays inside
+        with torch.inference_mode():
+            step = self._ws.bind(self._hidden, self._output, 2.0 / n, *self._grad_views)
+            # buf·μ with μ a 0-d tensor of the weights' dtype: the float's product
+            momentum_t = torch.tensor(momentum, dtype=p.dtype)
+            for k in range(1, self.hparams.iterations_per_step + 1):  # noqa: B007
+                a, sq = step()
+                err = a.item() / n
+                append(sq)
+                # the update of `_update`, i.e. of torch.optim.SGD.step
+                if buf is not None:
+                    buf.mul_(momentum_t).add_(grad)
+                    p.add_(buf, alpha=neg_lr)
+                elif fresh is None:                     # momentum 0
+                    p.add_(grad, alpha=neg_lr)
+                else:                                   # buf = clone(grad) on the first step
+                    buf = state["momentum_buffer"] = fresh.copy_(grad)
+                    p.add_(buf, alpha=neg_lr)
+                err_sum += err
+                if record(err):
+                    break
+            mse = torch.stack(squares).tolist()
         mse_sum = 0.0
-        for x in torch.stack(squares).tolist():
+        for x in mse:
             mse_sum += x / n
         return k, k, err, err_sum, mse_sum
 
@@ -502,10 +510,10 @@ class FrictionLightningModule(L.LightningModule):
         err_sum = mse_sum = 0.0
         k = steps = 0
         # counters are locals inside the chunk (nn.Module.__setattr__ costs ~1 µs a call)
-        with torch.no_grad():
-            if self._ws is not None and dist is None:
-                k, steps, err, err_sum, mse_sum = self._closed_form_chunk(opt, record)
-            else:
+        if self._ws is not None and dist is None:
+            k, steps, err, err_sum, mse_sum = self._closed_form_chunk(opt, record)
+        else:
+            with torch.no_grad():
                 for k in range(1, self.hparams.iterations_per_step + 1):  # noqa: B007
                     err, mse, n_steps = step(opt, xa, y, dist)
                     err_sum += err
@@ -518,9 +526,12 @@ class FrictionLightningModule(L.LightningModule):
         self._advance_global_step(steps)
         self._log_scalars({"train/total_output_error": err_sum / k, "train/loss": mse_sum / k,
                            "train/lr": self._lr})
-        self.log("error", err, prog_bar=True, logger=False, on_step=True, batch_size=1)
-        self.log("iteration", self.iteration, prog_bar=True, logger=False,
-                 on_step=True, batch_size=1)
+        if self._trainer.progress_bar_callback is not None:
+            # for the bar only (~1 ms a call: with the bar off, a tenth of the chunk's time);
+            # the checkpoint names take ``iteration`` from validation_step
+            self.log("error", err, prog_bar=True, logger=False, on_step=True, batch_size=1)
+            self.log("iteration", self.iteration, prog_bar=True, logger=False,
+                     on_step=True, batch_size=1)
 
     def _advance_global_step(self, n: int) -> None:
         # The torch optimizer was stepped directly; tell Lightning's progress tracker (what
@@ -557,7 +568,9 @@ class FrictionLightningModule(L.LightningModule):
             metrics["val/rms_true_error_N"] = float(np.sqrt(np.mean((est - true) ** 2)))
         # for ModelCheckpoint's monitor; identical on every process (each evaluates the whole
         # block), so no sync is needed
-        self.log_dict(metrics, on_step=False, on_epoch=True, batch_size=1, logger=False)
+        # ``iteration`` for ModelCheckpoint's file name (best-iterN.ckpt)
+        self.log_dict({**metrics, "iteration": float(self.iteration)}, on_step=False,
+                      on_epoch=True, batch_size=1, logger=False)
         self._log_scalars(metrics)
         self.last_val = metrics
         self.val_history.append((self.iteration, metrics["val/total_output_error"]))

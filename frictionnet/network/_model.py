@@ -6,7 +6,7 @@ mean squared error for one-hidden-layer tanh networks, the fast path of SGD trai
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -340,22 +340,49 @@ class _ClosedFormWorkspace:
              grad_hidden: torch.Tensor, grad_output: torch.Tensor
              ) -> tuple[torch.Tensor, torch.Tensor]:
         """`_closed_form_step(hidden, output, xa, y, scale, grad_hidden, grad_output)`."""
+        return self.bind(hidden, output, scale, grad_hidden, grad_output)()
+
+    def bind(self, hidden: torch.Tensor, output: torch.Tensor, scale: float,
+             grad_hidden: torch.Tensor, grad_output: torch.Tensor
+             ) -> Callable[[], tuple[torch.Tensor, torch.Tensor]]:
+        """`step` with these operands as a function of no arguments, for a loop of many
+        iterations: ``hidden``, ``output`` and the gradients are views that the loop updates
+        in place, so every slice, transpose and scalar the step needs is made once here
+        (each costs 1–7 µs a call, a third of the whole step on a few thousand patterns).
+        """
         width = self.width
-        h, z, d, g, wg = self.h, self.z, self.d, self.g, self.wg
-        torch.mm(hidden, self.xa, out=h)
-        torch.tanh(h, out=h)                             # W×n
-        torch.addmv(output[width:width + 1].expand(h.shape[1]), h.T, output[:width], out=z)
-        o = torch.tanh(z, out=z) if self.tanh_output else z
-        torch.sub(o, self.y, out=d)
-        abs_sum = torch.abs(d, out=self.absd).sum()
-        sq_sum = d.dot(d)
-        if self.tanh_output:
-            torch.addcmul(d, d, o.mul_(o), value=-1.0, out=g).mul_(scale)
-        else:
-            g = d.mul_(scale)
-        torch.mv(h, g, out=grad_output[:width])
-        torch.sum(g, 0, keepdim=True, out=grad_output[width:width + 1])
-        torch.outer(output[:width], g, out=wg)           # W×n
-        wg.addcmul_(wg, h.mul_(h), value=-1.0)           # (1 − H²)·(w ⊗ g)
-        torch.mm(wg, self.xa_t, out=grad_hidden)
-        return abs_sum, sq_sum
+        h, z, d, g, wg, absd = self.h, self.z, self.d, self.g, self.wg, self.absd
+        xa, y, xa_t, h_t = self.xa, self.y, self.xa_t, self.h.T
+        w_out = output[:width]
+        bias = output[width:width + 1].expand(h.shape[1])
+        gw_out, gb_out = grad_output[:width], grad_output[width:width + 1]
+        # a 0-d tensor of the batch's dtype multiplies exactly as the Python float does (the
+        # kernel casts either to the dtype) without wrapping a new scalar tensor every call
+        scale_t = torch.tensor(scale, dtype=xa.dtype)
+        mm, mv, addmv, sub, abs_, addcmul, sum_, outer = (
+            torch.mm, torch.mv, torch.addmv, torch.sub, torch.abs, torch.addcmul, torch.sum,
+            torch.outer)
+        tanh_output = self.tanh_output
+
+        def step() -> tuple[torch.Tensor, torch.Tensor]:
+            mm(hidden, xa, out=h)
+            h.tanh_()                                    # W×n
+            addmv(bias, h_t, w_out, out=z)
+            if tanh_output:
+                z.tanh_()
+            sub(z, y, out=d)
+            abs_sum = abs_(d, out=absd).sum()
+            sq_sum = d.dot(d)
+            if tanh_output:
+                addcmul(d, d, z.mul_(z), value=-1.0, out=g).mul_(scale_t)
+                grad = g
+            else:
+                grad = d.mul_(scale_t)
+            mv(h, grad, out=gw_out)
+            sum_(grad, 0, keepdim=True, out=gb_out)
+            outer(w_out, grad, out=wg)                   # W×n
+            wg.addcmul_(wg, h.mul_(h), value=-1.0)       # (1 − H²)·(w ⊗ g)
+            mm(wg, xa_t, out=grad_hidden)
+            return abs_sum, sq_sum
+
+        return step

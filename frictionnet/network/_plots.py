@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -11,6 +12,30 @@ import pandas as pd
 from .._io import atomic_path
 
 __all__: list[str] = []
+
+
+_SUPERSCRIPT = str.maketrans("0123456789-", "⁰¹²³⁴⁵⁶⁷⁸⁹⁻")
+_MATH_POWER = re.compile(r"\$\\mathdefault\{(?:(.*?)\\times)?(\d+)\^\{(-?\d+)\}\}\$")
+
+
+def _plain_log_labels(axis) -> None:  # noqa: ANN001
+    """Label a log axis as matplotlib does (10⁻², 2×10⁻³ on the same ticks) in plain text
+    with Unicode superscripts instead of mathtext, whose parser costs ~0.1 s to set up.
+    """
+    from matplotlib.ticker import LogFormatterSciNotation
+
+    class _Plain(LogFormatterSciNotation):
+        def __call__(self, x: float, pos: int | None = None) -> str:
+            label = super().__call__(x, pos)
+            m = _MATH_POWER.fullmatch(label)
+            if m is None:
+                return label
+            coefficient, base, exponent = m.groups()
+            return (f"{coefficient}×" if coefficient else "") + base + \
+                exponent.translate(_SUPERSCRIPT)
+
+    axis.set_major_formatter(_Plain())
+    axis.set_minor_formatter(_Plain(labelOnlyBase=False))
 
 
 def _figure(**kwargs):  # noqa: ANN202
@@ -54,6 +79,7 @@ def curve_figure(history: Sequence[float], val_history: Sequence[tuple[int, floa
     ax = fig.subplots()
     it = np.arange(1, len(history) + 1)
     ax.semilogy(it, np.maximum(np.asarray(history, float), 1e-12), lw=1, label="training")
+    _plain_log_labels(ax.yaxis)
     if val_history:
         vi, ve = zip(*val_history, strict=True)
         ax.semilogy(vi, ve, "o-", ms=3, label="held-out block")
