@@ -262,7 +262,7 @@ def test_training_curve_log_labels_are_matplotlibs_in_plain_text():
     from frictionnet.network._plots import curve_figure
 
     def labels(history):
-        fig = curve_figure(history, [], 0.0)
+        fig = curve_figure(history, [(len(history), history[-1])], 0.01)
         FigureCanvasAgg(fig).draw()
         ax = fig.axes[0]
         return ([t.get_text() for t in ax.get_yticklabels() if t.get_text()],

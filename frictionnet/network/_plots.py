@@ -79,7 +79,6 @@ def curve_figure(history: Sequence[float], val_history: Sequence[tuple[int, floa
     ax = fig.subplots()
     it = np.arange(1, len(history) + 1)
     ax.semilogy(it, np.maximum(np.asarray(history, float), 1e-12), lw=1, label="training")
-    _plain_log_labels(ax.yaxis)
     if val_history:
         vi, ve = zip(*val_history, strict=True)
         ax.semilogy(vi, ve, "o-", ms=3, label="held-out block")
@@ -88,6 +87,7 @@ def curve_figure(history: Sequence[float], val_history: Sequence[tuple[int, floa
     ax.set_xlabel("iteration (pass over all patterns)")
     ax.set_ylabel("total output error Σ|err|/N (normalised)")
     ax.legend(loc="upper right")
+    _plain_log_labels(ax.yaxis)                 # after every semilogy: each resets the labels
     return fig
 
 
