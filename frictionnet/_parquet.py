@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import os
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
 import pandas as pd
 
 from ._csv import arrow_table
@@ -37,19 +38,58 @@ class ParquetFile:
     names: tuple[str, ...]
     handle: Any
 
-    def frame(self, columns: Sequence[str] | None = None) -> pd.DataFrame:
-        """The columns (all when None) as a DataFrame; `InputError` for an unreadable file."""
+    def _read(self, columns: Sequence[str] | None) -> Any:
         if columns is not None:
             missing = [c for c in columns if c not in self.names]
             if missing:
                 raise InputError(f"{self.label}: missing column {missing[0]!r}; columns in "
                                  f"the file: {', '.join(self.names)}")
         try:
-            table = self.handle.read(columns=None if columns is None else list(columns))
+            return self.handle.read(columns=None if columns is None else list(columns))
+        except Exception as exc:  # pyarrow's ArrowInvalid and friends
+            raise InputError(f"{self.label}: not a readable Parquet file "
+                             f"({type(exc).__name__})") from None
+
+    def frame(self, columns: Sequence[str] | None = None) -> pd.DataFrame:
+        """The columns (all when None) as a DataFrame; `InputError` for an unreadable file."""
+        table = self._read(columns)
+        try:
             return table.to_pandas()
         except Exception as exc:  # pyarrow's ArrowInvalid and friends
             raise InputError(f"{self.label}: not a readable Parquet file "
                              f"({type(exc).__name__})") from None
+
+    def float_arrays(self, columns: Sequence[str], *,
+                     labels: Mapping[str, str] | None = None) -> dict[str, np.ndarray]:
+        """The columns as float64 NumPy arrays (nulls as NaN), read straight from Arrow (no
+        DataFrame; a float64 column without nulls in one chunk is not copied, and read-only).
+        ``labels`` names columns in errors (default ``column 'NAME'``).
+
+        Raises
+        ------
+        InputError
+            A missing column, a column that is not numbers (integers, floats, booleans),
+            an unreadable file.
+        """
+        import pyarrow as pa
+
+        names = list(dict.fromkeys(columns))
+        schema = self.handle.schema_arrow
+        for name in names:
+            typ = schema.field(name).type if name in self.names else None
+            if typ is not None and not (pa.types.is_floating(typ) or pa.types.is_integer(typ)
+                                        or pa.types.is_boolean(typ)):
+                what = (labels or {}).get(name, f"column {name!r}")
+                raise InputError(f"{self.label}: {what}: not a numeric column ({typ})")
+        table = self._read(names)
+        out: dict[str, np.ndarray] = {}
+        for name in table.column_names:
+            col = table.column(name)
+            typ = col.type
+            if typ != pa.float64():
+                col = col.cast(pa.float64())
+            out[name] = col.to_numpy()
+        return out
 
 
 def open_parquet(path: str | os.PathLike[str], *, what: str = "a Parquet file"

@@ -88,6 +88,42 @@ def _detrend_linear(x: np.ndarray) -> np.ndarray:
     return x - x.mean(axis=-1, keepdims=True) - slope[..., None] * t
 
 
+def _welch_spectra(x1: np.ndarray, x2: np.ndarray, fs: float, nperseg: int
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``welch(x1)``, ``welch(x2)`` and ``csd(x1, x2)`` (periodic Hann, half overlap,
+    `_detrend_linear`) from one STFT of each signal: what `scipy.signal.csd` computes with
+    `scipy.signal.ShortTimeFFT` — the same segments, scaling and averaging, value for
+    value — without the three calls' four transforms. The two STFTs run concurrently on
+    long logs (the FFTs release the GIL). SciPy without ShortTimeFFT: the three calls.
+    """
+    import scipy.signal as ss
+
+    kw = {"fs": fs, "nperseg": nperseg, "detrend": _detrend_linear}
+    if not hasattr(ss, "ShortTimeFFT"):
+        f, p11 = ss.welch(x1, **kw)
+        _, p22 = ss.welch(x2, **kw)
+        _, p12 = ss.csd(x1, x2, **kw)
+        return f, p11, p22, p12
+    from concurrent.futures import ThreadPoolExecutor
+
+    noverlap = nperseg // 2
+    sft = ss.ShortTimeFFT(ss.get_window("hann", nperseg), nperseg - noverlap, fs,
+                          fft_mode="onesided", mfft=nperseg, scale_to="psd", phase_shift=None)
+    n = x1.size
+    stft = {"detr": _detrend_linear, "p0": 0, "p1": (n - noverlap) // sft.hop,
+            "k_offset": nperseg // 2}
+    with ThreadPoolExecutor(max_workers=2 if n > 200_000 else 1) as pool:
+        s2_job = pool.submit(sft.stft_detrend, x2, **stft)
+        s1 = sft.stft_detrend(x1, **stft)
+        s2 = s2_job.result()
+    inner = slice(1, -1 if nperseg % 2 == 0 else None)   # one-sided: all but DC (and Nyquist)
+    out = []
+    for spec in (s1.real ** 2 + s1.imag ** 2, s2.real ** 2 + s2.imag ** 2, s2 * s1.conj()):
+        spec[inner] *= 2
+        out.append(spec.mean(axis=-1))
+    return sft.f, out[0], out[1], out[2]
+
+
 def _cross_spectra(x1: np.ndarray, x2: np.ndarray, fs: float, nperseg: int
                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """One-sided (f, P11, P22, P12) with P12 = E[conj(X1)·X2] (scipy.signal.csd's
@@ -96,13 +132,7 @@ def _cross_spectra(x1: np.ndarray, x2: np.ndarray, fs: float, nperseg: int
     """
     n = x1.size
     if 2 * n // nperseg <= 2 * _MAX_SEGMENTS:
-        from scipy.signal import csd, welch
-
-        kw = {"fs": fs, "nperseg": nperseg, "detrend": _detrend_linear}
-        f, p11 = welch(x1, **kw)
-        _, p22 = welch(x2, **kw)
-        _, p12 = csd(x1, x2, **kw)
-        return f, p11, p22, p12
+        return _welch_spectra(x1, x2, fs, nperseg)
     from scipy.fft import rfft, rfftfreq
     from scipy.signal import get_window
 

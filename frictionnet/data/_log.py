@@ -175,12 +175,9 @@ def _read_source(source: Any) -> tuple[str, Path | None, list[str], Any, dict[st
         table = open_parquet(p, what="a Parquet log")
 
         def load_parquet(used: dict[str, str]) -> dict[str, np.ndarray]:
-            frame = table.frame(list(dict.fromkeys(used.values())))
-            for name, col in used.items():
-                if not pd.api.types.is_numeric_dtype(frame[col]):
-                    raise InputError(f"{p}: {column_label(name, col)}: not a numeric column "
-                                     f"({frame[col].dtype})")
-            return {name: frame[col].to_numpy(dtype=np.float64) for name, col in used.items()}
+            labels = {col: column_label(name, col) for name, col in used.items()}
+            arrays = table.float_arrays(list(used.values()), labels=labels)
+            return {name: arrays[col] for name, col in used.items()}
 
         return label, p, list(table.names), load_parquet, metadata, side, "row", 1
     csv_file = read_csv_file(p, what="a CSV log")

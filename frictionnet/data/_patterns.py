@@ -6,6 +6,7 @@ import contextlib
 import dataclasses
 import json
 import logging
+import math
 import os
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
@@ -26,7 +27,7 @@ from .._io import (
 from .._parquet import open_parquet, write_parquet
 from .._sidecar import PATTERNS_FORMAT, check_sidecar, read_sidecar
 from .._version import __version__
-from ..bounds import check_bounds
+from ..bounds import bound_of, check_bounds
 from ..errors import InputError, ParameterError
 from ._cutoff import choose_cutoff
 from ._diff import ButterCentralDifferentiator, get_differentiator
@@ -483,14 +484,19 @@ def _check_columns(frame: pd.DataFrame, label: str, row_word: str, first: int) -
     for col in frame.columns:
         if col not in _QUANTITY:
             continue
-        vals = pd.to_numeric(frame[col], errors="coerce").to_numpy(dtype=float)
-        bad = np.flatnonzero(~np.isfinite(vals))
-        if bad.size:
+        floats = frame[col].dtype == np.float64        # already floats: no conversion
+        vals = (frame[col].to_numpy() if floats else
+                pd.to_numeric(frame[col], errors="coerce").to_numpy(dtype=float))
+        lo, hi = (float(vals.min()), float(vals.max())) if vals.size else (0.0, 0.0)
+        if not (math.isfinite(lo) and math.isfinite(hi)):     # (NaN propagates: min, max)
+            bad = np.flatnonzero(~np.isfinite(vals))
             raise InputError(f"{label}: {row_word} {bad[0] + first}: column {col!r}: "
                              f"{_cell(frame[col].iloc[bad[0]])!r} is not a finite number")
-        check_bounds(_QUANTITY[col], vals, source=label, column=col, first_row=first,
-                     row_word=row_word)
-        frame[col] = vals
+        if not bound_of(_QUANTITY[col]).contains(np.array([lo, hi])).all():
+            check_bounds(_QUANTITY[col], vals, source=label, column=col, first_row=first,
+                         row_word=row_word)
+        if not floats:
+            frame[col] = vals
 
 
 def _check_written(patterns: pd.DataFrame, metadata: dict[str, Any], src: str) -> list[str]:
