@@ -184,6 +184,27 @@ def test_cold_stage_times_a_fresh_process():
     assert 0 < res["cold_version_cpu_s"] and res["cold_version_s"] > 0.01
 
 
+def test_only_cold_parts_run_those_commands_alone(capsys, tmp_path):
+    out = tmp_path / "b.json"
+    assert main(["bench", "--only", "cold:version,help", "--no-calibration",
+                 "--json", str(out)]) == 0
+    res = json.loads(out.read_text())
+    assert [r["command"] for r in res["cold_runs"]] == ["version"] * 3 + ["help"] * 3
+    assert {"cold_version_s", "cold_help_s"} <= set(res) and "cold_prepare_s" not in res
+    assert list(res["seconds"]) == ["cold"]
+
+
+@pytest.mark.parametrize(("only", "needle"), [
+    (["cold:nope"], "--only cold:nope: no cold command 'nope'"),
+    (["simulation:x"], "--only simulation:x: only the cold stage has parts"),
+    (["cold", "cold:version"], "not both"),
+])
+def test_bad_cold_parts_are_usage_errors(capsys, only, needle):
+    assert main(["bench", "--only", *only, "--no-calibration"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and needle in err[0], err
+
+
 def test_calibration_stage_small():
     from frictionnet.bench._calibration import bench_calibration, numpy_kernel, python_kernel
 

@@ -227,6 +227,28 @@ def check_targets(figures: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
     return out
 
 
+def _cold_parts(only: tuple[str, ...]) -> tuple[str, ...]:
+    """The cold commands named as ``cold:NAME[,NAME…]`` in ``only`` (none: every command);
+    `InputError` for a part of another stage or an unknown command.
+    """
+    parts: list[str] = []
+    for item in only:
+        label, sep, names = item.partition(":")
+        if not sep:
+            continue
+        if label != "cold":
+            raise InputError(f"--only {item}: only the cold stage has parts (cold:NAME, "
+                             f"NAME one of {', '.join(COLD_COMMANDS)})")
+        for name in names.split(","):
+            if name not in COLD_COMMANDS:
+                raise InputError(f"--only {item}: no cold command {name!r} (known: "
+                                 f"{', '.join(COLD_COMMANDS)})")
+            parts.append(name)
+    if parts and "cold" in only:
+        raise InputError("--only: give cold (every command) or cold:NAME, not both")
+    return tuple(dict.fromkeys(parts))
+
+
 def run_benchmarks(*, only: tuple[str, ...] = (), calibrate: bool = True,
                    progress: Callable[[str], None] | None = None) -> dict[str, Any]:
     """Run every installed stage's benchmark and compare the figures with `TARGETS`.
@@ -236,7 +258,9 @@ def run_benchmarks(*, only: tuple[str, ...] = (), calibrate: bool = True,
     only : tuple of str
         Stage labels to run (see `available_stages`: ``calibration``, ``cold``,
         ``simulation``, ``controller``, ``estimator``, ``training``, ``prepare``, …); all
-        installed stages when empty. The calibration runs too unless ``calibrate`` is False.
+        installed stages when empty. ``cold:NAME[,NAME…]`` runs only those commands of the
+        cold stage (`COLD_COMMANDS`, e.g. ``cold:prepare``). The calibration runs too unless
+        ``calibrate`` is False.
     calibrate : bool
         Run the ``calibration`` stage (first), so that targets are checked as ratios to
         this host.
@@ -257,6 +281,8 @@ def run_benchmarks(*, only: tuple[str, ...] = (), calibrate: bool = True,
         A label in ``only`` that is not an installed stage.
     """
     table = _stage_table()
+    parts = _cold_parts(only)
+    only = tuple(s.partition(":")[0] for s in only)
     unknown = [s for s in only if s not in table]
     if unknown:
         raise InputError(f"--only {unknown[0]}: no such benchmark stage in this installation "
@@ -272,7 +298,8 @@ def run_benchmarks(*, only: tuple[str, ...] = (), calibrate: bool = True,
         if progress:
             progress(f"bench: {label} ...")
         t0 = time.perf_counter()
-        out.update(_load(module, func)())
+        stage = _load(module, func)
+        out.update(stage(commands=parts) if label == "cold" and parts else stage())
         seconds[label] = round(time.perf_counter() - t0, 2)
     if "train_paper_rule_s" in out and "train_plain_torch_s" in out:
         out["train_ratio"] = out["train_paper_rule_s"] / out["train_plain_torch_s"]

@@ -24,7 +24,9 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p.add_argument("--json", metavar="OUT", help="write the figures as JSON")
     p.add_argument("--only", nargs="+", default=(), metavar="STAGE",
                    help="run only these stages (simulation, controller, estimator, training, "
-                        "prepare, cold, calibration and any other stage installed)")
+                        "prepare, cold, calibration and any other stage installed); "
+                        "cold:NAME[,NAME...] only those fresh-process commands (e.g. "
+                        "cold:prepare)")
     p.add_argument("--no-calibration", action="store_true",
                    help="skip the host calibration (targets are then checked in seconds)")
     p.add_argument("--check", action="store_true",
