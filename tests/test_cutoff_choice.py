@@ -160,3 +160,19 @@ def test_simulated_records_within_1_2_of_the_best_fixed_cutoff(record: str) -> N
     row = mod.evaluate(record, read_log(log), kw={}, truth=True)
     assert row["new_ratio"] <= 1.2, row
     assert row["warnings"] == []
+
+
+@pytest.mark.parametrize(("n", "nperseg"), [(40_000, 8192), (300_000, 8192), (777, 193)])
+def test_welch_spectra_are_scipys_welch_and_csd_value_for_value(n, nperseg):
+    from scipy.signal import csd, welch
+
+    from frictionnet.data._cutoff import _detrend_linear, _welch_spectra
+
+    rng = np.random.default_rng(n)
+    x1, x2 = np.cumsum(rng.normal(size=n)), rng.normal(size=n)
+    kw = {"fs": 1000.0, "nperseg": nperseg, "detrend": _detrend_linear}
+    f, p11 = welch(x1, **kw)
+    expected = (f, p11, welch(x2, **kw)[1], csd(x1, x2, **kw)[1])
+    for got, want in zip(_welch_spectra(x1, x2, 1000.0, nperseg), expected, strict=True):
+        assert got.dtype == want.dtype
+        np.testing.assert_array_equal(got, want)

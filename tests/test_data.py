@@ -234,3 +234,18 @@ def test_prepare_api_custom_plot_path(tmp_path: Path, log_csv: Path) -> None:
     assert (tmp_path / "fig" / "f.png").stat().st_size > 10_000
     assert read_patterns(tmp_path / "p.csv").metadata["params"] == {
         "cutoff_hz": 40.0, "order": 4, "edge": 60}
+
+
+def test_patterns_figure_envelope_keeps_every_bins_extremes():
+    from frictionnet.data._plot import _envelope
+
+    rng = np.random.default_rng(4)
+    y = np.cumsum(rng.normal(size=40_001))
+    i = _envelope(y, bins=100)
+    assert i.size <= 2 * 100 + 4 and np.all(np.diff(i) > 0)     # fewer points, in time order
+    assert i[0] == 0 and i[-1] == y.size - 1
+    k = -(-y.size // 100)                                       # samples per bin
+    for start in range(0, y.size, k):                           # each bin's extremes are kept
+        run = y[start:start + k]
+        assert start + int(np.argmin(run)) in i and start + int(np.argmax(run)) in i
+    np.testing.assert_array_equal(_envelope(y[:150], bins=100), np.arange(150))
