@@ -15,7 +15,7 @@ from frictionnet.estimators import NetSpec, NetworkEstimator, network_forward, s
 from frictionnet.evaluation import run_comparison
 from frictionnet.params import CylinderParams, ValveParams
 from frictionnet.rig import LuGreFriction, RigConfig, paper_rig, simulate
-from frictionnet.rig._plant import STATE_SIZE, _plant_period, plant_params
+from frictionnet.rig._plant import STATE_SIZE, plant_params, plant_period
 from frictionnet.trajectory import paper_trajectory
 
 PAPER = paper_trajectory()
@@ -151,8 +151,9 @@ def _spool_step(valve, t_end_s, ts_s=1e-3, n_sub=10):
     x = np.zeros(STATE_SIZE)
     x[2] = x[3] = 5e6
     t, xv = [0.0], [0.0]
+    step = plant_period()          # the compiled, disk-cached stepper the Python loop uses
     for k in range(int(round(t_end_s / ts_s))):
-        ok, _, _ = _plant_period(x, 1.0, dt, n_sub, pp, fr.rhs, fr.params_array(), 1.0)
+        ok, _, _ = step(x, 1.0, dt, n_sub, pp, fr.rhs, fr.params_array(), 1.0)
         assert ok
         t.append((k + 1) * ts_s)
         xv.append(x[5])
