@@ -247,9 +247,11 @@ def test_signal_during_the_compiled_simulation_keeps_the_previous_log(
     done = run_cli(["simulate", "--out", str(out)], cwd=tmp_path)
     assert done.returncode == 0, done.stderr.decode()
     before = tree(tmp_path)
-    # a 200 s excitation at 100 sub-steps per period: seconds inside the kernel
+    # a 600 s excitation at 100 sub-steps per period: seconds inside the kernel (a 200 s one
+    # took 4.2 s in all with the faster plant: it could end before the signal, which then
+    # met the default handler of a process on its way out)
     proc = popen_cli(["simulate", "--out", str(out), "--trajectory", "excitation",
-                      "--duration", "200", "--substeps", "100"], cwd=tmp_path)
+                      "--duration", "600", "--substeps", "100"], cwd=tmp_path)
     time.sleep(5.0)
     proc.send_signal(sig)
     _, err = proc.communicate(timeout=300)
