@@ -42,7 +42,7 @@ from ..errors import InputError
 from ._cache import cache_key, content_seed
 from ._drift import DriftSettings, analyse_drift
 from ._manifest import LogEntry, read_fleet_source
-from ._report import draw_figure, figure_jobs, report_markdown
+from ._report import draw_figure, figure_jobs, report_markdown, write_figures
 from ._settings import FleetSettings
 from ._table import TABLE_FILE, merge_rows, read_table, write_table
 from ._task import TIMING_COLUMNS, error_result, read_result, run_log
@@ -266,17 +266,15 @@ def run_fleet(source: str | os.PathLike[str], out: str | os.PathLike[str], *,
             table = merge_rows(old, finished)
             doc = analyse_drift(table, drift) if len(table) else {}
             key = _table_key(table, drift)
-            doc_key = {"table_key": key}
+            if len(table):
+                doc["table_key"] = key
             if len(table) and (key != _previous_key(out_dir)
                                or not (out_dir / REPORT_FILE).exists()):
                 # the figures on the engine's workers while it is up, else in this process
                 draw = eng if (opened or not own) and not interrupted else None
-                doc.update(doc_key)
                 _write_outputs(out_dir, table, doc, run={
                     "engine": described, "computed": done, "reused": n_reused,
                     "wall_s": time.perf_counter() - t0, "source": str(src)}, engine=draw)
-            elif len(table):
-                doc.update(doc_key)
         finally:
             interrupted = _close(eng, own and opened) or interrupted
         return FleetResult(out=out_dir, table=table, drift=doc, rows=finished,
@@ -311,11 +309,10 @@ def _write_outputs(out: Path, table: pd.DataFrame, drift: dict[str, Any],
     drift and report together (all or none).
     """
     with staged_folder(out / FIGURES_FOLDER, overwrite=True, option="--out") as st:
-        jobs, figs = figure_jobs(drift, table, Path(st.stage), link=FIGURES_FOLDER)
         if engine is None:
-            for job in jobs:
-                draw_figure(job)
+            figs = write_figures(drift, table, Path(st.stage), link=FIGURES_FOLDER)
         else:
+            jobs, figs = figure_jobs(drift, table, Path(st.stage), link=FIGURES_FOLDER)
             for outcome in engine.run(draw_figure, jobs,
                                       keys=[f"fleet-figure-{Path(j['path']).stem}-"
                                             f"{drift['table_key'][:8]}" for j in jobs]):
