@@ -123,6 +123,7 @@ _LABELS = {
     "cold_stability_s": "`frictionnet stability`",
     "cold_prepare_s": "`frictionnet prepare` of a 40 s log (40 k rows)",
     "cold_simulate_s": "`frictionnet simulate` of the 8 s paper run",
+    "cold_simulate_first_s": "the same, first run after installing (kernel compiled)",
     "cold_identify_s": "`frictionnet identify` of a 40 s log, validation included",
     "cold_compare_s": "`frictionnet compare` on EMPS, default models",
     "sim_realtime_factor": "simulated s per wall s (8 s paper run, 1 ms, RK4 0.1 ms, "

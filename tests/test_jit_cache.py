@@ -194,3 +194,31 @@ def test_the_cache_survives_a_read_only_package(tmp_path):
     finally:
         for p in [site, *site.rglob("*")]:
             p.chmod(p.stat().st_mode | stat.S_IWUSR)
+
+
+@pytest.mark.slow
+def test_an_empty_cache_compiles_each_function_of_the_kernel_once(tmp_path):
+    """The closed-loop kernel compiles each plant function for one set of argument types
+    (a second specialisation, e.g. for a literal argument, would compile the plant twice),
+    and its integration loop once per friction model (built-in LuGre, Stribeck, any other)."""
+    code = textwrap.dedent("""
+        import collections, json
+        from numba.core import event
+        with event.install_recorder("numba:compile") as rec:
+            from frictionnet.rig._kernel import kernel
+            kernel()
+        counts = collections.Counter(
+            e.data["dispatcher"].py_func.__qualname__ for _, e in rec.buffer if e.is_start
+            and e.data["dispatcher"].py_func.__module__.startswith("frictionnet"))
+        print(json.dumps(counts))
+    """)
+    env = _env(PYTHONPATH=str(ROOT), NUMBA_CACHE_DIR=str(tmp_path / "cache"))
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                         text=True, timeout=1800)
+    assert out.returncode == 0, out.stderr[-3000:]
+    counts = json.loads(out.stdout.strip().splitlines()[-1])
+    assert {"_closed_loop", "_plant_period", "_advance", "_substeps_lugre",
+            "_substeps_stribeck", "_substeps_any", "_truth"} <= set(counts), counts
+    # (an overload's implementation, e.g. the friction call, is one function per friction type)
+    named = {k: v for k, v in counts.items() if "<locals>" not in k}
+    assert max(named.values()) == 1, sorted(named.items())

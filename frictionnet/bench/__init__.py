@@ -104,6 +104,7 @@ TARGETS: dict[str, Target] = {
     "cold_stability_s": Target("le", 1.0, _PY),
     "cold_prepare_s": Target("le", 2.0, _PY),
     "cold_simulate_s": Target("le", 3.0, _PY),
+    "cold_simulate_first_s": Target("le", 30.0, _PY),
     "cold_identify_s": Target("le", 15.0, _NP),
     "cold_compare_s": Target("le", 30.0, _TORCH),
     "sim_realtime_factor": Target("ge", 800.0, _NP),

@@ -48,15 +48,17 @@ class ColdTime:
     stderr: str
 
 
-def _env(pythonpath: str | None) -> dict[str, str]:
+def _env(pythonpath: str | None, extra: dict[str, str] | None = None) -> dict[str, str]:
     env = dict(os.environ)
     if pythonpath is not None:
         env["PYTHONPATH"] = pythonpath
+    env.update(extra or {})
     return env
 
 
 def time_cold(argv: list[str], *, cwd: str | os.PathLike[str] | None = None,
-              pythonpath: str | None = None, timeout_s: float | None = 3600.0) -> ColdTime:
+              pythonpath: str | None = None, timeout_s: float | None = 3600.0,
+              env: dict[str, str] | None = None) -> ColdTime:
     """Run ``python -m frictionnet ARGV`` in a fresh process and time it.
 
     Parameters
@@ -70,6 +72,8 @@ def time_cold(argv: list[str], *, cwd: str | os.PathLike[str] | None = None,
         another checkout.
     timeout_s : float, optional
         Kill the child after this long [s].
+    env : dict, optional
+        Variables set in the child's environment on top of this process's.
 
     Returns
     -------
@@ -78,7 +82,7 @@ def time_cold(argv: list[str], *, cwd: str | os.PathLike[str] | None = None,
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     proc = subprocess.run([sys.executable, "-m", "frictionnet", *argv], cwd=cwd,
-                          env=_env(pythonpath), stdin=subprocess.DEVNULL,
+                          env=_env(pythonpath, env), stdin=subprocess.DEVNULL,
                           capture_output=True, text=True, timeout=timeout_s, check=False)
     wall = time.perf_counter() - t0
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
@@ -97,9 +101,14 @@ COLD_COMMANDS: dict[str, tuple[tuple[str, ...], int]] = {
     "stability": (("stability",), 3),
     "prepare": (("prepare", "log40.csv", "--out", "patterns{k}.csv"), 3),
     "simulate": (("simulate", "--out", "sim{k}.csv"), 2),
+    "simulate_first": (("simulate", "--out", "first{k}.csv"), 1),
     "identify": (("identify", "log40.csv", "--out", "twin{k}.toml"), 1),
     "compare": (("compare", "emps.csv", "--json", "compare{k}.json"), 1),
 }
+
+#: commands run on an empty numba cache (``NUMBA_CACHE_DIR`` a new folder for each run): the
+#: first ``simulate`` after installing, which compiles the closed-loop kernel.
+_EMPTY_CACHE = frozenset({"simulate_first"})
 
 #: what each input is, for the docs: the 40 s log is the excitation trajectory on the
 #: paper's rig (closed loop, sensor noise, seed 1); ``simulate`` runs the 8 s paper trajectory.
@@ -148,7 +157,9 @@ def bench_cold(*, commands: tuple[str, ...] = (), repeats: int | None = None,
         Names in `COLD_COMMANDS` (default all).
     repeats : int, optional
         Runs per command (default each command's own: 3 for the short ones, 1 for
-        ``identify`` and ``compare``); the fastest run is reported.
+        ``identify``, ``compare`` and ``simulate_first``); the fastest run is reported.
+        ``simulate_first`` runs on an empty kernel cache (the first ``simulate`` after
+        installing: the closed-loop kernel compiled).
     pythonpath : str, optional
         ``PYTHONPATH`` of the children (default: inherited).
 
@@ -174,7 +185,9 @@ def bench_cold(*, commands: tuple[str, ...] = (), repeats: int | None = None,
             best: ColdTime | None = None
             for k in range(max(1, repeats or default_repeats)):
                 argv = [a.format(k=k) for a in template]
-                run = time_cold(argv, cwd=d, pythonpath=pythonpath)
+                extra = ({"NUMBA_CACHE_DIR": tempfile.mkdtemp(prefix="numba-", dir=d)}
+                         if name in _EMPTY_CACHE else None)
+                run = time_cold(argv, cwd=d, pythonpath=pythonpath, env=extra)
                 runs.append({"command": name, "wall_s": run.wall_s, "cpu_s": run.cpu_s,
                              "returncode": run.returncode})
                 if run.returncode != 0:

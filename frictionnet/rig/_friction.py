@@ -176,7 +176,7 @@ def _compiled(name: str) -> Any:
                 import numba
 
                 g = globals()
-                g["_stribeck"] = numba.njit(cache=True, inline="always")(_stribeck)
+                g["_stribeck"] = numba.njit(cache=True)(_stribeck)
                 _JIT.update({n: numba.njit(cache=True)(g[n])
                              for n in ("_lugre_rhs", "_stribeck_rhs")})
             f = _JIT[name]

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import types
 from numba.extending import register_jitable
 
@@ -58,7 +59,8 @@ def _closed_loop(n, n_sub, dt, pp, fric, fp, x, noise, sp, st, ref, law, dz, val
     n_in = codes.size
     p_dd = 0.0
     first = True
-    ok, acc, fa = _plant_period(x, 0.0, dt, 0, pp, fric, fp, y_limit)
+    # n_sub typed int64 (a literal 0 would compile a second specialisation of the plant)
+    ok, acc, fa = _plant_period(x, 0.0, dt, np.int64(0), pp, fric, fp, y_limit)
     for k in range(n):
         ym, pam, pbm, yc, vc, p_delta = _sense(k == 0, x, noise[k], sp, st)
         f_hat = 0.0

@@ -4,6 +4,11 @@ two-chamber model (default) and the paper's load-pressure model (Eq. 1–4). All
 numba-compiled and cached once per installation (`frictionnet.rig._jit.CachedKernel`); the
 friction right-hand side is passed in as a function (`FrictionModel`), a built-in model's is
 run inline (`plant_period_builtin`, the Python loop's step for it).
+
+Only the RK4 step and the right-hand side are inlined by numba (``inline="always"``, which
+copies the callee's IR at every call site and makes typing superlinear in the copies); the
+integration loop is one compiled function per friction model and the small helpers are plain
+calls that LLVM inlines, so an empty cache compiles the closed loop in seconds.
 """
 
 from __future__ import annotations
@@ -98,7 +103,7 @@ def _friction_code(friction: object) -> float:
         else 0.0
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit
 def _signed_sqrt(d, d0):
     """sign(d)·√|d|, linear (d/√d0) for |d| < d0."""
     if d >= d0:
@@ -187,16 +192,34 @@ def _advance(x, ue, dt, n_sub, pp, fric, fp):
     s = (x[0], x[1], x[2], x[3], x[4], x[5], x[6])
     code = c[_FRICTION]
     if code == 1.0:
-        s = _substeps(s, ue, dt, n_sub, c, _lugre_inline, _lugre_args(fp))
+        s = _substeps_lugre(s, ue, dt, n_sub, c, fp)
     elif code == 2.0:
-        s = _substeps(s, ue, dt, n_sub, c, _stribeck_inline, _stribeck_args(fp))
+        s = _substeps_stribeck(s, ue, dt, n_sub, c, fp)
     else:
-        s = _substeps(s, ue, dt, n_sub, c, fric, fp)
+        s = _substeps_any(s, ue, dt, n_sub, c, fric, fp)
     for i in range(5):
         x[i] = s[i]
     if c[_SPOOL] > 0.5:
         x[5] = s[5]
         x[6] = s[6]
+
+
+# One compiled function per friction model (numba types each once; the right-hand side is
+# inlined in each): the built-in models' run with their parameters as a tuple, any other
+# through its first-class function.
+@numba.njit
+def _substeps_lugre(s, ue, dt, n_sub, pp, fp):
+    return _substeps(s, ue, dt, n_sub, pp, _lugre_inline, _lugre_args(fp))
+
+
+@numba.njit
+def _substeps_stribeck(s, ue, dt, n_sub, pp, fp):
+    return _substeps(s, ue, dt, n_sub, pp, _stribeck_inline, _stribeck_args(fp))
+
+
+@numba.njit
+def _substeps_any(s, ue, dt, n_sub, pp, fric, fp):
+    return _substeps(s, ue, dt, n_sub, pp, fric, fp)
 
 
 @numba.njit(inline="always")
@@ -206,17 +229,13 @@ def _substeps(s, ue, dt, n_sub, pp, fric, fp):
     """
     y, v, pa, pb, z, xv, xvd = s
     spool = pp[_SPOOL] > 0.5
-    if not spool:
-        xv, xvd = ue, 0.0
+    o1 = oh = o4 = ue  # an ideal valve: the stages see ue itself
     for _ in range(n_sub):
         if spool:  # the stages see the spool's path: start, middle, end of the sub-step
             o1 = xv
             oh, xv, xvd = _spool_step(xv, xvd, ue, pp)
-            y, v, pa, pb, z = _rk4_step(y, v, pa, pb, z, o1, oh, xv, dt, pp, fric, fp)
-        else:
-            y, v, pa, pb, z = _rk4_step(y, v, pa, pb, z, ue, ue, ue, dt, pp, fric, fp)
-    if not spool:
-        xv, xvd = s[5], s[6]
+            o4 = xv
+        y, v, pa, pb, z = _rk4_step(y, v, pa, pb, z, o1, oh, o4, dt, pp, fric, fp)
     return y, v, pa, pb, z, xv, xvd
 
 
