@@ -62,7 +62,8 @@ def _closed_loop(n, n_sub, dt, pp, fric, fp, x, noise, sp, st, ref, law, dz, val
     # n_sub typed int64 (a literal 0 would compile a second specialisation of the plant)
     ok, acc, fa = _plant_period(x, 0.0, dt, np.int64(0), pp, fric, fp, y_limit)
     for k in range(n):
-        ym, pam, pbm, yc, vc, p_delta = _sense(k == 0, x, noise[k], sp, st)
+        ym, pam, pbm, yc, vc, p_delta = _sense(k == 0, x, noise[k, 0], noise[k, 1],
+                                                      noise[k, 2], sp, st)
         f_hat = 0.0
         if mode == 1:
             for i in range(n_in):

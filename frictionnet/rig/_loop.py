@@ -32,15 +32,15 @@ register_jitable(_sensor_step)
 
 
 @register_jitable
-def _sense(first, x, noise_row, sp, st):
+def _sense(first, x, noise_y, noise_pa, noise_pb, sp, st):
     """Raw measurements (ym, pam, pbm) and controller signals (yc, vc, pΔ) of state ``x``.
 
-    ``noise_row`` is this sample's (y [m], pa [Pa], pb [Pa]) noise; ``sp``/``st`` as for
+    ``noise_*`` are this sample's noise on y [m], pa [Pa] and pb [Pa]; ``sp``/``st`` as for
     `_sensor_step` (``st`` updated in place).
     """
-    ym = _quantise(x[0] + noise_row[0], sp[7])
-    pam = _quantise(x[2] + noise_row[1], sp[8])
-    pbm = _quantise(x[3] + noise_row[2], sp[8])
+    ym = _quantise(x[0] + noise_y, sp[7])
+    pam = _quantise(x[2] + noise_pa, sp[8])
+    pbm = _quantise(x[3] + noise_pb, sp[8])
     yc, vc, p_delta = _sensor_step(first, ym, pam, pbm, sp, st)
     return ym, pam, pbm, yc, vc, p_delta
 

@@ -145,13 +145,19 @@ def _friction_impl(fric, v, z, f_applied, fp):
 
 
 @numba.njit(inline="always")
+def _mechanics(v, pa, pb, z, pp, fric, fp):
+    """(acceleration [m/s²], friction FA [N], dz/dt) of the piston (independent of the valve)."""
+    f_applied = pp[1] * (pa - pb) - pp[8]
+    fa, dz = _friction(fric, v, z, f_applied, fp)
+    return (f_applied - fa) * pp[_INV_MASS], fa, dz
+
+
+@numba.njit(inline="always")
 def _rhs(y, v, pa, pb, z, ue, pp, fric, fp):
     """Time derivatives of the state; also returns the friction force FA [N]."""
     area, volume, beta = pp[1], pp[2], pp[3]
-    ps, p0, ks, cl, load, d0 = pp[4], pp[5], pp[6], pp[7], pp[8], pp[10]
-    f_applied = area * (pa - pb) - load
-    fa, dz = _friction(fric, v, z, f_applied, fp)
-    acc = (f_applied - fa) * pp[_INV_MASS]
+    ps, p0, ks, cl, d0 = pp[4], pp[5], pp[6], pp[7], pp[10]
+    acc, fa, dz = _mechanics(v, pa, pb, z, pp, fric, fp)
     ql = cl * (pa - pb)
     if pp[9] < 0.5:  # two chambers
         va = 0.5 * volume + area * y
@@ -337,12 +343,12 @@ def _truth(x, pp, fric, fp):
     c = _params_tuple(pp)
     code = c[_FRICTION]
     if code == 1.0:
-        r = _rhs(x[0], x[1], x[2], x[3], x[4], 0.0, c, _lugre_inline, _lugre_args(fp))
+        r = _mechanics(x[1], x[2], x[3], x[4], c, _lugre_inline, _lugre_args(fp))
     elif code == 2.0:
-        r = _rhs(x[0], x[1], x[2], x[3], x[4], 0.0, c, _stribeck_inline, _stribeck_args(fp))
+        r = _mechanics(x[1], x[2], x[3], x[4], c, _stribeck_inline, _stribeck_args(fp))
     else:
-        r = _rhs(x[0], x[1], x[2], x[3], x[4], 0.0, c, fric, fp)
-    return r[1], r[5]
+        r = _mechanics(x[1], x[2], x[3], x[4], c, fric, fp)
+    return r[0], r[1]
 
 
 @numba.njit

@@ -251,7 +251,8 @@ def _run_python(controller: Any, x: np.ndarray, noise: np.ndarray, sp: np.ndarra
     ok, acc, fa = _plant_period(x, 0.0, dt, 0, pp, fric, fp, y_limit)
     for k in range(n):
         xs = x.tolist()
-        ym, pam, pbm, yc, vc, p_delta = _sense(k == 0, xs, noise_rows[k], sp_list, st)
+        ny, npa, npb = noise_rows[k]
+        ym, pam, pbm, yc, vc, p_delta = _sense(k == 0, xs, ny, npa, npb, sp_list, st)
         if observe is not None:
             observe(fa)
         res = step(k * ts_s, yc, vc, p_delta)
