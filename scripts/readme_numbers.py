@@ -75,6 +75,11 @@ def render_quickstart(data: dict[str, Any]) -> str:
             f"`demo-output/report.md`. After the installation it took {_s(demo['wall_s'])} "
             f"(CPU {_s(demo['cpu_s'])}) on "
             f"{data['machine_name']}")
+    first = data.get("bench", {}).get("cold_simulate_first_s")
+    if first is not None:
+        text += (f" (the first run after installing also compiles the rig's numba kernels "
+                 f"once: the first `frictionnet simulate` took {_s(first)}, every later one "
+                 f"{_s(data['bench']['cold_simulate_s'])})")
     if mt:
         text += (f"; `make test` took {_s(mt['wall_s'])} in a fresh clone, the installation "
                  f"included")
