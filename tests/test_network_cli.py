@@ -78,6 +78,7 @@ def test_cli_train_missing_file(tmp_path, capsys):
     assert "file not found" in capsys.readouterr().err
 
 
+@pytest.mark.slow  # 13–14 s: two processes; CI's slow tier runs it
 def test_ddp_two_cpu_processes_match_single_process(tmp_path, patterns_csv):
     """strategy=ddp, 2 CPU processes (gloo): data-parallel full-batch training gives the same
     network as one process, because the all-reduced gradient is the exact full-batch one."""

@@ -260,6 +260,7 @@ def test_signal_during_the_compiled_simulation_keeps_the_previous_log(
     assert tree(tmp_path) == before and not leftovers(tmp_path)
 
 
+@pytest.mark.slow  # 13–14 s: two processes; CI's slow tier runs it
 def test_sigterm_during_identify_is_one_line(tmp_path: Path) -> None:
     """SIGTERM while identify's compiled kernels run: exit 143, one line (it used to end
     in a traceback and exit 1); the twin and report of an earlier run stay."""
