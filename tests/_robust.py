@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import os
 import shutil
-import signal
 import subprocess
 import sys
 from collections.abc import Sequence
@@ -63,16 +62,7 @@ def popen_cli(argv: Sequence[str], *, cwd: Path | None = None) -> subprocess.Pop
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get(
         "PYTHONPATH", "")]), "PYTHONWARNINGS": "ignore"}
     return subprocess.Popen([sys.executable, "-m", "frictionnet", *argv], cwd=cwd, env=env,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            preexec_fn=default_signals)
-
-
-def default_signals() -> None:
-    """In the child: SIGINT and SIGTERM at their defaults, as in a user's shell (a test run
-    started in the background of a non-interactive shell inherits SIGINT ignored, and a
-    Ctrl-C test would then never interrupt its command)."""
-    signal.signal(signal.SIGINT, signal.SIG_DFL)
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
 
 
 def assert_refused(status: int, err: str, command: str, needles: Sequence[str]) -> None:

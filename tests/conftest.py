@@ -23,10 +23,17 @@ with `_helpers.copy_to`).
 
 from __future__ import annotations
 
+import signal
 from pathlib import Path
 
 import pytest
 from _robust import copy_inputs, make_inputs
+
+# A run started in the background of a non-interactive shell inherits SIGINT ignored, and so
+# would every command a test starts (an ignored signal stays ignored across exec): the Ctrl-C
+# tests would never interrupt theirs. Handled here, it is at its default in the children.
+if signal.getsignal(signal.SIGINT) == signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 @pytest.fixture(scope="module")

@@ -135,6 +135,8 @@ def test_identification_exports_exactly_its_api():
 
     assert ident.__all__ == ["identify", "IdentifySettings", "IdentificationResult",
                              "FREE_GROUPS", "fit_percent", "plot_identification"]
+    for name in ident.__all__:  # the lazy exports load on first use (so do other tests')
+        getattr(ident, name)
     public = {n for n in vars(ident) if not n.startswith("_") and n != "annotations"}
     assert public == set(ident.__all__)  # no stray helpers or submodules
     for name in ident.__all__:

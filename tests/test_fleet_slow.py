@@ -19,7 +19,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 from _fleetdata import FAST, demo_script, make_fleet, run_main, write_log
-from _robust import default_signals
 
 from frictionnet._dask import SYNCHRONOUS, Engine
 from frictionnet.fleet import FleetSettings, compare_rows, read_table, run_fleet
@@ -199,7 +198,7 @@ def test_ctrl_c_exits_130_keeping_every_finished_log(tmp_path, engine):
     cmd = [sys.executable, "-m", "frictionnet", "fleet", str(src), "--out", str(out), *FAST,
            *engine]
     p = subprocess.Popen(cmd, env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                         text=True, start_new_session=True, preexec_fn=default_signals)
+                         text=True, start_new_session=True)
     deadline = time.time() + 600
     while time.time() < deadline and not list((out / "logs").glob("*/*/result.json")):
         time.sleep(0.2)
