@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import sys
 import textwrap
+from pathlib import Path
 
 import pytest
 
@@ -170,6 +171,28 @@ def test_a_failed_cold_command_is_named_and_not_met(monkeypatch):
     targets = bench.check_targets(res)
     assert targets["cold_rig_show_s"]["met"] is False
     assert "failed" in bench.format_table({**res, "targets": targets})
+
+
+def test_the_first_simulate_runs_on_an_empty_kernel_cache_each_time(monkeypatch):
+    """``simulate_first`` gets a new, empty ``NUMBA_CACHE_DIR`` for every run (so it times the
+    compile a fresh installation pays); the other commands keep the installation's cache."""
+    from frictionnet.bench import _cold
+
+    calls = []
+
+    def fake(argv, *, cwd=None, pythonpath=None, timeout_s=None, env=None):
+        folder = (env or {}).get("NUMBA_CACHE_DIR")
+        calls.append((argv[0], folder, folder is not None and not any(Path(folder).iterdir())))
+        if folder is not None:
+            (Path(folder) / "index.nbi").write_text("")   # as numba would fill it
+        return _cold.ColdTime(1.0, 1.0, 0, "", "")
+
+    monkeypatch.setattr(_cold, "time_cold", fake)
+    res = _cold.bench_cold(commands=("simulate", "simulate_first"), repeats=2)
+    assert [c[0] for c in calls] == ["simulate"] * 4
+    assert [c[1] is None for c in calls] == [True, True, False, False]
+    assert calls[2][2] and calls[3][2] and calls[2][1] != calls[3][1]   # new and empty each
+    assert res["cold_simulate_first_s"] == 1.0 and "cold_simulate_first_s" in bench.TARGETS
 
 
 def test_cold_stage_times_a_fresh_process():
