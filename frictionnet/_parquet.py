@@ -47,8 +47,7 @@ class ParquetFile:
         try:
             return self.handle.read(columns=None if columns is None else list(columns))
         except Exception as exc:  # pyarrow's ArrowInvalid and friends
-            raise InputError(f"{self.label}: not a readable Parquet file "
-                             f"({type(exc).__name__})") from None
+            raise _unreadable(self.label, exc) from None
 
     def frame(self, columns: Sequence[str] | None = None) -> pd.DataFrame:
         """The columns (all when None) as a DataFrame; `InputError` for an unreadable file."""
@@ -56,8 +55,7 @@ class ParquetFile:
         try:
             return table.to_pandas()
         except Exception as exc:  # pyarrow's ArrowInvalid and friends
-            raise InputError(f"{self.label}: not a readable Parquet file "
-                             f"({type(exc).__name__})") from None
+            raise _unreadable(self.label, exc) from None
 
     def float_arrays(self, columns: Sequence[str], *,
                      labels: Mapping[str, str] | None = None) -> dict[str, np.ndarray]:
@@ -92,6 +90,11 @@ class ParquetFile:
         return out
 
 
+def _unreadable(label: object, exc: Exception) -> InputError:
+    """The one-line error for a file pyarrow cannot read as Parquet."""
+    return InputError(f"{label}: not a readable Parquet file ({type(exc).__name__})")
+
+
 def open_parquet(path: str | os.PathLike[str], *, what: str = "a Parquet file"
                  ) -> ParquetFile:
     """Open a Parquet file (see `ParquetFile`).
@@ -113,7 +116,7 @@ def open_parquet(path: str | os.PathLike[str], *, what: str = "a Parquet file"
     except OSError as exc:
         if exc.errno is not None:
             raise InputError(f"{p}: cannot read {what} ({exc.strerror})") from None
-        raise InputError(f"{p}: not a readable Parquet file ({type(exc).__name__})") from None
+        raise _unreadable(p, exc) from None
     except Exception as exc:  # pyarrow's ArrowInvalid for a corrupt file
-        raise InputError(f"{p}: not a readable Parquet file ({type(exc).__name__})") from None
+        raise _unreadable(p, exc) from None
     return ParquetFile(label=str(p), names=tuple(handle.schema_arrow.names), handle=handle)
